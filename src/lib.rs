@@ -1,0 +1,10 @@
+//! Vehicle–bridge interaction dynamics.
+//!
+//! - [`physics`]: the safe, FMI-agnostic model: parameters, modal beam, 2-DOF vehicle and the
+//!   coupled generalized-α stepper.
+//! - [`fmi2`]: the FMI 2.0 Co-Simulation C API, the only module with `unsafe`.
+
+#![deny(unsafe_op_in_unsafe_fn)]
+
+pub mod fmi2;
+pub mod physics;

@@ -1,0 +1,7 @@
+//! The physics of the thesis' system, free of any FMI type.
+
+pub mod params;
+pub mod simulation;
+
+pub use params::{ParamError, ParamId, ParamKind, ParamValue, Params};
+pub use simulation::{Outputs, SimError, Simulation, State};

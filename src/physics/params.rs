@@ -1,0 +1,492 @@
+//! Parameters of the vehicle–beam system, their names, units and valid ranges.
+//!
+//! One table ([`ParamId::ALL`]) names every parameter exactly as the CLI (`--set NAME=VALUE`),
+//! the TOML files and the FMU's modelDescription spell it; the FMI layer builds its parameter
+//! variables from this table, so the names cannot drift.
+//!
+//! Thesis notation (chapter 2): vehicle mass M, pitch inertia J, per-axle spring k and dashpot c,
+//! wheelbase W, speed v; beam span L, bending stiffness EI, mass per length ρA = ρ·A, N modes.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Largest number of beam modes accepted (`beam.modes`).
+pub const MAX_MODES: i64 = 1000;
+
+/// The 2-DOF vehicle (thesis Figure 2.1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleParams {
+    /// Body mass M [kg].
+    pub mass: f64,
+    /// Pitch inertia J about the centre of gravity [kg·m²].
+    pub inertia: f64,
+    /// Spring stiffness k of one axle [N/m].
+    pub stiffness: f64,
+    /// Dashpot coefficient c of one axle [N·s/m].
+    pub damping: f64,
+    /// Wheelbase W, distance between the axles [m].
+    pub wheelbase: f64,
+    /// Constant forward speed v [m/s].
+    pub speed: f64,
+}
+
+/// The simply supported Euler–Bernoulli beam (thesis Figure 2.2).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeamParams {
+    /// Span L [m].
+    pub length: f64,
+    /// Cross-sectional area A [m²].
+    pub area: f64,
+    /// Density ρ [kg/m³].
+    pub density: f64,
+    /// Bending stiffness EI [N·m²].
+    #[serde(rename = "EI")]
+    pub ei: f64,
+    /// Number of modes N retained in the modal sum [-].
+    pub modes: i64,
+    /// Modal damping ratio ζ, the same for every mode [-].
+    #[serde(rename = "dampingRatio", default)]
+    pub damping_ratio: f64,
+}
+
+/// Which rate of the spring's relative displacement the dashpot sees.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactParams {
+    /// `true`: the total derivative d/dt w(x_a(t), t) = ∂w/∂t + v·∂w/∂x (physical);
+    /// `false`: the partial derivative ∂w/∂t of the thesis' eqs. 2.3–2.4.
+    #[serde(rename = "totalDerivative", default = "default_true")]
+    pub total_derivative: bool,
+}
+
+/// Integrator settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverParams {
+    /// Internal time step [s]; 0 selects the automatic step.
+    #[serde(default)]
+    pub step: f64,
+    /// Generalized-α spectral radius at infinite frequency ρ∞ [-]; 1 is Newmark's average
+    /// acceleration (no numerical damping), smaller values damp unresolved modes harder.
+    #[serde(rename = "rhoInfinity", default = "default_rho_infinity")]
+    pub rho_infinity: f64,
+}
+
+/// Every parameter of one simulation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Params {
+    pub vehicle: VehicleParams,
+    pub beam: BeamParams,
+    /// Gravitational acceleration g [m/s²].
+    #[serde(default = "default_gravity")]
+    pub gravity: f64,
+    #[serde(default)]
+    pub contact: ContactParams,
+    #[serde(default)]
+    pub solver: SolverParams,
+}
+
+fn default_true() -> bool {
+    true
+}
+fn default_gravity() -> f64 {
+    9.81
+}
+fn default_rho_infinity() -> f64 {
+    0.5
+}
+
+impl Default for ContactParams {
+    fn default() -> Self {
+        Self {
+            total_derivative: true,
+        }
+    }
+}
+
+impl Default for SolverParams {
+    fn default() -> Self {
+        Self {
+            step: 0.0,
+            rho_infinity: default_rho_infinity(),
+        }
+    }
+}
+
+/// The type of a parameter's value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ParamKind {
+    Real,
+    Integer,
+    Boolean,
+}
+
+/// A parameter value of any kind.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ParamValue {
+    Real(f64),
+    Integer(i64),
+    Boolean(bool),
+}
+
+impl fmt::Display for ParamValue {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ParamValue::Real(x) => write!(f, "{x}"),
+            ParamValue::Integer(n) => write!(f, "{n}"),
+            ParamValue::Boolean(b) => write!(f, "{b}"),
+        }
+    }
+}
+
+/// A rejected parameter: its name, the offending value and what is allowed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParamError {
+    /// The value lies outside the documented range (or is not finite).
+    OutOfRange {
+        name: &'static str,
+        value: String,
+        allowed: String,
+    },
+    /// No parameter has this name.
+    UnknownName(String),
+    /// The text could not be read as the parameter's type.
+    Unparsable {
+        name: &'static str,
+        text: String,
+        expected: &'static str,
+    },
+    /// A preset name that does not exist.
+    UnknownPreset(String),
+    /// A configuration file that could not be read or parsed.
+    Config(String),
+}
+
+impl fmt::Display for ParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ParamError::OutOfRange {
+                name,
+                value,
+                allowed,
+            } => write!(f, "parameter {name} = {value} is invalid: allowed {allowed}"),
+            ParamError::UnknownName(n) => {
+                let names: Vec<&str> = ParamId::ALL.iter().map(|p| p.name()).collect();
+                write!(
+                    f,
+                    "unknown parameter '{n}'; known parameters: {}",
+                    names.join(", ")
+                )
+            }
+            ParamError::Unparsable {
+                name,
+                text,
+                expected,
+            } => write!(f, "parameter {name}: cannot read '{text}' as {expected}"),
+            ParamError::UnknownPreset(n) => write!(
+                f,
+                "unknown preset '{n}'; presets: {}",
+                PRESET_NAMES.join(", ")
+            ),
+            ParamError::Config(msg) => write!(f, "configuration: {msg}"),
+        }
+    }
+}
+
+impl std::error::Error for ParamError {}
+
+macro_rules! param_table {
+    ($( $id:ident => $name:literal, $kind:ident, $unit:literal, $min:expr, $max:expr, $desc:literal; )*) => {
+        /// Identifies one parameter; the single source of the parameter names.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        pub enum ParamId { $( $id, )* }
+
+        impl ParamId {
+            /// Every parameter, in the order they are listed everywhere.
+            pub const ALL: &'static [ParamId] = &[ $( ParamId::$id, )* ];
+
+            /// Dotted name as used in the CLI, TOML files and the FMU.
+            pub fn name(self) -> &'static str {
+                match self { $( ParamId::$id => $name, )* }
+            }
+            /// Value type.
+            pub fn kind(self) -> ParamKind {
+                match self { $( ParamId::$id => ParamKind::$kind, )* }
+            }
+            /// SI unit ("" for dimensionless, integers and booleans).
+            pub fn unit(self) -> &'static str {
+                match self { $( ParamId::$id => $unit, )* }
+            }
+            /// Inclusive valid range (ignored for booleans).
+            pub fn range(self) -> (f64, f64) {
+                match self { $( ParamId::$id => ($min, $max), )* }
+            }
+            /// One-line description.
+            pub fn description(self) -> &'static str {
+                match self { $( ParamId::$id => $desc, )* }
+            }
+        }
+    };
+}
+
+param_table! {
+    VehicleMass => "vehicle.mass", Real, "kg", 1e-3, 1e8, "Vehicle body mass M";
+    VehicleInertia => "vehicle.inertia", Real, "kg.m2", 1e-3, 1e10, "Vehicle pitch inertia J about its centre of gravity";
+    VehicleStiffness => "vehicle.stiffness", Real, "N/m", 1e-3, 1e14, "Suspension spring stiffness k per axle";
+    VehicleDamping => "vehicle.damping", Real, "N.s/m", 0.0, 1e10, "Suspension dashpot coefficient c per axle";
+    VehicleWheelbase => "vehicle.wheelbase", Real, "m", 1e-4, 1e4, "Wheelbase W between rear and front axle";
+    VehicleSpeed => "vehicle.speed", Real, "m/s", 1e-2, 1e4, "Constant vehicle speed v";
+    BeamLength => "beam.length", Real, "m", 1e-2, 1e5, "Span L of the simply supported beam";
+    BeamArea => "beam.area", Real, "m2", 1e-6, 1e4, "Cross-sectional area A";
+    BeamDensity => "beam.density", Real, "kg/m3", 1e-3, 1e6, "Density rho (mass per length rho*A)";
+    BeamEi => "beam.EI", Real, "N.m2", 1e-3, 1e16, "Bending stiffness EI";
+    BeamModes => "beam.modes", Integer, "", 1.0, MAX_MODES as f64, "Number of modes sin(n*pi*x/L) in the modal sum";
+    BeamDampingRatio => "beam.dampingRatio", Real, "1", 0.0, 1.0, "Modal damping ratio zeta, the same for every mode";
+    Gravity => "gravity", Real, "m/s2", 0.0, 1e3, "Gravitational acceleration g";
+    ContactTotalDerivative => "contact.totalDerivative", Boolean, "", 0.0, 1.0, "true: dashpot rate is the total derivative dw/dt + v*dw/dx under the axle; false: the thesis' partial derivative";
+    SolverStep => "solver.step", Real, "s", 0.0, 1.0, "Internal integration step; 0 selects the automatic step";
+    SolverRhoInfinity => "solver.rhoInfinity", Real, "1", 0.0, 1.0, "Generalized-alpha spectral radius at infinite frequency (1 = Newmark average acceleration)";
+}
+
+impl ParamId {
+    /// Looks a parameter up by its dotted name.
+    pub fn from_name(name: &str) -> Result<ParamId, ParamError> {
+        ParamId::ALL
+            .iter()
+            .copied()
+            .find(|p| p.name() == name)
+            .ok_or_else(|| ParamError::UnknownName(name.to_string()))
+    }
+
+    fn allowed_text(self) -> String {
+        let (lo, hi) = self.range();
+        match self {
+            ParamId::SolverStep => format!("0 (automatic) or [1e-9, {hi}]"),
+            ParamId::ContactTotalDerivative => "true or false".to_string(),
+            _ => format!("[{lo}, {hi}]"),
+        }
+    }
+
+    /// Checks one value against this parameter's range.
+    pub fn check(self, value: ParamValue) -> Result<(), ParamError> {
+        let (lo, hi) = self.range();
+        let x = match (self.kind(), value) {
+            (ParamKind::Real, ParamValue::Real(x)) => x,
+            (ParamKind::Integer, ParamValue::Integer(n)) => n as f64,
+            (ParamKind::Boolean, ParamValue::Boolean(_)) => return Ok(()),
+            _ => {
+                return Err(ParamError::OutOfRange {
+                    name: self.name(),
+                    value: value.to_string(),
+                    allowed: format!("a value of type {:?}", self.kind()),
+                })
+            }
+        };
+        let in_range = x.is_finite() && x >= lo && x <= hi;
+        let ok = match self {
+            ParamId::SolverStep => x == 0.0 || (in_range && x >= 1e-9),
+            _ => in_range,
+        };
+        if ok {
+            Ok(())
+        } else {
+            Err(ParamError::OutOfRange {
+                name: self.name(),
+                value: value.to_string(),
+                allowed: self.allowed_text(),
+            })
+        }
+    }
+}
+
+/// Names of the built-in presets.
+pub const PRESET_NAMES: &[&str] = &["thesis-appendix", "train-bridge", "hyperloop-tube"];
+
+const PRESET_THESIS_APPENDIX: &str = include_str!("../../presets/thesis-appendix.toml");
+const PRESET_TRAIN_BRIDGE: &str = include_str!("../../presets/train-bridge.toml");
+const PRESET_HYPERLOOP_TUBE: &str = include_str!("../../presets/hyperloop-tube.toml");
+
+impl Params {
+    /// A built-in preset by name (`thesis-appendix`, `train-bridge`, `hyperloop-tube`).
+    pub fn preset(name: &str) -> Result<Params, ParamError> {
+        let text = match name {
+            "thesis-appendix" => PRESET_THESIS_APPENDIX,
+            "train-bridge" => PRESET_TRAIN_BRIDGE,
+            "hyperloop-tube" => PRESET_HYPERLOOP_TUBE,
+            _ => return Err(ParamError::UnknownPreset(name.to_string())),
+        };
+        Params::from_toml(text)
+    }
+
+    /// Parses and validates a TOML configuration.
+    pub fn from_toml(text: &str) -> Result<Params, ParamError> {
+        let p: Params = toml::from_str(text).map_err(|e| ParamError::Config(e.to_string()))?;
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// Serializes to TOML (the format of the preset files).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// Checks every parameter against its range; the first violation is returned.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for &id in ParamId::ALL {
+            id.check(self.get(id))?;
+        }
+        Ok(())
+    }
+
+    /// Reads one parameter.
+    pub fn get(&self, id: ParamId) -> ParamValue {
+        use ParamValue::*;
+        match id {
+            ParamId::VehicleMass => Real(self.vehicle.mass),
+            ParamId::VehicleInertia => Real(self.vehicle.inertia),
+            ParamId::VehicleStiffness => Real(self.vehicle.stiffness),
+            ParamId::VehicleDamping => Real(self.vehicle.damping),
+            ParamId::VehicleWheelbase => Real(self.vehicle.wheelbase),
+            ParamId::VehicleSpeed => Real(self.vehicle.speed),
+            ParamId::BeamLength => Real(self.beam.length),
+            ParamId::BeamArea => Real(self.beam.area),
+            ParamId::BeamDensity => Real(self.beam.density),
+            ParamId::BeamEi => Real(self.beam.ei),
+            ParamId::BeamModes => Integer(self.beam.modes),
+            ParamId::BeamDampingRatio => Real(self.beam.damping_ratio),
+            ParamId::Gravity => Real(self.gravity),
+            ParamId::ContactTotalDerivative => Boolean(self.contact.total_derivative),
+            ParamId::SolverStep => Real(self.solver.step),
+            ParamId::SolverRhoInfinity => Real(self.solver.rho_infinity),
+        }
+    }
+
+    /// Writes one parameter without range checking (call [`Params::validate`] before use);
+    /// a value of the wrong kind is refused.
+    pub fn set(&mut self, id: ParamId, value: ParamValue) -> Result<(), ParamError> {
+        use ParamValue::*;
+        let wrong = || ParamError::OutOfRange {
+            name: id.name(),
+            value: value.to_string(),
+            allowed: format!("a value of type {:?}", id.kind()),
+        };
+        match (id, value) {
+            (ParamId::VehicleMass, Real(x)) => self.vehicle.mass = x,
+            (ParamId::VehicleInertia, Real(x)) => self.vehicle.inertia = x,
+            (ParamId::VehicleStiffness, Real(x)) => self.vehicle.stiffness = x,
+            (ParamId::VehicleDamping, Real(x)) => self.vehicle.damping = x,
+            (ParamId::VehicleWheelbase, Real(x)) => self.vehicle.wheelbase = x,
+            (ParamId::VehicleSpeed, Real(x)) => self.vehicle.speed = x,
+            (ParamId::BeamLength, Real(x)) => self.beam.length = x,
+            (ParamId::BeamArea, Real(x)) => self.beam.area = x,
+            (ParamId::BeamDensity, Real(x)) => self.beam.density = x,
+            (ParamId::BeamEi, Real(x)) => self.beam.ei = x,
+            (ParamId::BeamModes, Integer(n)) => self.beam.modes = n,
+            (ParamId::BeamDampingRatio, Real(x)) => self.beam.damping_ratio = x,
+            (ParamId::Gravity, Real(x)) => self.gravity = x,
+            (ParamId::ContactTotalDerivative, Boolean(b)) => self.contact.total_derivative = b,
+            (ParamId::SolverStep, Real(x)) => self.solver.step = x,
+            (ParamId::SolverRhoInfinity, Real(x)) => self.solver.rho_infinity = x,
+            _ => return Err(wrong()),
+        }
+        Ok(())
+    }
+
+    /// Parses `NAME=VALUE` text (as given to `--set`) and applies it, checking the range.
+    pub fn set_from_text(&mut self, assignment: &str) -> Result<(), ParamError> {
+        let (name, text) = assignment
+            .split_once('=')
+            .ok_or_else(|| ParamError::Config(format!("expected NAME=VALUE, got '{assignment}'")))?;
+        let id = ParamId::from_name(name.trim())?;
+        let text = text.trim();
+        let value = match id.kind() {
+            ParamKind::Real => text.parse::<f64>().map(ParamValue::Real).map_err(|_| "a number"),
+            ParamKind::Integer => text
+                .parse::<i64>()
+                .map(ParamValue::Integer)
+                .map_err(|_| "an integer"),
+            ParamKind::Boolean => match text {
+                "true" | "1" => Ok(ParamValue::Boolean(true)),
+                "false" | "0" => Ok(ParamValue::Boolean(false)),
+                _ => Err("true or false"),
+            },
+        }
+        .map_err(|expected| ParamError::Unparsable {
+            name: id.name(),
+            text: text.to_string(),
+            expected,
+        })?;
+        id.check(value)?;
+        self.set(id, value)
+    }
+
+    /// Mass per unit length ρA [kg/m].
+    pub fn mass_per_length(&self) -> f64 {
+        self.beam.density * self.beam.area
+    }
+
+    /// Time at which the rear axle leaves the beam, (L + W)/v [s].
+    pub fn crossing_time(&self) -> f64 {
+        (self.beam.length + self.vehicle.wheelbase) / self.vehicle.speed
+    }
+
+    /// First natural circular frequency of the beam ω₁ = (π/L)²·√(EI/ρA) [rad/s].
+    pub fn first_beam_frequency(&self) -> f64 {
+        (std::f64::consts::PI / self.beam.length).powi(2) * (self.beam.ei / self.mass_per_length()).sqrt()
+    }
+
+    /// Default end time: the crossing plus two periods of the first beam mode [s].
+    pub fn default_end_time(&self) -> f64 {
+        self.crossing_time() + 2.0 * 2.0 * std::f64::consts::PI / self.first_beam_frequency()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_parse_and_validate() {
+        for name in PRESET_NAMES {
+            let p = Params::preset(name).unwrap();
+            assert_eq!(p.beam.modes, 5, "{name}");
+            assert!(p.contact.total_derivative);
+        }
+        let train = Params::preset("train-bridge").unwrap();
+        assert_eq!(train.vehicle.mass, 28950.0);
+        assert_eq!(train.beam.ei, 6.28e12);
+    }
+
+    #[test]
+    fn names_round_trip() {
+        for &id in ParamId::ALL {
+            assert_eq!(ParamId::from_name(id.name()).unwrap(), id);
+        }
+    }
+
+    #[test]
+    fn invalid_values_name_the_parameter() {
+        let mut p = Params::preset("train-bridge").unwrap();
+        for bad in ["vehicle.mass=-1", "vehicle.mass=nan", "beam.modes=1001", "beam.length=0"] {
+            let err = p.set_from_text(bad).unwrap_err().to_string();
+            let name = bad.split('=').next().unwrap();
+            assert!(err.contains(name), "{err}");
+        }
+        p.vehicle.stiffness = f64::INFINITY;
+        let err = p.validate().unwrap_err().to_string();
+        assert!(err.contains("vehicle.stiffness") && err.contains("inf"), "{err}");
+    }
+
+    #[test]
+    fn small_wheelbase_and_zero_damping_are_valid() {
+        let mut p = Params::preset("train-bridge").unwrap();
+        p.set_from_text("vehicle.wheelbase=1e-4").unwrap();
+        p.set_from_text("vehicle.damping=0").unwrap();
+        p.set_from_text("contact.totalDerivative=false").unwrap();
+        assert!(p.validate().is_ok());
+        assert!(!p.contact.total_derivative);
+    }
+}
