@@ -1,0 +1,939 @@
+//! The exported FMI 2.0 functions: the only `unsafe` code of the crate.
+//!
+//! Each function is a thin shell: [`guard`] null-checks the instance, checks the state mask,
+//! runs the body inside `catch_unwind` and maps the result to `fmi2Status` (logging the
+//! message of any failure). Bodies turn C pointers into slices and strings with [`slice`],
+//! [`slice_mut`] and [`c_str`], which refuse null pointers (and accept anything for a length
+//! of zero), and then call the safe methods of [`Instance`].
+//!
+//! # Safety (common to every function)
+//!
+//! The caller must follow the FMI 2.0 standard: `c` is null or a pointer returned by
+//! [`fmi2Instantiate`] and not yet passed to [`fmi2FreeInstance`]; a non-null array pointer
+//! points to at least as many valid elements as its length argument says; a non-null string is
+//! NUL-terminated; an FMU state pointer is null or was returned by this FMU and not yet freed;
+//! one instance is not used by two threads at the same time. Null pointers, zero lengths,
+//! unknown value references and calls out of sequence are checked and refused with `fmi2Error`.
+
+#![allow(non_snake_case)]
+
+use super::instance::{c_string, CallResult, Failure, Func, Instance, LogCategory, Logger};
+use super::state::{self, FmuStateBox};
+use super::types::*;
+use super::variables::guid;
+use crate::physics::{ParamKind, ParamValue};
+use std::ffi::{c_char, c_int, CStr};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::ptr;
+
+/// `(ptr, n)` as a slice: empty for `n == 0`, an error for a null pointer.
+///
+/// # Safety
+/// A non-null `ptr` must point to `n` valid, initialized `T`s that outlive `'a`.
+unsafe fn slice<'a, T>(ptr: *const T, n: usize, what: &str) -> CallResult<&'a [T]> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if ptr.is_null() {
+        return Err(Failure::error(format!(
+            "{what} is a null pointer (length {n})"
+        )));
+    }
+    if n.checked_mul(std::mem::size_of::<T>())
+        .is_none_or(|b| b > isize::MAX as usize)
+    {
+        return Err(Failure::error(format!("{what}: length {n} is too large")));
+    }
+    // SAFETY: non-null, length checked against isize::MAX; validity is the caller's contract.
+    Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
+}
+
+/// `(ptr, n)` as a mutable slice: empty for `n == 0`, an error for a null pointer.
+///
+/// # Safety
+/// A non-null `ptr` must point to `n` writable `T`s, not aliased, that outlive `'a`.
+unsafe fn slice_mut<'a, T>(ptr: *mut T, n: usize, what: &str) -> CallResult<&'a mut [T]> {
+    if n == 0 {
+        return Ok(&mut []);
+    }
+    if ptr.is_null() {
+        return Err(Failure::error(format!(
+            "{what} is a null pointer (length {n})"
+        )));
+    }
+    if n.checked_mul(std::mem::size_of::<T>())
+        .is_none_or(|b| b > isize::MAX as usize)
+    {
+        return Err(Failure::error(format!("{what}: length {n} is too large")));
+    }
+    // SAFETY: as in `slice`, plus exclusive access by the caller's contract.
+    Ok(unsafe { std::slice::from_raw_parts_mut(ptr, n) })
+}
+
+/// A C string as `&str`: an error for null or invalid UTF-8.
+///
+/// # Safety
+/// A non-null `p` must point to a NUL-terminated string that outlives `'a`.
+unsafe fn c_str<'a>(p: *const c_char, what: &str) -> CallResult<&'a str> {
+    if p.is_null() {
+        return Err(Failure::error(format!("{what} is a null pointer")));
+    }
+    // SAFETY: non-null and NUL-terminated by the caller's contract.
+    unsafe { CStr::from_ptr(p) }
+        .to_str()
+        .map_err(|_| Failure::error(format!("{what} is not valid UTF-8")))
+}
+
+/// A writable out-parameter, or an error for null.
+///
+/// # Safety
+/// A non-null `p` must be valid for writes of one `T`.
+unsafe fn out<'a, T>(p: *mut T, what: &str) -> CallResult<&'a mut T> {
+    if p.is_null() {
+        return Err(Failure::error(format!("{what} is a null pointer")));
+    }
+    // SAFETY: non-null; validity by the caller's contract.
+    Ok(unsafe { &mut *p })
+}
+
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown panic".to_string()
+    }
+}
+
+/// The common shell of every function that takes an instance.
+///
+/// # Safety
+/// `c` must be null or a live instance (see the module's safety section).
+unsafe fn guard(
+    c: Fmi2Component,
+    func: Func,
+    body: impl FnOnce(&mut Instance) -> CallResult,
+) -> Fmi2Status {
+    if c.is_null() {
+        return Fmi2Status::Error;
+    }
+    // SAFETY: a non-null `c` is a live `Box<Instance>` from fmi2Instantiate, used by one
+    // thread at a time (the caller's contract).
+    let inst = unsafe { &mut *(c as *mut Instance) };
+    if let Err(f) = inst.check_state(func) {
+        inst.log(
+            f.status,
+            LogCategory::StatusError,
+            &format!("{}: {}", func.name(), f.message),
+        );
+        return f.status;
+    }
+    match catch_unwind(AssertUnwindSafe(|| body(&mut *inst))) {
+        Ok(Ok(())) => Fmi2Status::Ok,
+        Ok(Err(f)) => {
+            let category = if f.status >= Fmi2Status::Error {
+                LogCategory::StatusError
+            } else {
+                LogCategory::StatusWarning
+            };
+            inst.log(
+                f.status,
+                category,
+                &format!("{}: {}", func.name(), f.message),
+            );
+            f.status
+        }
+        Err(payload) => {
+            inst.mark_fatal();
+            inst.log(
+                Fmi2Status::Fatal,
+                LogCategory::StatusError,
+                &format!(
+                    "{}: internal error (panic: {}); the instance is unusable, free it",
+                    func.name(),
+                    panic_message(&*payload)
+                ),
+            );
+            Fmi2Status::Fatal
+        }
+    }
+}
+
+/// Returns `"default"`.
+#[no_mangle]
+pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+    c"default".as_ptr()
+}
+
+/// Returns `"2.0"`.
+#[no_mangle]
+pub extern "C" fn fmi2GetVersion() -> *const c_char {
+    c"2.0".as_ptr()
+}
+
+/// Enables or disables log categories (all of them when `nCategories` is 0).
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetDebugLogging(
+    c: Fmi2Component,
+    loggingOn: Fmi2Boolean,
+    nCategories: usize,
+    categories: *const Fmi2String,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::SetDebugLogging, |inst| {
+            let ptrs = slice(categories, nCategories, "categories[]")?;
+            let mut names = Vec::with_capacity(ptrs.len());
+            for (i, &p) in ptrs.iter().enumerate() {
+                names.push(c_str(p, &format!("categories[{i}]"))?);
+            }
+            inst.set_debug_logging(loggingOn != FMI2_FALSE, &names)
+        })
+    }
+}
+
+/// Creates an instance; returns null (after logging the reason, if a logger was given) on any
+/// error: null callbacks or logger, a null or blank instance name, `fmi2ModelExchange`, a wrong
+/// GUID.
+///
+/// # Safety
+/// See the module documentation; `functions` must be null or point to a valid
+/// `fmi2CallbackFunctions`.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2Instantiate(
+    instanceName: Fmi2String,
+    fmuType: c_int,
+    fmuGUID: Fmi2String,
+    fmuResourceLocation: Fmi2String,
+    functions: *const Fmi2CallbackFunctions,
+    visible: Fmi2Boolean,
+    loggingOn: Fmi2Boolean,
+) -> Fmi2Component {
+    let _ = (fmuResourceLocation, visible);
+    catch_unwind(|| {
+        if functions.is_null() {
+            return ptr::null_mut();
+        }
+        // SAFETY: non-null and valid by the caller's contract; copied, not retained.
+        let callbacks = unsafe { *functions };
+        let Some(func) = callbacks.logger else {
+            return ptr::null_mut();
+        };
+        let logger = Logger {
+            func,
+            env: callbacks.component_environment,
+        };
+        let fail = |name: &str, msg: String| -> Fmi2Component {
+            logger.log(
+                &c_string(name),
+                Fmi2Status::Error,
+                LogCategory::StatusError,
+                &format!("fmi2Instantiate: {msg}"),
+            );
+            ptr::null_mut()
+        };
+        // SAFETY: the caller's contract for strings.
+        let name = match unsafe { c_str(instanceName, "instanceName") } {
+            Ok(n) if !n.trim().is_empty() => n,
+            Ok(_) => return fail("", "instanceName is empty".into()),
+            Err(f) => return fail("", f.message),
+        };
+        match fmuType {
+            FMI2_CO_SIMULATION => {}
+            FMI2_MODEL_EXCHANGE => {
+                return fail(
+                    name,
+                    "fmuType fmi2ModelExchange is not supported: this FMU implements Co-Simulation only".into(),
+                )
+            }
+            other => return fail(name, format!("fmuType {other} is not a valid fmi2Type")),
+        }
+        let expected = match guid() {
+            Ok(g) => g,
+            Err(e) => return fail(name, e),
+        };
+        // SAFETY: the caller's contract for strings.
+        match unsafe { c_str(fmuGUID, "fmuGUID") } {
+            Ok(g) if g == expected => {}
+            Ok(g) => {
+                return fail(
+                    name,
+                    format!("fmuGUID {g} does not match this FMU's GUID {expected}"),
+                )
+            }
+            Err(f) => return fail(name, f.message),
+        }
+        match Instance::new(c_string(name), logger, loggingOn != FMI2_FALSE) {
+            Ok(inst) => {
+                inst.log_event("instantiated");
+                Box::into_raw(Box::new(inst)) as Fmi2Component
+            }
+            Err(f) => fail(name, f.message),
+        }
+    })
+    .unwrap_or(ptr::null_mut())
+}
+
+/// Frees an instance (null is ignored). Accepted in every state, `fatal` included: it only
+/// releases memory.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
+    if c.is_null() {
+        return;
+    }
+    let _ = catch_unwind(|| {
+        // SAFETY: a live instance from fmi2Instantiate, freed exactly once.
+        let inst = unsafe { Box::from_raw(c as *mut Instance) };
+        inst.log_event("freed");
+        drop(inst);
+    });
+}
+
+/// Sets start and stop time (the tolerance is ignored: the internal grid is fixed).
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetupExperiment(
+    c: Fmi2Component,
+    toleranceDefined: Fmi2Boolean,
+    tolerance: Fmi2Real,
+    startTime: Fmi2Real,
+    stopTimeDefined: Fmi2Boolean,
+    stopTime: Fmi2Real,
+) -> Fmi2Status {
+    let _ = (toleranceDefined, tolerance);
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::SetupExperiment, |inst| {
+            let stop = (stopTimeDefined != FMI2_FALSE).then_some(stopTime);
+            inst.setup_experiment(startTime, stop)
+        })
+    }
+}
+
+/// Enters initialization mode.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::EnterInitializationMode, |i| {
+            i.enter_initialization_mode()
+        })
+    }
+}
+
+/// Validates the parameters (an invalid one is named in the error) and starts the simulation.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::ExitInitializationMode, |i| {
+            i.exit_initialization_mode()
+        })
+    }
+}
+
+/// Terminates the simulation run.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe { guard(c, Func::Terminate, |i| i.terminate()) }
+}
+
+/// Returns to `instantiated` with the start values.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe { guard(c, Func::Reset, |i| i.reset()) }
+}
+
+/// Reads Real variables.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetReal(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *mut Fmi2Real,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::GetReal, |inst| {
+            let vrs = slice(vr, nvr, "vr[]")?;
+            let values = slice_mut(value, nvr, "value[]")?;
+            inst.get_real(vrs, values)
+        })
+    }
+}
+
+/// Reads Integer variables.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetInteger(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *mut Fmi2Integer,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::GetInteger, |inst| {
+            let vrs = slice(vr, nvr, "vr[]")?;
+            let values = slice_mut(value, nvr, "value[]")?;
+            inst.get_integer(vrs, values)
+        })
+    }
+}
+
+/// Reads Boolean variables.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetBoolean(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *mut Fmi2Boolean,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::GetBoolean, |inst| {
+            let vrs = slice(vr, nvr, "vr[]")?;
+            let values = slice_mut(value, nvr, "value[]")?;
+            let mut b = vec![false; nvr];
+            inst.get_boolean(vrs, &mut b)?;
+            for (v, b) in values.iter_mut().zip(b) {
+                *v = if b { FMI2_TRUE } else { FMI2_FALSE };
+            }
+            Ok(())
+        })
+    }
+}
+
+/// Reads String variables (the model has none: only `nvr = 0` succeeds).
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetString(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *mut Fmi2String,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::GetString, |inst| {
+            let vrs = slice(vr, nvr, "vr[]")?;
+            slice_mut(value, nvr, "value[]")?;
+            inst.no_string_variables(vrs)
+        })
+    }
+}
+
+/// Writes Real parameters (before the end of initialization only).
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetReal(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *const Fmi2Real,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::SetReal, |inst| {
+            let vrs = slice(vr, nvr, "vr[]")?;
+            let values: Vec<_> = slice(value, nvr, "value[]")?
+                .iter()
+                .map(|&x| ParamValue::Real(x))
+                .collect();
+            inst.set(vrs, &values, ParamKind::Real)
+        })
+    }
+}
+
+/// Writes Integer parameters (before the end of initialization only).
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetInteger(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *const Fmi2Integer,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::SetInteger, |inst| {
+            let vrs = slice(vr, nvr, "vr[]")?;
+            let values: Vec<_> = slice(value, nvr, "value[]")?
+                .iter()
+                .map(|&n| ParamValue::Integer(i64::from(n)))
+                .collect();
+            inst.set(vrs, &values, ParamKind::Integer)
+        })
+    }
+}
+
+/// Writes Boolean parameters (before the end of initialization only).
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetBoolean(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *const Fmi2Boolean,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::SetBoolean, |inst| {
+            let vrs = slice(vr, nvr, "vr[]")?;
+            let values: Vec<_> = slice(value, nvr, "value[]")?
+                .iter()
+                .map(|&b| ParamValue::Boolean(b != FMI2_FALSE))
+                .collect();
+            inst.set(vrs, &values, ParamKind::Boolean)
+        })
+    }
+}
+
+/// Writes String variables (the model has none: only `nvr = 0` succeeds).
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetString(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *const Fmi2String,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::SetString, |inst| {
+            let vrs = slice(vr, nvr, "vr[]")?;
+            slice(value, nvr, "value[]")?;
+            inst.no_string_variables(vrs)
+        })
+    }
+}
+
+/// The live state box behind a non-null `fmi2FMUstate`.
+///
+/// # Safety
+/// `s` must be null or a state returned by this FMU and not yet freed.
+unsafe fn state_box<'a>(s: Fmi2FmuState, what: &str) -> CallResult<&'a mut FmuStateBox> {
+    if s.is_null() {
+        return Err(Failure::error(format!("{what} is a null pointer")));
+    }
+    // SAFETY: by the caller's contract `s` is a live Box<FmuStateBox> from this FMU.
+    let b = unsafe { &mut *(s as *mut FmuStateBox) };
+    if !b.is_live() {
+        return Err(Failure::error(format!(
+            "{what} is not a live FMU state of this FMU"
+        )));
+    }
+    Ok(b)
+}
+
+/// Stores `snap` in `*slot`: a new state if `*slot` is null, else overwriting that state.
+///
+/// # Safety
+/// `*slot` must be null or a live state of this FMU.
+unsafe fn store_state(slot: &mut Fmi2FmuState, snap: state::Snapshot) -> CallResult {
+    if slot.is_null() {
+        *slot = Box::into_raw(Box::new(FmuStateBox::new(snap))) as Fmi2FmuState;
+    } else {
+        // SAFETY: forwarded contract.
+        unsafe { state_box(*slot, "*FMUstate") }?.snapshot = snap;
+    }
+    Ok(())
+}
+
+/// Saves the FMU state in `*FMUstate` (a new one if `*FMUstate` is null).
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetFMUstate(
+    c: Fmi2Component,
+    FMUstate: *mut Fmi2FmuState,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::GetFmuState, |inst| {
+            let slot = out(FMUstate, "FMUstate")?;
+            store_state(slot, inst.snapshot())?;
+            inst.log_event(&format!("FMU state saved at t = {}", inst.time));
+            Ok(())
+        })
+    }
+}
+
+/// Restores a saved FMU state.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetFMUstate(c: Fmi2Component, FMUstate: Fmi2FmuState) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::SetFmuState, |inst| {
+            let snap = state_box(FMUstate, "FMUstate")?.snapshot.clone();
+            inst.restore(&snap)?;
+            inst.log_event(&format!("FMU state restored at t = {}", inst.time));
+            Ok(())
+        })
+    }
+}
+
+/// Frees a saved FMU state and sets `*FMUstate` to null (a null `*FMUstate` is ignored).
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2FreeFMUstate(
+    c: Fmi2Component,
+    FMUstate: *mut Fmi2FmuState,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::FreeFmuState, |_| {
+            let slot = out(FMUstate, "FMUstate")?;
+            if slot.is_null() {
+                return Ok(());
+            }
+            state_box(*slot, "*FMUstate")?.kill();
+            // SAFETY: a live Box<FmuStateBox> of this FMU, freed once; the slot is cleared.
+            drop(Box::from_raw(*slot as *mut FmuStateBox));
+            *slot = ptr::null_mut();
+            Ok(())
+        })
+    }
+}
+
+/// The size of the serialized form of a saved state.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+    c: Fmi2Component,
+    FMUstate: Fmi2FmuState,
+    size: *mut usize,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::SerializedFmuStateSize, |_| {
+            let size = out(size, "size")?;
+            let b = state_box(FMUstate, "FMUstate")?;
+            *size = state::serialize(&b.snapshot)?.len();
+            Ok(())
+        })
+    }
+}
+
+/// Serializes a saved state into `serializedState[0..size]` (`size` as returned by
+/// [`fmi2SerializedFMUstateSize`]).
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SerializeFMUstate(
+    c: Fmi2Component,
+    FMUstate: Fmi2FmuState,
+    serializedState: *mut Fmi2Byte,
+    size: usize,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::SerializeFmuState, |_| {
+            let b = state_box(FMUstate, "FMUstate")?;
+            let bytes = state::serialize(&b.snapshot)?;
+            if size != bytes.len() {
+                return Err(Failure::error(format!(
+                    "size = {size}, but the serialized state has {} bytes (see fmi2SerializedFMUstateSize)",
+                    bytes.len()
+                )));
+            }
+            let dst = slice_mut(serializedState as *mut u8, size, "serializedState[]")?;
+            dst.copy_from_slice(&bytes);
+            Ok(())
+        })
+    }
+}
+
+/// Checks and decodes a serialized state into `*FMUstate` (a new one if it is null).
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+    c: Fmi2Component,
+    serializedState: *const Fmi2Byte,
+    size: usize,
+    FMUstate: *mut Fmi2FmuState,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::DeSerializeFmuState, |_| {
+            let slot = out(FMUstate, "FMUstate")?;
+            let bytes = slice(serializedState as *const u8, size, "serializedState[]")?;
+            let snap = state::deserialize(bytes)?;
+            store_state(slot, snap)
+        })
+    }
+}
+
+/// Not supported (`providesDirectionalDerivative="false"`): `fmi2Error`.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+    c: Fmi2Component,
+    vUnknown_ref: *const Fmi2ValueReference,
+    nUnknown: usize,
+    vKnown_ref: *const Fmi2ValueReference,
+    nKnown: usize,
+    dvKnown: *const Fmi2Real,
+    dvUnknown: *mut Fmi2Real,
+) -> Fmi2Status {
+    let _ = (
+        vUnknown_ref,
+        nUnknown,
+        vKnown_ref,
+        nKnown,
+        dvKnown,
+        dvUnknown,
+    );
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::GetDirectionalDerivative, |_| {
+            Err(Failure::error(
+                "not supported: the FMU does not provide directional derivatives (providesDirectionalDerivative=\"false\")",
+            ))
+        })
+    }
+}
+
+/// Not supported (no inputs, `canInterpolateInputs="false"`): `fmi2Error`.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    order: *const Fmi2Integer,
+    value: *const Fmi2Real,
+) -> Fmi2Status {
+    let _ = (vr, nvr, order, value);
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::SetRealInputDerivatives, |_| {
+            Err(Failure::error(
+                "not supported: the FMU has no inputs (canInterpolateInputs=\"false\")",
+            ))
+        })
+    }
+}
+
+/// Not supported (`maxOutputDerivativeOrder="0"`): `fmi2Error`.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    order: *const Fmi2Integer,
+    value: *mut Fmi2Real,
+) -> Fmi2Status {
+    let _ = (vr, nvr, order, value);
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::GetRealOutputDerivatives, |_| {
+            Err(Failure::error(
+                "not supported: the FMU provides no output derivatives (maxOutputDerivativeOrder=\"0\")",
+            ))
+        })
+    }
+}
+
+/// Advances from `currentCommunicationPoint` (which must equal the FMU's time within a
+/// relative tolerance of 1e-9) to `currentCommunicationPoint + communicationStepSize`.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2DoStep(
+    c: Fmi2Component,
+    currentCommunicationPoint: Fmi2Real,
+    communicationStepSize: Fmi2Real,
+    noSetFMUStatePriorToCurrentPoint: Fmi2Boolean,
+) -> Fmi2Status {
+    let _ = noSetFMUStatePriorToCurrentPoint;
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::DoStep, |inst| {
+            inst.do_step(currentCommunicationPoint, communicationStepSize)
+        })
+    }
+}
+
+/// Steps are synchronous, so the state `stepInProgress` never occurs and this call is always
+/// out of sequence: `fmi2Error`.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2CancelStep(c: Fmi2Component) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::CancelStep, |_| {
+            Err(Failure::error("no asynchronous step to cancel"))
+        })
+    }
+}
+
+/// `fmi2DoStepStatus` is only defined after `fmi2Pending`, which never happens: `fmi2Discard`.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetStatus(
+    c: Fmi2Component,
+    s: c_int,
+    value: *mut Fmi2Status,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::GetStatus, |_| {
+            out(value, "value")?;
+            Err(Failure::discard(format!(
+                "status kind {s} is not available: fmi2DoStep never returns fmi2Pending"
+            )))
+        })
+    }
+}
+
+/// `fmi2LastSuccessfulTime`: the current time; other kinds: `fmi2Discard`.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetRealStatus(
+    c: Fmi2Component,
+    s: c_int,
+    value: *mut Fmi2Real,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::GetRealStatus, |inst| {
+            let value = out(value, "value")?;
+            *value = inst.real_status(s)?;
+            Ok(())
+        })
+    }
+}
+
+/// No Integer status kind exists: `fmi2Discard`.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetIntegerStatus(
+    c: Fmi2Component,
+    s: c_int,
+    value: *mut Fmi2Integer,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::GetIntegerStatus, |_| {
+            out(value, "value")?;
+            Err(Failure::discard(format!(
+                "status kind {s} is not available as an Integer"
+            )))
+        })
+    }
+}
+
+/// `fmi2Terminated`: false (the FMU never asks to stop); other kinds: `fmi2Discard`.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetBooleanStatus(
+    c: Fmi2Component,
+    s: c_int,
+    value: *mut Fmi2Boolean,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::GetBooleanStatus, |inst| {
+            let value = out(value, "value")?;
+            *value = if inst.boolean_status(s)? {
+                FMI2_TRUE
+            } else {
+                FMI2_FALSE
+            };
+            Ok(())
+        })
+    }
+}
+
+/// `fmi2PendingStatus` is only defined while a step is pending, which never happens:
+/// `fmi2Discard`.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetStringStatus(
+    c: Fmi2Component,
+    s: c_int,
+    value: *mut Fmi2String,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::GetStringStatus, |_| {
+            out(value, "value")?;
+            Err(Failure::discard(format!(
+                "status kind {s} is not available: no step is pending"
+            )))
+        })
+    }
+}
