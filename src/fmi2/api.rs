@@ -937,3 +937,63 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::ffi::c_void;
+    use std::sync::Mutex;
+
+    /// Stable Rust cannot define a C-variadic function; this one takes the single `%s`
+    /// argument as a sixth fixed parameter, which the x86-64 and AArch64 Linux calling
+    /// conventions pass in the same register.
+    unsafe extern "C" fn record(
+        env: *mut c_void,
+        _name: *const c_char,
+        status: Fmi2Status,
+        _category: *const c_char,
+        _format: *const c_char,
+        msg: *const c_char,
+    ) {
+        let log = unsafe { &*(env as *const Mutex<Vec<(Fmi2Status, String)>>) };
+        let msg = unsafe { CStr::from_ptr(msg) }
+            .to_string_lossy()
+            .into_owned();
+        if let Ok(mut l) = log.lock() {
+            l.push((status, msg));
+        }
+    }
+
+    #[test]
+    fn a_panic_in_a_body_gives_fatal_and_disables_the_instance() {
+        type Fixed = unsafe extern "C" fn(
+            *mut c_void,
+            *const c_char,
+            Fmi2Status,
+            *const c_char,
+            *const c_char,
+            *const c_char,
+        );
+        let log: Box<Mutex<Vec<(Fmi2Status, String)>>> = Box::default();
+        // SAFETY: see `record`.
+        let func = unsafe { std::mem::transmute::<Fixed, Fmi2CallbackLogger>(record as Fixed) };
+        let logger = Logger {
+            func,
+            env: &*log as *const _ as *mut c_void,
+        };
+        let inst = Instance::new(c_string("panicky"), logger, false).unwrap();
+        let c = Box::into_raw(Box::new(inst)) as Fmi2Component;
+        unsafe {
+            let s = guard(c, Func::SetupExperiment, |_| panic!("deliberate"));
+            assert_eq!(s, Fmi2Status::Fatal);
+            let msgs = log.lock().unwrap().clone();
+            assert!(msgs
+                .iter()
+                .any(|(s, m)| *s == Fmi2Status::Fatal && m.contains("deliberate")));
+            // fatal: every further call is refused; freeing is still possible.
+            assert_eq!(fmi2EnterInitializationMode(c), Fmi2Status::Error);
+            assert_eq!(fmi2Reset(c), Fmi2Status::Error);
+            fmi2FreeInstance(c);
+        }
+    }
+}

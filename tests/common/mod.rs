@@ -1,0 +1,378 @@
+//! Shared harness of the FMU integration tests.
+//!
+//! `cargo test` does not put the cdylib where a test can rely on finding it, so the harness
+//! builds it itself (`cargo build --lib -p vbi --message-format=json`, once per test binary),
+//! takes the `.so` path from the `compiler-artifact` message and packs an FMU (zip) with the
+//! generated `modelDescription.xml` under `CARGO_TARGET_TMPDIR`. Raw calls go through
+//! `libloading` with [`Api`]; the `fmi` crate imports the packed `.fmu`.
+
+#![allow(dead_code, non_snake_case)]
+
+use std::ffi::{c_char, c_int, c_void, CStr, CString};
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::{Mutex, OnceLock};
+
+pub use vbi::fmi2::types::{
+    Fmi2CallbackFunctions, Fmi2CallbackLogger, Fmi2Component, Fmi2FmuState, Fmi2Status,
+};
+
+/// The packed test FMU.
+pub struct Packed {
+    /// The `.fmu` zip.
+    pub fmu: PathBuf,
+    /// The shared library inside an unpacked copy.
+    pub so: PathBuf,
+}
+
+fn build_cdylib() -> PathBuf {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut child = Command::new(cargo)
+        .args([
+            "build",
+            "--lib",
+            "-p",
+            "vbi",
+            "--message-format=json-render-diagnostics",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("run cargo build");
+    let mut lib = None;
+    for line in BufReader::new(child.stdout.take().unwrap()).lines() {
+        let line = line.unwrap();
+        let Ok(msg) = serde_json::from_str::<serde_json::Value>(&line) else {
+            continue;
+        };
+        if msg["reason"] == "compiler-artifact" && msg["target"]["name"] == "vbi" {
+            for f in msg["filenames"].as_array().into_iter().flatten() {
+                if let Some(f) = f.as_str().filter(|f| f.ends_with(".so")) {
+                    lib = Some(PathBuf::from(f));
+                }
+            }
+        }
+    }
+    assert!(child.wait().unwrap().success(), "cargo build --lib failed");
+    lib.expect("no cdylib artifact reported by cargo")
+}
+
+/// Builds the cdylib and packs the FMU (once per test binary).
+pub fn packed() -> &'static Packed {
+    static PACKED: OnceLock<Packed> = OnceLock::new();
+    PACKED.get_or_init(|| {
+        let so = build_cdylib();
+        let exe = std::env::current_exe().unwrap();
+        let stem = exe.file_stem().unwrap().to_string_lossy().to_string();
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("fmu-{stem}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        let bin_dir = dir.join("unpacked/binaries/linux64");
+        std::fs::create_dir_all(&bin_dir).unwrap();
+        let xml = vbi::fmi2::model_description_xml().unwrap();
+        std::fs::write(dir.join("unpacked/modelDescription.xml"), &xml).unwrap();
+        let so_copy = bin_dir.join("VehicleBridge.so");
+        std::fs::copy(&so, &so_copy).unwrap();
+
+        let fmu = dir.join("VehicleBridge.fmu");
+        let mut zip = zip::ZipWriter::new(std::fs::File::create(&fmu).unwrap());
+        let opts = zip::write::SimpleFileOptions::default();
+        zip.start_file("modelDescription.xml", opts).unwrap();
+        zip.write_all(xml.as_bytes()).unwrap();
+        zip.start_file("binaries/linux64/VehicleBridge.so", opts)
+            .unwrap();
+        zip.write_all(&std::fs::read(&so).unwrap()).unwrap();
+        zip.finish().unwrap();
+        Packed { fmu, so: so_copy }
+    })
+}
+
+macro_rules! api {
+    ($( $name:ident : $ty:ty; )*) => {
+        /// Raw function pointers of every exported function.
+        #[allow(non_snake_case)]
+        pub struct Api {
+            _lib: libloading::Library,
+            $( pub $name: $ty, )*
+        }
+        impl Api {
+            fn load(path: &Path) -> Api {
+                // SAFETY: loading our own cdylib; its initializers are Rust's, side-effect free.
+                unsafe {
+                    let lib = libloading::Library::new(path).expect("dlopen the FMU");
+                    $( let $name: $ty = *lib
+                        .get::<$ty>(concat!(stringify!($name), "\0").as_bytes())
+                        .expect(stringify!($name)); )*
+                    Api { _lib: lib, $( $name, )* }
+                }
+            }
+        }
+    };
+}
+
+type C = Fmi2Component;
+type S = Fmi2Status;
+type Vr = u32;
+api! {
+    fmi2GetTypesPlatform: unsafe extern "C" fn() -> *const c_char;
+    fmi2GetVersion: unsafe extern "C" fn() -> *const c_char;
+    fmi2SetDebugLogging: unsafe extern "C" fn(C, c_int, usize, *const *const c_char) -> S;
+    fmi2Instantiate: unsafe extern "C" fn(*const c_char, c_int, *const c_char, *const c_char, *const Fmi2CallbackFunctions, c_int, c_int) -> C;
+    fmi2FreeInstance: unsafe extern "C" fn(C);
+    fmi2SetupExperiment: unsafe extern "C" fn(C, c_int, f64, f64, c_int, f64) -> S;
+    fmi2EnterInitializationMode: unsafe extern "C" fn(C) -> S;
+    fmi2ExitInitializationMode: unsafe extern "C" fn(C) -> S;
+    fmi2Terminate: unsafe extern "C" fn(C) -> S;
+    fmi2Reset: unsafe extern "C" fn(C) -> S;
+    fmi2GetReal: unsafe extern "C" fn(C, *const Vr, usize, *mut f64) -> S;
+    fmi2GetInteger: unsafe extern "C" fn(C, *const Vr, usize, *mut c_int) -> S;
+    fmi2GetBoolean: unsafe extern "C" fn(C, *const Vr, usize, *mut c_int) -> S;
+    fmi2GetString: unsafe extern "C" fn(C, *const Vr, usize, *mut *const c_char) -> S;
+    fmi2SetReal: unsafe extern "C" fn(C, *const Vr, usize, *const f64) -> S;
+    fmi2SetInteger: unsafe extern "C" fn(C, *const Vr, usize, *const c_int) -> S;
+    fmi2SetBoolean: unsafe extern "C" fn(C, *const Vr, usize, *const c_int) -> S;
+    fmi2SetString: unsafe extern "C" fn(C, *const Vr, usize, *const *const c_char) -> S;
+    fmi2GetFMUstate: unsafe extern "C" fn(C, *mut Fmi2FmuState) -> S;
+    fmi2SetFMUstate: unsafe extern "C" fn(C, Fmi2FmuState) -> S;
+    fmi2FreeFMUstate: unsafe extern "C" fn(C, *mut Fmi2FmuState) -> S;
+    fmi2SerializedFMUstateSize: unsafe extern "C" fn(C, Fmi2FmuState, *mut usize) -> S;
+    fmi2SerializeFMUstate: unsafe extern "C" fn(C, Fmi2FmuState, *mut c_char, usize) -> S;
+    fmi2DeSerializeFMUstate: unsafe extern "C" fn(C, *const c_char, usize, *mut Fmi2FmuState) -> S;
+    fmi2GetDirectionalDerivative: unsafe extern "C" fn(C, *const Vr, usize, *const Vr, usize, *const f64, *mut f64) -> S;
+    fmi2SetRealInputDerivatives: unsafe extern "C" fn(C, *const Vr, usize, *const c_int, *const f64) -> S;
+    fmi2GetRealOutputDerivatives: unsafe extern "C" fn(C, *const Vr, usize, *const c_int, *mut f64) -> S;
+    fmi2DoStep: unsafe extern "C" fn(C, f64, f64, c_int) -> S;
+    fmi2CancelStep: unsafe extern "C" fn(C) -> S;
+    fmi2GetStatus: unsafe extern "C" fn(C, c_int, *mut S) -> S;
+    fmi2GetRealStatus: unsafe extern "C" fn(C, c_int, *mut f64) -> S;
+    fmi2GetIntegerStatus: unsafe extern "C" fn(C, c_int, *mut c_int) -> S;
+    fmi2GetBooleanStatus: unsafe extern "C" fn(C, c_int, *mut c_int) -> S;
+    fmi2GetStringStatus: unsafe extern "C" fn(C, c_int, *mut *const c_char) -> S;
+}
+
+/// The raw API of the packed FMU's shared library.
+pub fn api() -> &'static Api {
+    static API: OnceLock<Api> = OnceLock::new();
+    API.get_or_init(|| Api::load(&packed().so))
+}
+
+/// One logged message.
+#[derive(Clone, Debug)]
+pub struct Entry {
+    pub instance: String,
+    pub status: i32,
+    pub category: String,
+    pub message: String,
+}
+
+/// Messages received by [`record`]; the component environment points to one of these.
+#[derive(Default)]
+pub struct Log(pub Mutex<Vec<Entry>>);
+
+unsafe fn text(p: *const c_char) -> String {
+    if p.is_null() {
+        "<null>".into()
+    } else {
+        unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+    }
+}
+
+/// A logger for the FMU's `"%s"` calls. Stable Rust cannot define a C-variadic function, so this
+/// takes the single `%s` argument as a sixth fixed parameter; on the x86-64 and AArch64 Linux
+/// calling conventions the first variadic argument of this pointer type is passed in the same
+/// register as a sixth fixed one.
+unsafe extern "C" fn record(
+    env: *mut c_void,
+    instance: *const c_char,
+    status: Fmi2Status,
+    category: *const c_char,
+    format: *const c_char,
+    arg: *const c_char,
+) {
+    let log = unsafe { &*(env as *const Log) };
+    // No panics here: unwinding out of an extern "C" function aborts.
+    let format = unsafe { text(format) };
+    let mut message = unsafe { text(arg) };
+    if format != "%s" {
+        message = format!("BAD FORMAT {format:?}: {message}");
+    }
+    let e = Entry {
+        instance: unsafe { text(instance) },
+        status: status as i32,
+        category: unsafe { text(category) },
+        message,
+    };
+    if std::env::var_os("VBI_TEST_VERBOSE").is_some() {
+        eprintln!(
+            "[{}] {:?} {}: {}",
+            e.instance, status, e.category, e.message
+        );
+    }
+    if let Ok(mut entries) = log.0.lock() {
+        entries.push(e);
+    }
+}
+
+/// The recording logger as the FMI logger type.
+pub fn recording_logger() -> Fmi2CallbackLogger {
+    type Fixed = unsafe extern "C" fn(
+        *mut c_void,
+        *const c_char,
+        Fmi2Status,
+        *const c_char,
+        *const c_char,
+        *const c_char,
+    );
+    // SAFETY: see `record`: the same arguments arrive in the same registers.
+    unsafe { std::mem::transmute::<Fixed, Fmi2CallbackLogger>(record as Fixed) }
+}
+
+/// The model's GUID.
+pub fn guid() -> CString {
+    CString::new(vbi::fmi2::guid().unwrap()).unwrap()
+}
+
+/// Value reference of a variable, from the table.
+pub fn vr(name: &str) -> u32 {
+    vbi::fmi2::variables::variables()
+        .unwrap()
+        .iter()
+        .find(|v| v.name == name)
+        .unwrap_or_else(|| panic!("no variable {name}"))
+        .vr
+}
+
+/// Value references of every output, in table order.
+pub fn output_vrs() -> Vec<u32> {
+    vbi::fmi2::variables::OutputId::ALL
+        .iter()
+        .map(|&o| vbi::fmi2::variables::VarId::Output(o).vr())
+        .collect()
+}
+
+/// An instance called through the raw API, with its own recorded log.
+pub struct Raw {
+    pub api: &'static Api,
+    pub c: Fmi2Component,
+    pub log: Box<Log>,
+    pub callbacks: Box<Fmi2CallbackFunctions>,
+}
+
+impl Raw {
+    /// Instantiates a Co-Simulation instance with the right GUID.
+    pub fn new(name: &str) -> Raw {
+        Raw::try_new(name, 1, &guid(), true).expect("fmi2Instantiate returned null")
+    }
+
+    /// Instantiates with the given type and GUID; `Err(log)` if the FMU returned null.
+    pub fn try_new(
+        name: &str,
+        fmu_type: c_int,
+        guid: &CStr,
+        logging_on: bool,
+    ) -> Result<Raw, Vec<Entry>> {
+        let api = api();
+        let log = Box::new(Log::default());
+        let callbacks = Box::new(Fmi2CallbackFunctions {
+            logger: Some(recording_logger()),
+            allocate_memory: None,
+            free_memory: None,
+            step_finished: None,
+            component_environment: &*log as *const Log as *mut c_void,
+        });
+        let name = CString::new(name).unwrap();
+        let c = unsafe {
+            (api.fmi2Instantiate)(
+                name.as_ptr(),
+                fmu_type,
+                guid.as_ptr(),
+                std::ptr::null(),
+                &*callbacks,
+                0,
+                logging_on as c_int,
+            )
+        };
+        if c.is_null() {
+            Err(log.0.lock().unwrap().clone())
+        } else {
+            Ok(Raw {
+                api,
+                c,
+                log,
+                callbacks,
+            })
+        }
+    }
+
+    /// Setup (with optional stop time), enter and exit initialization mode; panics on failure.
+    pub fn init(&mut self, stop: Option<f64>) {
+        unsafe {
+            assert_eq!(
+                (self.api.fmi2SetupExperiment)(
+                    self.c,
+                    0,
+                    0.0,
+                    0.0,
+                    stop.is_some() as c_int,
+                    stop.unwrap_or(0.0)
+                ),
+                Fmi2Status::Ok
+            );
+            assert_eq!(
+                (self.api.fmi2EnterInitializationMode)(self.c),
+                Fmi2Status::Ok
+            );
+            assert_eq!(
+                (self.api.fmi2ExitInitializationMode)(self.c),
+                Fmi2Status::Ok,
+                "{:?}",
+                self.messages()
+            );
+        }
+    }
+
+    pub fn get_real(&self, vrs: &[u32]) -> Result<Vec<f64>, Fmi2Status> {
+        let mut v = vec![0.0; vrs.len()];
+        let s = unsafe { (self.api.fmi2GetReal)(self.c, vrs.as_ptr(), vrs.len(), v.as_mut_ptr()) };
+        if s == Fmi2Status::Ok {
+            Ok(v)
+        } else {
+            Err(s)
+        }
+    }
+
+    pub fn set_real(&self, vrs: &[u32], values: &[f64]) -> Fmi2Status {
+        unsafe { (self.api.fmi2SetReal)(self.c, vrs.as_ptr(), vrs.len(), values.as_ptr()) }
+    }
+
+    pub fn do_step(&self, t: f64, h: f64) -> Fmi2Status {
+        unsafe { (self.api.fmi2DoStep)(self.c, t, h, 0) }
+    }
+
+    pub fn outputs(&self) -> Vec<f64> {
+        self.get_real(&output_vrs()).expect("fmi2GetReal outputs")
+    }
+
+    pub fn messages(&self) -> Vec<Entry> {
+        self.log.0.lock().unwrap().clone()
+    }
+
+    /// The last message, or an empty string.
+    pub fn last_message(&self) -> String {
+        self.messages()
+            .last()
+            .map(|e| e.message.clone())
+            .unwrap_or_default()
+    }
+
+    pub fn clear_log(&self) {
+        self.log.0.lock().unwrap().clear();
+    }
+}
+
+impl Drop for Raw {
+    fn drop(&mut self) {
+        unsafe { (self.api.fmi2FreeInstance)(self.c) };
+    }
+}
