@@ -522,7 +522,7 @@ impl Instance {
         }
         if !times_match(t, self.time) {
             return Err(Failure::error(format!(
-                "currentCommunicationPoint = {t} does not match the FMU's time {} (relative tolerance {TIME_REL_TOL})",
+                "currentCommunicationPoint = {t} does not match the FMU's time {} (relative tolerance {TIME_REL_TOL:e})",
                 self.time
             )));
         }
