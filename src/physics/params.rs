@@ -172,7 +172,10 @@ impl fmt::Display for ParamError {
                 name,
                 value,
                 allowed,
-            } => write!(f, "parameter {name} = {value} is invalid: allowed {allowed}"),
+            } => write!(
+                f,
+                "parameter {name} = {value} is invalid: allowed {allowed}"
+            ),
             ParamError::UnknownName(n) => {
                 let names: Vec<&str> = ParamId::ALL.iter().map(|p| p.name()).collect();
                 write!(
@@ -397,13 +400,16 @@ impl Params {
 
     /// Parses `NAME=VALUE` text (as given to `--set`) and applies it, checking the range.
     pub fn set_from_text(&mut self, assignment: &str) -> Result<(), ParamError> {
-        let (name, text) = assignment
-            .split_once('=')
-            .ok_or_else(|| ParamError::Config(format!("expected NAME=VALUE, got '{assignment}'")))?;
+        let (name, text) = assignment.split_once('=').ok_or_else(|| {
+            ParamError::Config(format!("expected NAME=VALUE, got '{assignment}'"))
+        })?;
         let id = ParamId::from_name(name.trim())?;
         let text = text.trim();
         let value = match id.kind() {
-            ParamKind::Real => text.parse::<f64>().map(ParamValue::Real).map_err(|_| "a number"),
+            ParamKind::Real => text
+                .parse::<f64>()
+                .map(ParamValue::Real)
+                .map_err(|_| "a number"),
             ParamKind::Integer => text
                 .parse::<i64>()
                 .map(ParamValue::Integer)
@@ -435,7 +441,8 @@ impl Params {
 
     /// First natural circular frequency of the beam ω₁ = (π/L)²·√(EI/ρA) [rad/s].
     pub fn first_beam_frequency(&self) -> f64 {
-        (std::f64::consts::PI / self.beam.length).powi(2) * (self.beam.ei / self.mass_per_length()).sqrt()
+        (std::f64::consts::PI / self.beam.length).powi(2)
+            * (self.beam.ei / self.mass_per_length()).sqrt()
     }
 
     /// Default end time: the crossing plus two periods of the first beam mode [s].
@@ -470,14 +477,22 @@ mod tests {
     #[test]
     fn invalid_values_name_the_parameter() {
         let mut p = Params::preset("train-bridge").unwrap();
-        for bad in ["vehicle.mass=-1", "vehicle.mass=nan", "beam.modes=1001", "beam.length=0"] {
+        for bad in [
+            "vehicle.mass=-1",
+            "vehicle.mass=nan",
+            "beam.modes=1001",
+            "beam.length=0",
+        ] {
             let err = p.set_from_text(bad).unwrap_err().to_string();
             let name = bad.split('=').next().unwrap();
             assert!(err.contains(name), "{err}");
         }
         p.vehicle.stiffness = f64::INFINITY;
         let err = p.validate().unwrap_err().to_string();
-        assert!(err.contains("vehicle.stiffness") && err.contains("inf"), "{err}");
+        assert!(
+            err.contains("vehicle.stiffness") && err.contains("inf"),
+            "{err}"
+        );
     }
 
     #[test]
