@@ -17,6 +17,11 @@ use std::f64::consts::PI;
 pub fn shapes_and_slopes(x: f64, length: f64, phi: &mut [f64], dphi: &mut [f64]) {
     let k1 = PI / length;
     let (s1, c1) = (k1 * x).sin_cos();
+    shapes_and_slopes_from(s1, c1, k1, phi, dphi);
+}
+
+/// As [`shapes_and_slopes`], from sin and cos of the first mode's phase πx/L and k1 = π/L.
+pub fn shapes_and_slopes_from(s1: f64, c1: f64, k1: f64, phi: &mut [f64], dphi: &mut [f64]) {
     let (mut s, mut c) = (s1, c1);
     for (n, (p, dp)) in phi.iter_mut().zip(dphi.iter_mut()).enumerate() {
         *p = s;

@@ -35,14 +35,14 @@
 //! Between grid points outputs are cubic Hermite interpolants, so they do not depend on the
 //! times at which they are asked for.
 
-use super::modes::{natural_frequencies, shapes_and_slopes};
+use super::modes::{natural_frequencies, shapes_and_slopes, shapes_and_slopes_from};
 use super::params::{ParamError, Params};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::fmt;
 
 /// Automatic step: this many steps per period of the fastest resolved motion.
-pub const STEPS_PER_PERIOD: f64 = 100.0;
+pub const STEPS_PER_PERIOD: f64 = 200.0;
 
 /// Modes resolved in time by the automatic step (the rest respond quasi-statically).
 pub const RESOLVED_MODES: usize = 3;
@@ -185,6 +185,8 @@ struct Model {
     beam_stiffness: Vec<f64>,
     /// Internal step h [s].
     step: f64,
+    /// (sin, cos) of πW/L.
+    wheelbase_phase: (f64, f64),
     /// Segment boundaries: 0, the entry/exit times in order, +∞.
     boundaries: Vec<f64>,
     /// Which axles are on the beam in each segment.
@@ -259,6 +261,7 @@ impl Model {
             beam_damping,
             beam_stiffness,
             step,
+            wheelbase_phase: (PI * wb / length).sin_cos(),
             boundaries,
             on_beam,
             alpha_m,
@@ -281,8 +284,9 @@ impl Model {
 }
 
 /// The step that resolves what varies: the vehicle on its suspension in series with the
-/// beam's static stiffness (so a rigid suspension does not shrink it), the lowest
-/// [`RESOLVED_MODES`] beam modes and the load's travel over their half-waves.
+/// beam's static stiffness (so a rigid suspension does not shrink it), the beam modes up to
+/// [`RESOLVED_FREQUENCY`] (and at least the first [`RESOLVED_MODES`]), and the load's travel
+/// over their half-waves. Higher modes respond quasi-statically and do not limit it.
 pub fn automatic_step_for(p: &Params) -> f64 {
     let rho_a = p.mass_per_length();
     let omega = natural_frequencies(
@@ -294,13 +298,19 @@ pub fn automatic_step_for(p: &Params) -> f64 {
     automatic_step(p, &omega)
 }
 
+/// Modes up to this frequency are resolved in time (the EN 1990 A2 band for deck
+/// accelerations is max(30 Hz, 1.5·f1, f3)) [Hz].
+pub const RESOLVED_FREQUENCY: f64 = 30.0;
+
 fn automatic_step(p: &Params, omega: &[f64]) -> f64 {
     let beam_stiffness_mid = 48.0 * p.beam.ei / p.beam.length.powi(3);
     let axle_in_series = 1.0 / (1.0 / p.vehicle.stiffness + 1.0 / beam_stiffness_mid);
     let bounce = (2.0 * axle_in_series / p.vehicle.mass).sqrt();
     let half = 0.5 * p.vehicle.wheelbase;
     let pitch = (2.0 * axle_in_series * half * half / p.vehicle.inertia).sqrt();
-    let resolved = RESOLVED_MODES.min(omega.len());
+    let first = RESOLVED_MODES.min(omega.len());
+    let band = (2.0 * PI * RESOLVED_FREQUENCY).max(omega[first - 1]);
+    let resolved = omega.iter().take_while(|&&w| w <= band).count().max(first);
     let beam = omega[resolved - 1];
     let travel = resolved as f64 * PI * p.vehicle.speed / p.beam.length;
     let fastest = bounce.max(pitch).max(beam).max(travel);
@@ -665,11 +675,18 @@ fn step(
         w.dinv_step = h;
     }
 
-    // Contact geometry at t_{n+1-αf}.
-    let x = m.axle_positions(from.t + (1.0 - af) * h);
+    // Contact geometry at t_{n+1-αf}; the rear axle's phase is the front's minus πW/L,
+    // so one sin_cos serves both.
+    let k1 = PI / m.length;
+    let (s_front, c_front) = (k1 * m.speed * (from.t + (1.0 - af) * h)).sin_cos();
+    let (s_w, c_w) = m.wheelbase_phase;
+    let first = [
+        (s_front * c_w - c_front * s_w, c_front * c_w + s_front * s_w),
+        (s_front, c_front),
+    ];
     for a in 0..2 {
         if on[a] {
-            shapes_and_slopes(x[a], m.length, &mut w.phi[a], &mut w.dphi[a]);
+            shapes_and_slopes_from(first[a].0, first[a].1, k1, &mut w.phi[a], &mut w.dphi[a]);
         } else {
             w.phi[a].fill(0.0);
             w.dphi[a].fill(0.0);
