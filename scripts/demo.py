@@ -1,0 +1,100 @@
+#!/usr/bin/env python3
+"""``make demo``: build the FMU, simulate it with FMPy, run ``vbi simulate`` for the presets,
+and plot everything into ``out/``.
+
+Steps (each a function taking the output directory; run in the order of ``STEPS``):
+
+1. ``build``         ``cargo build --release --bin vbi`` and ``cargo run --release -p fmu-build``
+2. ``fmu_default``   the FMU's DefaultExperiment with FMPy -> ``out/VehicleBridge_default.csv`` + PNGs
+3. ``vbi_presets``   ``vbi simulate --preset P`` for every preset -> ``out/P.csv`` + PNGs
+
+To add a step (e.g. the speed sweep), write ``def my_step(outdir: Path) -> None`` and append
+it to ``STEPS`` at the marked place below. ``python scripts/demo.py --only NAME ...`` runs a
+subset; ``--skip-build`` reuses the built artifacts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import plot_results  # noqa: E402
+import simulate_fmu  # noqa: E402
+
+REPO_ROOT = simulate_fmu.REPO_ROOT
+FMU = simulate_fmu.DEFAULT_FMU
+VBI = REPO_ROOT / "target" / "release" / "vbi"
+PRESETS = ("thesis-appendix", "train-bridge", "hyperloop-tube")
+
+
+def run(cmd: list[str]) -> None:
+    print("+", " ".join(str(c) for c in cmd), flush=True)
+    subprocess.run([str(c) for c in cmd], cwd=REPO_ROOT, check=True)
+
+
+def build(outdir: Path) -> None:
+    """Build the CLI and pack the FMU (incremental; fast when up to date)."""
+    run(["cargo", "build", "--release", "--bin", "vbi"])
+    run(["cargo", "run", "--release", "-p", "fmu-build"])
+
+
+def fmu_default(outdir: Path) -> None:
+    """DefaultExperiment of the FMU (train-bridge start values, step 1e-3) through FMPy."""
+    result = simulate_fmu.simulate(FMU)
+    csv = simulate_fmu.write_csv(result, outdir / "VehicleBridge_default.csv")
+    print(f"wrote {csv} ({len(result)} rows)")
+    for p in plot_results.plot(csv, outdir, preset="train-bridge",
+                               label="FMU DefaultExperiment (train-bridge)"):
+        print(f"wrote {p}")
+
+
+def vbi_presets(outdir: Path) -> None:
+    """``vbi simulate`` for each preset at its default end time and internal step."""
+    for preset in PRESETS:
+        csv = outdir / f"{preset}.csv"
+        run([VBI, "simulate", "--preset", preset, "--out", csv])
+        for p in plot_results.plot(csv, outdir, preset=preset):
+            print(f"wrote {p}")
+
+
+STEPS: list[Callable[[Path], None]] = [
+    build,
+    fmu_default,
+    vbi_presets,
+    # ---- add further demo steps here (e.g. the speed sweep, thesis Figs 5.1-5.4) ----
+]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--outdir", default=str(REPO_ROOT / "out"), help="default: %(default)s")
+    ap.add_argument("--only", nargs="+", metavar="STEP",
+                    help="run only these steps: " + ", ".join(s.__name__ for s in STEPS))
+    ap.add_argument("--skip-build", action="store_true", help="do not run cargo")
+    args = ap.parse_args(argv)
+    outdir = Path(args.outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    steps = STEPS
+    if args.only:
+        known = {s.__name__: s for s in STEPS}
+        unknown = [n for n in args.only if n not in known]
+        if unknown:
+            ap.error(f"unknown step(s) {unknown}; known: {list(known)}")
+        steps = [known[n] for n in args.only]
+    if args.skip_build:
+        steps = [s for s in steps if s is not build]
+    for step in steps:
+        t = time.monotonic()
+        print(f"== {step.__name__}", flush=True)
+        step(outdir)
+        print(f"== {step.__name__} done in {time.monotonic() - t:.1f} s", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
