@@ -40,7 +40,7 @@
     <Unit name="rad/s"><BaseUnit s="-1" rad="1"/></Unit>
   </UnitDefinitions>
   <LogCategories>
-    <Category name="logStatusError" description="Calls that return fmi2Error or fmi2Fatal, with the reason (always logged)"/>
+    <Category name="logStatusError" description="Calls that return fmi2Discard, fmi2Error or fmi2Fatal, with the reason (always logged)"/>
     <Category name="logStatusWarning" description="Calls that succeed with a remark, e.g. a parameter set out of its range"/>
     <Category name="logEvents" description="Life-cycle events: instantiation, initialization, termination, reset, FMU state save/restore"/>
     <Category name="logAll" description="Every message of every category"/>

@@ -132,7 +132,7 @@ unsafe fn guard(
     match catch_unwind(AssertUnwindSafe(|| body(&mut *inst))) {
         Ok(Ok(())) => Fmi2Status::Ok,
         Ok(Err(f)) => {
-            let category = if f.status >= Fmi2Status::Error {
+            let category = if f.status >= Fmi2Status::Discard {
                 LogCategory::StatusError
             } else {
                 LogCategory::StatusWarning

@@ -234,7 +234,7 @@ impl LogCategory {
     }
     pub fn description(self) -> &'static str {
         match self {
-            LogCategory::StatusError => "Calls that return fmi2Error or fmi2Fatal, with the reason (always logged)",
+            LogCategory::StatusError => "Calls that return fmi2Discard, fmi2Error or fmi2Fatal, with the reason (always logged)",
             LogCategory::StatusWarning => "Calls that succeed with a remark, e.g. a parameter set out of its range",
             LogCategory::Events => "Life-cycle events: instantiation, initialization, termination, reset, FMU state save/restore",
             LogCategory::All => "Every message of every category",
@@ -318,6 +318,45 @@ pub fn times_match(a: f64, b: f64) -> bool {
     (a - b).abs() <= TIME_REL_TOL * scale + 4.0 * f64::EPSILON * scale
 }
 
+/// Default of [`max_work_per_call`]: internal steps × (modes + 2) one call may integrate,
+/// about 15 s of computation in a release build.
+pub const DEFAULT_MAX_WORK_PER_CALL: f64 = 1e9;
+/// Environment variable that overrides [`DEFAULT_MAX_WORK_PER_CALL`] (read once per process;
+/// the fuzz tests lower it so that every call is quick).
+pub const MAX_WORK_ENV: &str = "VBI_FMU_MAX_WORK_PER_CALL";
+
+/// The most work (internal steps × (modes + 2)) that one call may do. Without it an
+/// `fmi2DoStep` by 1e300 s, or a `startTime` of 1e300 s, would never return.
+pub fn max_work_per_call() -> f64 {
+    static LIMIT: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+    *LIMIT.get_or_init(|| {
+        std::env::var(MAX_WORK_ENV)
+            .ok()
+            .and_then(|s| s.trim().parse::<f64>().ok())
+            .filter(|w| w.is_finite() && *w >= 1.0)
+            .unwrap_or(DEFAULT_MAX_WORK_PER_CALL)
+    })
+}
+
+/// Refuses to integrate `sim` from its time to `target` if that needs more than
+/// [`max_work_per_call`].
+fn check_work(sim: &Simulation, target: f64, what: &str) -> Result<(), String> {
+    let h = sim.step_size();
+    // +4: steps are split where an axle enters or leaves the beam.
+    let steps = ((target - sim.time()) / h).ceil().max(0.0) + 4.0;
+    let modes = sim.params().beam.modes as f64;
+    let work = steps * (modes + 2.0);
+    let limit = max_work_per_call();
+    if work <= limit {
+        Ok(())
+    } else {
+        Err(format!(
+            "{what} from t = {} s to t = {target} s needs about {steps:.3e} internal steps of {h:e} s with {modes} modes, more than one call may take (internal steps × (modes + 2) <= {limit:e}); split it into shorter communication steps",
+            sim.time()
+        ))
+    }
+}
+
 /// One FMU instance.
 pub struct Instance {
     pub(crate) name: CString,
@@ -360,7 +399,8 @@ impl Instance {
 
     /// Logs `msg` if `status` is an error (always) or `category` is enabled.
     pub fn log(&self, status: Fmi2Status, category: LogCategory, msg: &str) {
-        let always = status >= Fmi2Status::Error;
+        // A refused call (fmi2Discard, fmi2Error, fmi2Fatal) always says why.
+        let always = status >= Fmi2Status::Discard;
         let enabled =
             self.categories[category.index()] || self.categories[LogCategory::All.index()];
         if always || enabled {
@@ -463,6 +503,7 @@ impl Instance {
     fn initial_simulation(&self) -> Result<Simulation, String> {
         let mut sim = Simulation::new(self.params.clone()).map_err(|e| e.to_string())?;
         if self.start_time > 0.0 {
+            check_work(&sim, self.start_time, "integrating to startTime")?;
             sim.advance_to(self.start_time).map_err(|e| {
                 format!("integrating from 0 to startTime = {}: {e}", self.start_time)
             })?;
@@ -538,6 +579,7 @@ impl Instance {
             .sim
             .as_mut()
             .ok_or_else(|| Failure::error("no simulation (internal error)"))?;
+        check_work(sim, target, "the step").map_err(Failure::error)?;
         match sim.advance_to(target) {
             Ok(()) => {
                 self.time = target;

@@ -92,6 +92,42 @@ impl Snapshot {
         if !self.time.is_finite() || !self.start_time.is_finite() {
             return Err(Failure::error("the FMU state has a non-finite time"));
         }
+        if let Some(stop) = self.stop_time {
+            if !(stop.is_finite() && stop >= self.start_time) {
+                return Err(Failure::error(format!(
+                    "the FMU state is inconsistent: stopTime = {stop}, startTime = {}",
+                    self.start_time
+                )));
+            }
+        }
+        if let Some(sim) = &self.sim {
+            // The simulation reports outputs at `sim.time`; the instance's communication time
+            // must be the same instant, or GetReal would answer for another time.
+            if sim.time != self.time {
+                return Err(Failure::error(format!(
+                    "the FMU state is inconsistent: communication time {} but simulation time {}",
+                    self.time, sim.time
+                )));
+            }
+            let finite = [&sim.prev, &sim.next].iter().all(|g| {
+                g.t.is_finite()
+                    && g.q
+                        .iter()
+                        .chain(&g.q_rate)
+                        .chain(&g.q_acc)
+                        .all(|v| v.is_finite())
+                    && g.body
+                        .iter()
+                        .chain(&g.body_rate)
+                        .chain(&g.body_acc)
+                        .all(|v| v.is_finite())
+            });
+            if !finite {
+                return Err(Failure::error(
+                    "the FMU state holds non-finite simulation values",
+                ));
+            }
+        }
         Ok(())
     }
 }

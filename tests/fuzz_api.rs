@@ -1,0 +1,1479 @@
+//! Call-sequence fuzzing of the C API through the loaded shared library.
+//!
+//! A seeded random driver (no nightly, no extra dependency) calls every fmi2 function in
+//! random order with random arguments: null pointers, `nvr` 0 and `usize::MAX` (the latter
+//! always with null pointers: a huge length with a small buffer would be undefined behaviour
+//! of the caller, not a bug of the FMU), unknown value references, NaN/±inf/negative values,
+//! zero/negative/NaN/huge step sizes, wrong communication points, calls out of sequence, and
+//! serialized FMU states that are truncated, bit-flipped, padded, random, or decoded, mutated
+//! and re-encoded with a valid checksum (structure-aware). Invariants checked after every call:
+//!
+//! - no crash, no hang (a watchdog aborts with the call trace if one call takes > 60 s), no
+//!   `fmi2Fatal` (that would be a caught panic);
+//! - every call that does not return `fmi2OK` on a live instance has logged a message with that
+//!   status, naming the function;
+//! - an `fmi2OK` `fmi2GetReal` of outputs gives finite numbers; an `fmi2OK` `fmi2DoStep(t, h)`
+//!   leaves `fmi2LastSuccessfulTime` exactly `t + h`;
+//! - at the end of each sequence `fmi2Reset` succeeds and a normal run afterwards gives outputs
+//!   bit-identical to those of a fresh instance.
+//!
+//! Budget: `VBI_FUZZ_SECONDS` (default 60 when `CI` is set, 10 otherwise); `VBI_FUZZ_SEED`
+//! fixes the base seed (printed at the start), `VBI_FUZZ_CASE` replays one sequence with its
+//! trace printed. Run by hand with e.g.
+//! `VBI_FUZZ_SECONDS=600 cargo test --test fuzz_api -- --nocapture`.
+
+mod common;
+
+use common::{api, guid, output_vrs, Api, Fmi2CallbackFunctions, Fmi2Component, Fmi2FmuState};
+use common::{recording_logger, Fmi2Status, Log};
+use std::ffi::{c_char, c_int, c_void, CString};
+use std::ptr::{null, null_mut};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Mutex, Once};
+use std::time::{Duration, Instant};
+use vbi::fmi2::instance::{Mode, MAX_WORK_ENV};
+use vbi::fmi2::state;
+use vbi::physics::{ParamId, ParamKind};
+
+/// Work limit per call for this test binary (internal steps × (modes + 2)): every call returns
+/// within a fraction of a second even in a debug build, yet ordinary steps are accepted.
+const FUZZ_MAX_WORK: &str = "3e5";
+
+fn setup_env() -> &'static Api {
+    static ONCE: Once = Once::new();
+    // Set before the library is loaded and before any thread of ours reads the environment.
+    ONCE.call_once(|| std::env::set_var(MAX_WORK_ENV, FUZZ_MAX_WORK));
+    api()
+}
+
+// ----- a small deterministic RNG (SplitMix64) -----
+
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+    fn chance(&mut self, p: f64) -> bool {
+        self.unit() < p
+    }
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn pick<T: Copy>(&mut self, xs: &[T]) -> T {
+        xs[self.below(xs.len())]
+    }
+    /// Log-uniform in [lo, hi] for lo > 0, else uniform.
+    fn in_range(&mut self, lo: f64, hi: f64) -> f64 {
+        if lo > 0.0 {
+            (lo.ln() + self.unit() * (hi.ln() - lo.ln()))
+                .exp()
+                .clamp(lo, hi)
+        } else {
+            lo + self.unit() * (hi - lo)
+        }
+    }
+}
+
+const EDGE_REALS: &[f64] = &[
+    f64::NAN,
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+    -1.0,
+    -0.0,
+    0.0,
+    5e-324,
+    1e-300,
+    1e-9,
+    1e-3,
+    0.5,
+    1.0,
+    2.0,
+    1e3,
+    1e300,
+    f64::MAX,
+    f64::MIN,
+];
+const EDGE_INTS: &[c_int] = &[c_int::MIN, -1, 0, 1, 2, 5, 50, 1000, 1001, c_int::MAX];
+const EDGE_BOOLS: &[c_int] = &[0, 1, 2, -1, c_int::MAX];
+const STATUS_KINDS: &[c_int] = &[0, 1, 2, 3, 4, -1, 99, c_int::MIN];
+
+/// Splits into `(param, kind)` for parameters; outputs and unknowns are `None`.
+fn param_of(vr: u32) -> Option<ParamId> {
+    ParamId::ALL.get(vr as usize).copied()
+}
+
+fn unknown_vrs() -> Vec<u32> {
+    let n = ParamId::ALL.len() as u32;
+    let o = 1000 + output_vrs().len() as u32;
+    vec![n, n + 1, 999, o, o + 1, 5000, u32::MAX, u32::MAX - 1]
+}
+
+// ----- the watchdog -----
+
+static CALL_STARTED_MS: AtomicU64 = AtomicU64::new(0);
+static CURRENT: Mutex<String> = Mutex::new(String::new());
+const HANG_SECONDS: u64 = 60;
+
+fn now_ms() -> u64 {
+    static T0: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+    T0.get_or_init(Instant::now).elapsed().as_millis() as u64 + 1
+}
+
+fn start_watchdog() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        std::thread::spawn(|| loop {
+            std::thread::sleep(Duration::from_secs(1));
+            let started = CALL_STARTED_MS.load(Ordering::SeqCst);
+            if started != 0 && now_ms() - started > HANG_SECONDS * 1000 {
+                let trace = CURRENT.lock().map(|s| s.clone()).unwrap_or_default();
+                // Straight to the file descriptor: the test harness captures eprintln!.
+                use std::io::Write;
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "HANG: one call took more than {HANG_SECONDS} s. Trace:\n{trace}"
+                );
+                std::process::abort();
+            }
+        });
+    });
+}
+
+// ----- the driver -----
+
+#[derive(Default)]
+struct Stats {
+    sequences: u64,
+    calls: u64,
+    by_status: [u64; 7],
+    calls_by_fn: std::collections::BTreeMap<&'static str, u64>,
+    deepest: std::collections::BTreeMap<&'static str, u64>,
+}
+
+struct Driver {
+    api: &'static Api,
+    log: Box<Log>,
+    callbacks: Box<Fmi2CallbackFunctions>,
+    no_logger: Box<Fmi2CallbackFunctions>,
+    c: Fmi2Component,
+    states: Vec<Fmi2FmuState>,
+    blobs: Vec<Vec<u8>>,
+    rng: Rng,
+    trace: Vec<String>,
+    failures: Vec<String>,
+    verbose: bool,
+}
+
+/// What a normal run gives: the outputs after 20 steps of 5 ms, bit patterns.
+fn normal_run(api: &Api, c: Fmi2Component) -> Result<Vec<u64>, String> {
+    unsafe {
+        let s = (api.fmi2SetupExperiment)(c, 0, 0.0, 0.0, 0, 0.0);
+        if s != Fmi2Status::Ok {
+            return Err(format!("SetupExperiment {s:?}"));
+        }
+        let s = (api.fmi2EnterInitializationMode)(c);
+        if s != Fmi2Status::Ok {
+            return Err(format!("EnterInitializationMode {s:?}"));
+        }
+        let s = (api.fmi2ExitInitializationMode)(c);
+        if s != Fmi2Status::Ok {
+            return Err(format!("ExitInitializationMode {s:?}"));
+        }
+        let vrs = output_vrs();
+        let mut out = Vec::new();
+        for i in 0..20 {
+            let s = (api.fmi2DoStep)(c, i as f64 * 0.005, 0.005, 1);
+            if s != Fmi2Status::Ok {
+                return Err(format!("DoStep {i} {s:?}"));
+            }
+            let mut v = vec![0.0; vrs.len()];
+            let s = (api.fmi2GetReal)(c, vrs.as_ptr(), vrs.len(), v.as_mut_ptr());
+            if s != Fmi2Status::Ok {
+                return Err(format!("GetReal {s:?}"));
+            }
+            out.extend(v.iter().map(|x| x.to_bits()));
+        }
+        Ok(out)
+    }
+}
+
+impl Driver {
+    fn new(seed: u64, verbose: bool) -> Driver {
+        let api = setup_env();
+        let log = Box::new(Log::default());
+        let env = &*log as *const Log as *mut c_void;
+        let callbacks = Box::new(Fmi2CallbackFunctions {
+            logger: Some(recording_logger()),
+            allocate_memory: None,
+            free_memory: None,
+            step_finished: None,
+            component_environment: env,
+        });
+        let no_logger = Box::new(Fmi2CallbackFunctions {
+            logger: None,
+            ..*callbacks
+        });
+        Driver {
+            api,
+            log,
+            callbacks,
+            no_logger,
+            c: null_mut(),
+            states: Vec::new(),
+            blobs: Vec::new(),
+            rng: Rng(seed),
+            trace: Vec::new(),
+            failures: Vec::new(),
+            verbose,
+        }
+    }
+
+    fn log_len(&self) -> usize {
+        self.log.0.lock().unwrap().len()
+    }
+
+    fn fail(&mut self, what: String) {
+        let msg = format!("{what}\n  trace:\n    {}", self.trace.join("\n    "));
+        self.failures.push(msg);
+    }
+
+    /// Records one call and checks the status/log invariant.
+    fn after(
+        &mut self,
+        stats: &mut Stats,
+        name: &'static str,
+        args: String,
+        s: Fmi2Status,
+        before: usize,
+        live: bool,
+    ) {
+        CALL_STARTED_MS.store(0, Ordering::SeqCst);
+        stats.calls += 1;
+        stats.by_status[s as usize] += 1;
+        *stats.calls_by_fn.entry(name).or_default() += 1;
+        let line = format!("{name}({args}) -> {s:?}");
+        if self.verbose {
+            eprintln!("{line}");
+        }
+        self.trace.push(line);
+        if s == Fmi2Status::Fatal {
+            self.fail(format!("{name} returned fmi2Fatal (a caught panic)"));
+        }
+        if s != Fmi2Status::Ok && live {
+            let entries = self.log.0.lock().unwrap();
+            let logged = entries[before..]
+                .iter()
+                .any(|e| e.status == s as i32 && e.message.contains(name));
+            if !logged {
+                let got: Vec<String> = entries[before..]
+                    .iter()
+                    .map(|e| e.message.clone())
+                    .collect();
+                drop(entries);
+                self.fail(format!(
+                    "{name} returned {s:?} without logging why (log: {got:?})"
+                ));
+            }
+        }
+    }
+
+    fn begin(&self, name: &str) -> usize {
+        if let Ok(mut c) = CURRENT.lock() {
+            *c = format!("{}\n    {name}(...)  <- running", self.trace.join("\n    "));
+        }
+        CALL_STARTED_MS.store(now_ms(), Ordering::SeqCst);
+        self.log_len()
+    }
+
+    fn real_value(&mut self, p: Option<ParamId>) -> f64 {
+        match p {
+            Some(p) if self.rng.chance(0.6) => {
+                let (lo, hi) = p.range();
+                match p {
+                    // Keep the work per step bounded in ordinary picks.
+                    ParamId::SolverStep => self.rng.pick(&[0.0, 0.0, 1e-4, 1e-3, 1e-2]),
+                    _ => self.rng.in_range(lo, hi),
+                }
+            }
+            _ => self.rng.pick(EDGE_REALS),
+        }
+    }
+
+    fn vrs(&mut self, kind: Option<ParamKind>) -> Vec<u32> {
+        let n = self.rng.pick(&[1usize, 1, 2, 3, 8, 40]);
+        let unknown = unknown_vrs();
+        let outs = output_vrs();
+        let of_kind: Vec<u32> = (0..ParamId::ALL.len() as u32)
+            .filter(|&v| kind.is_none_or(|k| ParamId::ALL[v as usize].kind() == k))
+            .collect();
+        (0..n)
+            .map(|_| match self.rng.below(10) {
+                0 => self.rng.pick(&unknown),
+                1..=3 => self.rng.pick(&outs),
+                4 => self.rng.below(ParamId::ALL.len()) as u32,
+                _ => {
+                    if of_kind.is_empty() {
+                        self.rng.pick(&outs)
+                    } else {
+                        self.rng.pick(&of_kind)
+                    }
+                }
+            })
+            .collect()
+    }
+
+    /// `(vr_ptr_kind, nvr)` variants: 0 honest, 1 nvr 0 with nulls, 2 huge nvr with nulls,
+    /// 3 null vr with honest nvr, 4 null value with honest nvr.
+    fn shape(&mut self) -> u8 {
+        self.rng.pick(&[0, 0, 0, 0, 0, 1, 2, 3, 4])
+    }
+
+    fn instantiate(&mut self, stats: &mut Stats) {
+        if !self.c.is_null() {
+            self.free_instance(stats);
+        }
+        let names = [Some(c"fuzz"), Some(c""), Some(c"   "), None];
+        let bad_utf8 = CString::new(vec![0xffu8, 0xfe, b'a']).unwrap();
+        let wrong_guid = CString::new("{00000000-0000-0000-0000-000000000000}").unwrap();
+        let right = guid();
+        let normal = self.rng.chance(0.8);
+        let name: *const c_char = if normal {
+            c"fuzz".as_ptr()
+        } else if self.rng.chance(0.2) {
+            bad_utf8.as_ptr()
+        } else {
+            self.rng.pick(&names).map_or(null(), |s| s.as_ptr())
+        };
+        let ty = if normal {
+            1
+        } else {
+            self.rng.pick(&[0, 1, 2, -1])
+        };
+        let g: *const c_char = if normal {
+            right.as_ptr()
+        } else {
+            self.rng
+                .pick(&[right.as_ptr(), wrong_guid.as_ptr(), null(), c"".as_ptr()])
+        };
+        let res: *const c_char = self
+            .rng
+            .pick(&[null(), c"file:///tmp".as_ptr(), c"".as_ptr()]);
+        let which = if normal { 0 } else { self.rng.below(3) };
+        let cb: *const Fmi2CallbackFunctions = match which {
+            0 => &*self.callbacks,
+            1 => &*self.no_logger,
+            _ => null(),
+        };
+        let logging_on = self.rng.pick(&[0, 1, 2]);
+        let before = self.begin("fmi2Instantiate");
+        let c = unsafe { (self.api.fmi2Instantiate)(name, ty, g, res, cb, 0, logging_on) };
+        let s = if c.is_null() {
+            Fmi2Status::Error
+        } else {
+            Fmi2Status::Ok
+        };
+        let args = format!("normal={normal}, type={ty}, callbacks={which}, loggingOn={logging_on}");
+        // A refusal is logged when there is a logger to log to.
+        self.after(stats, "fmi2Instantiate", args, s, before, which == 0);
+        if normal && c.is_null() {
+            self.fail("fmi2Instantiate refused normal arguments".into());
+        }
+        self.c = c;
+    }
+
+    fn free_instance(&mut self, stats: &mut Stats) {
+        let before = self.begin("fmi2FreeInstance");
+        unsafe { (self.api.fmi2FreeInstance)(self.c) };
+        self.after(
+            stats,
+            "fmi2FreeInstance",
+            String::new(),
+            Fmi2Status::Ok,
+            before,
+            false,
+        );
+        self.c = null_mut();
+    }
+
+    fn ensure_instance(&mut self, stats: &mut Stats) {
+        if self.c.is_null() {
+            let before = self.begin("fmi2Instantiate");
+            let g = guid();
+            self.c = unsafe {
+                (self.api.fmi2Instantiate)(
+                    c"fuzz".as_ptr(),
+                    1,
+                    g.as_ptr(),
+                    null(),
+                    &*self.callbacks,
+                    0,
+                    0,
+                )
+            };
+            let s = if self.c.is_null() {
+                Fmi2Status::Error
+            } else {
+                Fmi2Status::Ok
+            };
+            self.after(stats, "fmi2Instantiate", "normal".into(), s, before, true);
+            assert!(!self.c.is_null(), "normal fmi2Instantiate failed");
+        }
+    }
+
+    /// One random call.
+    fn step(&mut self, stats: &mut Stats) {
+        let op = self.rng.below(40);
+        if op == 0 || (self.c.is_null() && self.rng.chance(0.9)) {
+            return self.instantiate(stats);
+        }
+        // With a small probability call anything with a null instance.
+        let c = if self.rng.chance(0.03) {
+            null_mut()
+        } else {
+            self.c
+        };
+        let live = !c.is_null();
+        let api = self.api;
+        macro_rules! call {
+            ($name:literal, $args:expr, $e:expr) => {{
+                let before = self.begin($name);
+                let s: Fmi2Status = unsafe { $e };
+                self.after(stats, $name, $args, s, before, live);
+                if !live && s != Fmi2Status::Error {
+                    self.fail(format!("{} with a null instance returned {s:?}", $name));
+                }
+                s
+            }};
+        }
+        match op {
+            1 => {
+                let on = self.rng.pick(EDGE_BOOLS);
+                let names = [
+                    c"logStatusError",
+                    c"logStatusWarning",
+                    c"logEvents",
+                    c"logAll",
+                    c"nope",
+                    c"",
+                ];
+                let n = self.rng.pick(&[0usize, 1, 2, 4]);
+                let mut ptrs: Vec<*const c_char> =
+                    (0..n).map(|_| self.rng.pick(&names).as_ptr()).collect();
+                if n > 0 && self.rng.chance(0.1) {
+                    ptrs[0] = null();
+                }
+                let (p, nn) = match self.shape() {
+                    1 => (null(), 0),
+                    2 => (null(), usize::MAX),
+                    3 if n > 0 => (null(), n),
+                    _ => (if n == 0 { null() } else { ptrs.as_ptr() }, n),
+                };
+                call!(
+                    "fmi2SetDebugLogging",
+                    format!("on={on}, n={nn}"),
+                    (api.fmi2SetDebugLogging)(c, on, nn, p)
+                );
+            }
+            2 => {
+                let normal = self.rng.chance(0.6);
+                let start = if normal {
+                    self.rng.pick(&[0.0, 0.0, 0.1, 1.0])
+                } else {
+                    self.rng.pick(EDGE_REALS)
+                };
+                let stop_def = self.rng.pick(&[0, 1, 2]);
+                let stop = if normal {
+                    start + self.rng.pick(&[0.0, 0.05, 1.0, 10.0])
+                } else {
+                    self.rng.pick(EDGE_REALS)
+                };
+                let tol = self.rng.pick(EDGE_REALS);
+                call!(
+                    "fmi2SetupExperiment",
+                    format!("tol={tol}, start={start}, stopDefined={stop_def}, stop={stop}"),
+                    (api.fmi2SetupExperiment)(
+                        c,
+                        self.rng.pick(EDGE_BOOLS),
+                        tol,
+                        start,
+                        stop_def,
+                        stop
+                    )
+                );
+            }
+            3 | 4 => {
+                call!(
+                    "fmi2EnterInitializationMode",
+                    String::new(),
+                    (api.fmi2EnterInitializationMode)(c)
+                );
+            }
+            5 | 6 => {
+                call!(
+                    "fmi2ExitInitializationMode",
+                    String::new(),
+                    (api.fmi2ExitInitializationMode)(c)
+                );
+            }
+            7 => {
+                call!("fmi2Terminate", String::new(), (api.fmi2Terminate)(c));
+            }
+            8 => {
+                call!("fmi2Reset", String::new(), (api.fmi2Reset)(c));
+            }
+            9 | 10 => {
+                let vrs = self.vrs(Some(ParamKind::Real));
+                let mut buf = vec![f64::from_bits(0x7ff4_dead_beef_0000); vrs.len()];
+                let shape = self.shape();
+                let (vp, vv, n) = match shape {
+                    1 => (null(), null_mut(), 0),
+                    2 => (null(), null_mut(), usize::MAX),
+                    3 => (null(), buf.as_mut_ptr(), vrs.len()),
+                    4 => (vrs.as_ptr(), null_mut(), vrs.len()),
+                    _ => (vrs.as_ptr(), buf.as_mut_ptr(), vrs.len()),
+                };
+                let s = call!(
+                    "fmi2GetReal",
+                    format!("vr={vrs:?}, shape={shape}"),
+                    (api.fmi2GetReal)(c, vp, n, vv)
+                );
+                if s == Fmi2Status::Ok && shape == 0 {
+                    for (vr, x) in vrs.iter().zip(&buf) {
+                        if *vr >= 1000 && !x.is_finite() {
+                            self.fail(format!("fmi2GetReal OK but output {vr} = {x}"));
+                        }
+                    }
+                }
+            }
+            11 => {
+                let vrs = self.vrs(Some(ParamKind::Integer));
+                let mut buf = vec![0 as c_int; vrs.len()];
+                let shape = self.shape();
+                let (vp, vv, n) = match shape {
+                    1 => (null(), null_mut(), 0),
+                    2 => (null(), null_mut(), usize::MAX),
+                    3 => (null(), buf.as_mut_ptr(), vrs.len()),
+                    4 => (vrs.as_ptr(), null_mut(), vrs.len()),
+                    _ => (vrs.as_ptr(), buf.as_mut_ptr(), vrs.len()),
+                };
+                call!(
+                    "fmi2GetInteger",
+                    format!("vr={vrs:?}, shape={shape}"),
+                    (api.fmi2GetInteger)(c, vp, n, vv)
+                );
+            }
+            12 => {
+                let vrs = self.vrs(Some(ParamKind::Boolean));
+                let mut buf = vec![0 as c_int; vrs.len()];
+                let shape = self.shape();
+                let (vp, vv, n) = match shape {
+                    1 => (null(), null_mut(), 0),
+                    2 => (null(), null_mut(), usize::MAX),
+                    3 => (null(), buf.as_mut_ptr(), vrs.len()),
+                    4 => (vrs.as_ptr(), null_mut(), vrs.len()),
+                    _ => (vrs.as_ptr(), buf.as_mut_ptr(), vrs.len()),
+                };
+                call!(
+                    "fmi2GetBoolean",
+                    format!("vr={vrs:?}, shape={shape}"),
+                    (api.fmi2GetBoolean)(c, vp, n, vv)
+                );
+            }
+            13 => {
+                let vrs = self.vrs(None);
+                let mut buf = vec![null::<c_char>(); vrs.len()];
+                let shape = self.shape();
+                let (vp, vv, n) = match shape {
+                    1 => (null(), null_mut(), 0),
+                    2 => (null(), null_mut(), usize::MAX),
+                    3 => (null(), buf.as_mut_ptr(), vrs.len()),
+                    4 => (vrs.as_ptr(), null_mut(), vrs.len()),
+                    _ => (vrs.as_ptr(), buf.as_mut_ptr(), vrs.len()),
+                };
+                call!(
+                    "fmi2GetString",
+                    format!("vr={vrs:?}, shape={shape}"),
+                    (api.fmi2GetString)(c, vp, n, vv)
+                );
+            }
+            14..=16 => {
+                let vrs = self.vrs(Some(ParamKind::Real));
+                let vals: Vec<f64> = vrs.iter().map(|&v| self.real_value(param_of(v))).collect();
+                let shape = self.shape();
+                let (vp, vv, n) = match shape {
+                    1 => (null(), null(), 0),
+                    2 => (null(), null(), usize::MAX),
+                    3 => (null(), vals.as_ptr(), vrs.len()),
+                    4 => (vrs.as_ptr(), null(), vrs.len()),
+                    _ => (vrs.as_ptr(), vals.as_ptr(), vrs.len()),
+                };
+                call!(
+                    "fmi2SetReal",
+                    format!("vr={vrs:?}, values={vals:?}, shape={shape}"),
+                    (api.fmi2SetReal)(c, vp, n, vv)
+                );
+            }
+            17 => {
+                let vrs = self.vrs(Some(ParamKind::Integer));
+                let vals: Vec<c_int> = vrs
+                    .iter()
+                    .map(|_| {
+                        if self.rng.chance(0.5) {
+                            self.rng.pick(&[1, 2, 5, 10])
+                        } else {
+                            self.rng.pick(EDGE_INTS)
+                        }
+                    })
+                    .collect();
+                let shape = self.shape();
+                let (vp, vv, n) = match shape {
+                    1 => (null(), null(), 0),
+                    2 => (null(), null(), usize::MAX),
+                    3 => (null(), vals.as_ptr(), vrs.len()),
+                    4 => (vrs.as_ptr(), null(), vrs.len()),
+                    _ => (vrs.as_ptr(), vals.as_ptr(), vrs.len()),
+                };
+                call!(
+                    "fmi2SetInteger",
+                    format!("vr={vrs:?}, values={vals:?}, shape={shape}"),
+                    (api.fmi2SetInteger)(c, vp, n, vv)
+                );
+            }
+            18 => {
+                let vrs = self.vrs(Some(ParamKind::Boolean));
+                let vals: Vec<c_int> = vrs.iter().map(|_| self.rng.pick(EDGE_BOOLS)).collect();
+                let shape = self.shape();
+                let (vp, vv, n) = match shape {
+                    1 => (null(), null(), 0),
+                    2 => (null(), null(), usize::MAX),
+                    3 => (null(), vals.as_ptr(), vrs.len()),
+                    4 => (vrs.as_ptr(), null(), vrs.len()),
+                    _ => (vrs.as_ptr(), vals.as_ptr(), vrs.len()),
+                };
+                call!(
+                    "fmi2SetBoolean",
+                    format!("vr={vrs:?}, values={vals:?}, shape={shape}"),
+                    (api.fmi2SetBoolean)(c, vp, n, vv)
+                );
+            }
+            19 => {
+                let vrs = self.vrs(None);
+                let vals: Vec<*const c_char> = vrs
+                    .iter()
+                    .map(|_| self.rng.pick(&[c"x".as_ptr(), null()]))
+                    .collect();
+                let shape = self.shape();
+                let (vp, vv, n) = match shape {
+                    1 => (null(), null(), 0),
+                    2 => (null(), null(), usize::MAX),
+                    3 => (null(), vals.as_ptr(), vrs.len()),
+                    4 => (vrs.as_ptr(), null(), vrs.len()),
+                    _ => (vrs.as_ptr(), vals.as_ptr(), vrs.len()),
+                };
+                call!(
+                    "fmi2SetString",
+                    format!("vr={vrs:?}, shape={shape}"),
+                    (api.fmi2SetString)(c, vp, n, vv)
+                );
+            }
+            20 | 21 => {
+                // GetFMUstate: new, overwrite an existing one, or a null out-pointer.
+                match self.rng.below(4) {
+                    0 => {
+                        call!(
+                            "fmi2GetFMUstate",
+                            "FMUstate=NULL".into(),
+                            (api.fmi2GetFMUstate)(c, null_mut())
+                        );
+                    }
+                    1 if !self.states.is_empty() => {
+                        let i = self.rng.below(self.states.len());
+                        let mut slot = self.states[i];
+                        call!(
+                            "fmi2GetFMUstate",
+                            format!("*FMUstate=state[{i}]"),
+                            (api.fmi2GetFMUstate)(c, &mut slot)
+                        );
+                        self.states[i] = slot;
+                    }
+                    _ => {
+                        let mut slot: Fmi2FmuState = null_mut();
+                        let s = call!(
+                            "fmi2GetFMUstate",
+                            "*FMUstate=NULL".into(),
+                            (api.fmi2GetFMUstate)(c, &mut slot)
+                        );
+                        if s == Fmi2Status::Ok {
+                            self.states.push(slot);
+                        } else if !slot.is_null() {
+                            self.fail("fmi2GetFMUstate failed but wrote a state".into());
+                        }
+                    }
+                }
+            }
+            22 => {
+                let (st, which) = if self.states.is_empty() || self.rng.chance(0.1) {
+                    (null_mut(), "NULL".to_string())
+                } else {
+                    let i = self.rng.below(self.states.len());
+                    (self.states[i], format!("state[{i}]"))
+                };
+                call!("fmi2SetFMUstate", which, (api.fmi2SetFMUstate)(c, st));
+            }
+            23 => match self.rng.below(3) {
+                0 => {
+                    call!(
+                        "fmi2FreeFMUstate",
+                        "FMUstate=NULL".into(),
+                        (api.fmi2FreeFMUstate)(c, null_mut())
+                    );
+                }
+                1 => {
+                    let mut slot: Fmi2FmuState = null_mut();
+                    call!(
+                        "fmi2FreeFMUstate",
+                        "*FMUstate=NULL".into(),
+                        (api.fmi2FreeFMUstate)(c, &mut slot)
+                    );
+                }
+                _ if !self.states.is_empty() => {
+                    let i = self.rng.below(self.states.len());
+                    let mut slot = self.states[i];
+                    let s = call!(
+                        "fmi2FreeFMUstate",
+                        format!("state[{i}]"),
+                        (api.fmi2FreeFMUstate)(c, &mut slot)
+                    );
+                    if s == Fmi2Status::Ok {
+                        if !slot.is_null() {
+                            self.fail("fmi2FreeFMUstate did not clear the pointer".into());
+                        }
+                        self.states.swap_remove(i);
+                    }
+                }
+                _ => {}
+            },
+            24 => {
+                let st = if self.states.is_empty() || self.rng.chance(0.1) {
+                    null_mut()
+                } else {
+                    self.rng.pick(&self.states)
+                };
+                let mut size = 0usize;
+                let sp: *mut usize = if self.rng.chance(0.1) {
+                    null_mut()
+                } else {
+                    &mut size
+                };
+                call!(
+                    "fmi2SerializedFMUstateSize",
+                    format!("state null={}", st.is_null()),
+                    (api.fmi2SerializedFMUstateSize)(c, st, sp)
+                );
+            }
+            25 | 26 => self.serialize(stats, c),
+            27 | 28 => self.deserialize(stats, c),
+            29 => {
+                let vrs = self.vrs(None);
+                let mut buf = vec![0.0; vrs.len()];
+                let (a, b) = if self.rng.chance(0.5) {
+                    (vrs.as_ptr(), buf.as_mut_ptr())
+                } else {
+                    (null(), null_mut())
+                };
+                let n = if a.is_null() {
+                    self.rng.pick(&[0, usize::MAX])
+                } else {
+                    vrs.len()
+                };
+                match self.rng.below(3) {
+                    0 => {
+                        call!(
+                            "fmi2GetDirectionalDerivative",
+                            format!("n={n}"),
+                            (api.fmi2GetDirectionalDerivative)(c, a, n, a, n, buf.as_ptr(), b)
+                        );
+                    }
+                    1 => {
+                        let order = vec![1 as c_int; vrs.len()];
+                        let op = if a.is_null() { null() } else { order.as_ptr() };
+                        call!(
+                            "fmi2SetRealInputDerivatives",
+                            format!("n={n}"),
+                            (api.fmi2SetRealInputDerivatives)(c, a, n, op, buf.as_ptr())
+                        );
+                    }
+                    _ => {
+                        let order = vec![1 as c_int; vrs.len()];
+                        let op = if a.is_null() { null() } else { order.as_ptr() };
+                        call!(
+                            "fmi2GetRealOutputDerivatives",
+                            format!("n={n}"),
+                            (api.fmi2GetRealOutputDerivatives)(c, a, n, op, b)
+                        );
+                    }
+                }
+            }
+            30 | 31 => self.do_step(stats, c),
+            32 => {
+                let k = self.rng.pick(STATUS_KINDS);
+                let null_out = self.rng.chance(0.1);
+                match self.rng.below(6) {
+                    0 => {
+                        let mut v = Fmi2Status::Ok;
+                        let p: *mut Fmi2Status = if null_out { null_mut() } else { &mut v };
+                        call!(
+                            "fmi2GetStatus",
+                            format!("kind={k}"),
+                            (api.fmi2GetStatus)(c, k, p)
+                        );
+                    }
+                    1 => {
+                        let mut v = 0.0;
+                        let p: *mut f64 = if null_out { null_mut() } else { &mut v };
+                        call!(
+                            "fmi2GetRealStatus",
+                            format!("kind={k}"),
+                            (api.fmi2GetRealStatus)(c, k, p)
+                        );
+                    }
+                    2 => {
+                        let mut v = 0;
+                        let p: *mut c_int = if null_out { null_mut() } else { &mut v };
+                        call!(
+                            "fmi2GetIntegerStatus",
+                            format!("kind={k}"),
+                            (api.fmi2GetIntegerStatus)(c, k, p)
+                        );
+                    }
+                    3 => {
+                        let mut v = 0;
+                        let p: *mut c_int = if null_out { null_mut() } else { &mut v };
+                        call!(
+                            "fmi2GetBooleanStatus",
+                            format!("kind={k}"),
+                            (api.fmi2GetBooleanStatus)(c, k, p)
+                        );
+                    }
+                    4 => {
+                        let mut v: *const c_char = null();
+                        let p: *mut *const c_char = if null_out { null_mut() } else { &mut v };
+                        call!(
+                            "fmi2GetStringStatus",
+                            format!("kind={k}"),
+                            (api.fmi2GetStringStatus)(c, k, p)
+                        );
+                    }
+                    _ => {
+                        call!("fmi2CancelStep", String::new(), (api.fmi2CancelStep)(c));
+                    }
+                }
+            }
+            _ => {
+                // Type platform and version need no instance.
+                let p = unsafe { std::ffi::CStr::from_ptr((api.fmi2GetTypesPlatform)()) };
+                let v = unsafe { std::ffi::CStr::from_ptr((api.fmi2GetVersion)()) };
+                if p.to_bytes() != b"default" || v.to_bytes() != b"2.0" {
+                    self.fail(format!("types platform {p:?}, version {v:?}"));
+                }
+                // And a normal initialization, so deeper states are reached often.
+                if !c.is_null() && self.rng.chance(0.7) {
+                    let stop_def = self.rng.pick(&[0, 1]);
+                    call!(
+                        "fmi2SetupExperiment",
+                        "normal".into(),
+                        (api.fmi2SetupExperiment)(c, 0, 0.0, 0.0, stop_def, 0.5)
+                    );
+                    call!(
+                        "fmi2EnterInitializationMode",
+                        String::new(),
+                        (api.fmi2EnterInitializationMode)(c)
+                    );
+                    call!(
+                        "fmi2ExitInitializationMode",
+                        String::new(),
+                        (api.fmi2ExitInitializationMode)(c)
+                    );
+                }
+            }
+        }
+    }
+
+    fn current_time(&mut self, stats: &mut Stats, c: Fmi2Component) -> Option<f64> {
+        let mut t = f64::NAN;
+        let before = self.begin("fmi2GetRealStatus");
+        let s = unsafe { (self.api.fmi2GetRealStatus)(c, 2, &mut t) };
+        self.after(
+            stats,
+            "fmi2GetRealStatus",
+            "kind=fmi2LastSuccessfulTime".into(),
+            s,
+            before,
+            !c.is_null(),
+        );
+        (s == Fmi2Status::Ok).then_some(t)
+    }
+
+    fn do_step(&mut self, stats: &mut Stats, c: Fmi2Component) {
+        let now = if c.is_null() {
+            None
+        } else {
+            self.current_time(stats, c)
+        };
+        let t = match now {
+            Some(t) if self.rng.chance(0.85) => t,
+            Some(t) if self.rng.chance(0.5) => {
+                t + self.rng.pick(&[1e-12, -1e-12, 1e-6, -1e-3, 1e-15])
+            }
+            _ => self.rng.pick(EDGE_REALS),
+        };
+        let h = if self.rng.chance(0.6) {
+            self.rng.in_range(1e-5, 0.05)
+        } else {
+            self.rng.pick(EDGE_REALS)
+        };
+        let no_prior = self.rng.pick(EDGE_BOOLS);
+        let before = self.begin("fmi2DoStep");
+        let s = unsafe { (self.api.fmi2DoStep)(c, t, h, no_prior) };
+        self.after(
+            stats,
+            "fmi2DoStep",
+            format!("t={t:e}, h={h:e}"),
+            s,
+            before,
+            !c.is_null(),
+        );
+        if c.is_null() {
+            if s != Fmi2Status::Error {
+                self.fail(format!("fmi2DoStep with a null instance returned {s:?}"));
+            }
+            return;
+        }
+        if s == Fmi2Status::Ok {
+            *stats.deepest.entry("fmi2DoStep OK").or_default() += 1;
+            if let Some(t_after) = self.current_time(stats, c) {
+                if t_after != t + h {
+                    self.fail(format!(
+                        "after fmi2DoStep({t}, {h}) the time is {t_after}, not {}",
+                        t + h
+                    ));
+                }
+            }
+        }
+    }
+
+    fn serialize(&mut self, stats: &mut Stats, c: Fmi2Component) {
+        if self.states.is_empty() {
+            return;
+        }
+        let st = self.rng.pick(&self.states);
+        let mut size = 0usize;
+        let before = self.begin("fmi2SerializedFMUstateSize");
+        let s = unsafe { (self.api.fmi2SerializedFMUstateSize)(c, st, &mut size) };
+        self.after(
+            stats,
+            "fmi2SerializedFMUstateSize",
+            String::new(),
+            s,
+            before,
+            !c.is_null(),
+        );
+        if s != Fmi2Status::Ok {
+            return;
+        }
+        let n = match self.rng.below(6) {
+            0 => size.saturating_sub(1),
+            1 => size + 1,
+            2 => 0,
+            _ => size,
+        };
+        let mut buf = vec![0u8; n];
+        let p: *mut c_char = if self.rng.chance(0.1) {
+            null_mut()
+        } else {
+            buf.as_mut_ptr() as *mut c_char
+        };
+        let before = self.begin("fmi2SerializeFMUstate");
+        let s = unsafe { (self.api.fmi2SerializeFMUstate)(c, st, p, n) };
+        self.after(
+            stats,
+            "fmi2SerializeFMUstate",
+            format!("size={n} of {size}, null={}", p.is_null()),
+            s,
+            before,
+            !c.is_null(),
+        );
+        if s == Fmi2Status::Ok {
+            if self.blobs.len() > 16 {
+                self.blobs.swap_remove(0);
+            }
+            self.blobs.push(buf);
+        }
+    }
+
+    /// Mutated serialized states.
+    fn mutated_blob(&mut self) -> (Vec<u8>, String) {
+        if self.blobs.is_empty() || self.rng.chance(0.05) {
+            let n = self.rng.below(200);
+            return (
+                (0..n).map(|_| self.rng.next() as u8).collect(),
+                format!("random {n} bytes"),
+            );
+        }
+        let mut b = self
+            .rng
+            .pick(&self.blobs.iter().collect::<Vec<_>>())
+            .clone();
+        match self.rng.below(7) {
+            0 => (b, "valid".into()),
+            1 => {
+                let n = self.rng.below(b.len());
+                b.truncate(n);
+                (b, format!("truncated to {n}"))
+            }
+            2 => {
+                let i = self.rng.below(b.len());
+                b[i] ^= 1 << self.rng.below(8);
+                (b, format!("bit flip at {i}"))
+            }
+            3 => {
+                b.push(self.rng.next() as u8);
+                (b, "one byte appended".into())
+            }
+            _ => self.structured_mutation(b),
+        }
+    }
+
+    /// Decodes with the library's own code, changes one field, re-encodes with a valid header
+    /// and checksum: the FMU must still refuse inconsistent states or run them correctly.
+    fn structured_mutation(&mut self, b: Vec<u8>) -> (Vec<u8>, String) {
+        let Ok(mut snap) = state::deserialize(&b) else {
+            return (b, "valid (undecodable)".into());
+        };
+        let what;
+        let r = self.rng.pick(EDGE_REALS);
+        match self.rng.below(10) {
+            0 => {
+                snap.mode = self.rng.pick(&[
+                    Mode::Instantiated,
+                    Mode::InitializationMode,
+                    Mode::StepComplete,
+                    Mode::StepInProgress,
+                    Mode::StepFailed,
+                    Mode::StepCanceled,
+                    Mode::Terminated,
+                    Mode::Error,
+                    Mode::Fatal,
+                ]);
+                what = format!("mode {:?}", snap.mode);
+            }
+            1 => {
+                snap.time = r;
+                what = format!("time {r}");
+            }
+            2 => {
+                snap.stop_time = if self.rng.chance(0.5) { None } else { Some(r) };
+                what = format!("stop {:?}", snap.stop_time);
+            }
+            3 => {
+                let p = self.rng.pick(ParamId::ALL);
+                let v = match p.kind() {
+                    ParamKind::Real => vbi::physics::ParamValue::Real(self.real_value(Some(p))),
+                    ParamKind::Integer => {
+                        vbi::physics::ParamValue::Integer(self.rng.pick(EDGE_INTS) as i64)
+                    }
+                    ParamKind::Boolean => vbi::physics::ParamValue::Boolean(self.rng.chance(0.5)),
+                };
+                let _ = snap.params.set(p, v);
+                what = format!("{} = {v}", p.name());
+            }
+            4 => {
+                snap.sim = None;
+                what = "no simulation".into();
+            }
+            5 => {
+                snap.start_time = r;
+                what = format!("start {r}");
+            }
+            _ => {
+                let Some(sim) = snap.sim.as_mut() else {
+                    return (b, "valid (no sim)".into());
+                };
+                match self.rng.below(7) {
+                    0 => {
+                        sim.time = r;
+                        what = format!("sim.time {r}");
+                    }
+                    1 => {
+                        sim.segment = self.rng.pick(&[0, 1, 2, 3, 4, 5, usize::MAX]);
+                        what = format!("segment {}", sim.segment);
+                    }
+                    2 => {
+                        sim.step_in_segment = self.rng.pick(&[0, 1, u64::MAX / 2, u64::MAX]);
+                        what = format!("step_in_segment {}", sim.step_in_segment);
+                    }
+                    3 => {
+                        sim.next.q.push(0.0);
+                        what = "one mode too many".into();
+                    }
+                    4 if !sim.next.q.is_empty() => {
+                        let i = self.rng.below(sim.next.q.len());
+                        sim.next.q[i] = r;
+                        what = format!("q[{i}] = {r}");
+                    }
+                    5 => {
+                        sim.prev.t = r;
+                        what = format!("prev.t {r}");
+                    }
+                    _ => {
+                        sim.next.body_rate[0] = r;
+                        what = format!("body_rate {r}");
+                    }
+                }
+            }
+        }
+        match state::serialize(&snap) {
+            Ok(bytes) => (bytes, format!("re-encoded with {what}")),
+            Err(_) => (b, "valid".into()),
+        }
+    }
+
+    fn deserialize(&mut self, stats: &mut Stats, c: Fmi2Component) {
+        let (bytes, what) = self.mutated_blob();
+        let (p, n) = match self.rng.below(12) {
+            0 => (null(), 0),
+            1 => (null(), bytes.len().max(1)),
+            _ => (bytes.as_ptr() as *const c_char, bytes.len()),
+        };
+        let overwrite = !self.states.is_empty() && self.rng.chance(0.3);
+        let null_out = self.rng.chance(0.05);
+        let mut slot: Fmi2FmuState = if overwrite {
+            self.rng.pick(&self.states)
+        } else {
+            null_mut()
+        };
+        let out: *mut Fmi2FmuState = if null_out { null_mut() } else { &mut slot };
+        let before = self.begin("fmi2DeSerializeFMUstate");
+        let s = unsafe { (self.api.fmi2DeSerializeFMUstate)(c, p, n, out) };
+        self.after(
+            stats,
+            "fmi2DeSerializeFMUstate",
+            format!("{what}, overwrite={overwrite}"),
+            s,
+            before,
+            !c.is_null(),
+        );
+        if s == Fmi2Status::Ok && !overwrite && !null_out {
+            self.states.push(slot);
+        }
+    }
+
+    /// One sequence, then the reset check; returns the number of calls.
+    fn sequence(&mut self, stats: &mut Stats, reference: &[u64]) {
+        self.trace.clear();
+        self.log.0.lock().unwrap().clear();
+        let len = 5 + self.rng.below(80);
+        for _ in 0..len {
+            self.step(stats);
+        }
+        // After fmi2Reset the instance works like a fresh one.
+        self.ensure_instance(stats);
+        let before = self.begin("fmi2Reset");
+        let s = unsafe { (self.api.fmi2Reset)(self.c) };
+        self.after(stats, "fmi2Reset", "final".into(), s, before, true);
+        if s != Fmi2Status::Ok {
+            self.fail(format!("final fmi2Reset returned {s:?}"));
+        } else {
+            CALL_STARTED_MS.store(now_ms(), Ordering::SeqCst);
+            match normal_run(self.api, self.c) {
+                Ok(out) if out == reference => {}
+                Ok(_) => self.fail(
+                    "after fmi2Reset a normal run gives other outputs than a fresh instance".into(),
+                ),
+                Err(e) => self.fail(format!("after fmi2Reset a normal run failed: {e}")),
+            }
+            CALL_STARTED_MS.store(0, Ordering::SeqCst);
+        }
+        for mut st in std::mem::take(&mut self.states) {
+            let s = unsafe { (self.api.fmi2FreeFMUstate)(self.c, &mut st) };
+            if s != Fmi2Status::Ok {
+                self.fail(format!("freeing a live FMU state returned {s:?}"));
+            }
+        }
+        self.free_instance(stats);
+        stats.sequences += 1;
+    }
+}
+
+fn reference_run() -> Vec<u64> {
+    let api = setup_env();
+    let log = Box::new(Log::default());
+    let cb = Fmi2CallbackFunctions {
+        logger: Some(recording_logger()),
+        allocate_memory: None,
+        free_memory: None,
+        step_finished: None,
+        component_environment: &*log as *const Log as *mut c_void,
+    };
+    let g = guid();
+    let c = unsafe { (api.fmi2Instantiate)(c"ref".as_ptr(), 1, g.as_ptr(), null(), &cb, 0, 0) };
+    assert!(!c.is_null());
+    let out = normal_run(api, c).expect("reference run");
+    unsafe { (api.fmi2FreeInstance)(c) };
+    out
+}
+
+fn budget() -> Duration {
+    let default = if std::env::var_os("CI").is_some() {
+        60.0
+    } else {
+        10.0
+    };
+    let secs = std::env::var("VBI_FUZZ_SECONDS")
+        .ok()
+        .and_then(|s| s.parse::<f64>().ok())
+        .unwrap_or(default);
+    Duration::from_secs_f64(secs.max(0.0))
+}
+
+#[test]
+fn random_call_sequences_keep_every_invariant() {
+    start_watchdog();
+    let reference = reference_run();
+    let base = std::env::var("VBI_FUZZ_SEED")
+        .ok()
+        .and_then(|s| s.parse::<u64>().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map(|d| d.as_nanos() as u64)
+                .unwrap_or(1)
+        });
+    let only: Option<u64> = std::env::var("VBI_FUZZ_CASE")
+        .ok()
+        .and_then(|s| s.parse().ok());
+    let budget = budget();
+    println!("fuzz: base seed {base}, budget {budget:?} (VBI_FUZZ_SEED={base} reproduces)");
+    let mut stats = Stats::default();
+    let t0 = Instant::now();
+    let mut case = only.unwrap_or(0);
+    let mut failures = Vec::new();
+    loop {
+        let seed = base ^ case.wrapping_mul(0x2545_f491_4f6c_dd1d);
+        let mut d = Driver::new(seed, only.is_some());
+        d.sequence(&mut stats, &reference);
+        for f in d.failures.drain(..) {
+            failures.push(format!(
+                "case {case} (VBI_FUZZ_SEED={base} VBI_FUZZ_CASE={case}): {f}"
+            ));
+        }
+        if only.is_some() || failures.len() >= 3 || t0.elapsed() >= budget {
+            break;
+        }
+        case += 1;
+    }
+    let secs = t0.elapsed().as_secs_f64();
+    println!(
+        "fuzz: {} sequences, {} calls in {secs:.1} s ({:.0} calls/s); statuses ok {} warning {} discard {} error {} fatal {}; DoStep OK {}",
+        stats.sequences,
+        stats.calls,
+        stats.calls as f64 / secs,
+        stats.by_status[0],
+        stats.by_status[1],
+        stats.by_status[2],
+        stats.by_status[3],
+        stats.by_status[4],
+        stats.deepest.get("fmi2DoStep OK").copied().unwrap_or(0)
+    );
+    println!("fuzz: calls per function: {:?}", stats.calls_by_fn);
+    assert!(
+        failures.is_empty(),
+        "{} failure(s):\n{}",
+        failures.len(),
+        failures.join("\n\n")
+    );
+    if stats.sequences >= 200 {
+        assert!(
+            stats.calls_by_fn.len() >= 32,
+            "not every function was called: {:?}",
+            stats.calls_by_fn
+        );
+    }
+}
+
+// ----- regression tests for the bugs the fuzzer found -----
+
+use common::Raw;
+
+/// Runs `f` on another thread and fails if it does not finish in `secs` seconds (a hang).
+fn within<T: Send + 'static>(secs: u64, what: &str, f: impl FnOnce() -> T + Send + 'static) -> T {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(f());
+    });
+    rx.recv_timeout(Duration::from_secs(secs))
+        .unwrap_or_else(|_| panic!("{what} did not return within {secs} s (hang)"))
+}
+
+fn initialized(logging_on: bool, stop: Option<f64>) -> Raw {
+    setup_env();
+    let mut raw = Raw::try_new("regression", 1, &guid(), logging_on).expect("instantiate");
+    raw.init(stop);
+    raw
+}
+
+/// Bug 1: with logging off, a call refused with fmi2Discard (fmi2GetIntegerStatus,
+/// fmi2GetBooleanStatus, fmi2GetStatus, ...) logged nothing: `log` only forced messages for
+/// fmi2Error and worse. Found by the fuzzer (case "GetIntegerStatus returned Discard without
+/// logging why"). Fixed in `Instance::log`.
+#[test]
+fn discard_is_logged_even_with_logging_off() {
+    let raw = initialized(false, None);
+    let mut v: c_int = 7;
+    raw.clear_log();
+    let s = unsafe { (raw.api.fmi2GetIntegerStatus)(raw.c, 0, &mut v) };
+    assert_eq!(s, Fmi2Status::Discard);
+    let msgs = raw.messages();
+    assert!(
+        msgs.iter().any(|e| e.status == Fmi2Status::Discard as i32
+            && e.message.contains("fmi2GetIntegerStatus")),
+        "{msgs:?}"
+    );
+    let mut b: c_int = 0;
+    raw.clear_log();
+    let s = unsafe { (raw.api.fmi2GetBooleanStatus)(raw.c, 0, &mut b) };
+    assert_eq!(s, Fmi2Status::Discard);
+    assert!(raw.last_message().contains("fmi2GetBooleanStatus"));
+}
+
+/// Bug 2: without a stop time, `fmi2DoStep(t, 1e300)` (or any step needing ~1e300 internal
+/// steps) never returned: the simulation tried to integrate to the target. Now a call that
+/// needs more than `max_work_per_call()` is refused at once with fmi2Error, the instance
+/// unchanged.
+#[test]
+fn a_huge_step_is_refused_at_once_and_the_instance_goes_on() {
+    let (status, msg, next) = within(30, "fmi2DoStep(0, 1e300)", || {
+        let raw = initialized(false, None);
+        let s = raw.do_step(0.0, 1e300);
+        let msg = raw.last_message();
+        let next = raw.do_step(0.0, 0.01);
+        (s, msg, next)
+    });
+    assert_eq!(status, Fmi2Status::Error);
+    assert!(msg.contains("fmi2DoStep") && msg.contains("split"), "{msg}");
+    assert_eq!(
+        next,
+        Fmi2Status::Ok,
+        "the refused step changed the instance"
+    );
+    for h in [f64::MAX, 1e20, 1e9] {
+        let s = within(30, "a huge fmi2DoStep", move || {
+            initialized(false, None).do_step(0.0, h)
+        });
+        assert_eq!(s, Fmi2Status::Error, "h = {h}");
+    }
+}
+
+/// Bug 3: `startTime = 1e300` hung in fmi2ExitInitializationMode (and in an fmi2GetReal of
+/// an output in initialization mode), which integrate from 0 to startTime.
+#[test]
+fn a_huge_start_time_is_refused_at_once() {
+    let (get, exit, msg) = within(30, "startTime = 1e300", || {
+        setup_env();
+        let raw = Raw::try_new("regression", 1, &guid(), false).expect("instantiate");
+        unsafe {
+            assert_eq!(
+                (raw.api.fmi2SetupExperiment)(raw.c, 0, 0.0, 1e300, 0, 0.0),
+                Fmi2Status::Ok
+            );
+            assert_eq!((raw.api.fmi2EnterInitializationMode)(raw.c), Fmi2Status::Ok);
+        }
+        let get = raw.get_real(&output_vrs()).err();
+        let exit = unsafe { (raw.api.fmi2ExitInitializationMode)(raw.c) };
+        (get, exit, raw.last_message())
+    });
+    assert_eq!(get, Some(Fmi2Status::Error));
+    assert_eq!(exit, Fmi2Status::Error);
+    assert!(msg.contains("startTime") && msg.contains("split"), "{msg}");
+}
+
+/// Bug 4: a serialized state with a valid header and checksum but inconsistent content was
+/// accepted: a non-finite modal coordinate made every later output NaN with fmi2OK (a silent
+/// wrong number); a communication time different from the simulation's time made fmi2GetReal
+/// answer for another instant; a NaN stop time disabled the stop-time check. Found by the
+/// structure-aware mutations (decode, change one field, re-encode). Fixed in
+/// `Snapshot::check`.
+#[test]
+fn inconsistent_serialized_states_are_refused() {
+    let raw = initialized(false, None);
+    assert_eq!(raw.do_step(0.0, 0.05), Fmi2Status::Ok);
+    let mut st: Fmi2FmuState = null_mut();
+    assert_eq!(
+        unsafe { (raw.api.fmi2GetFMUstate)(raw.c, &mut st) },
+        Fmi2Status::Ok
+    );
+    let mut size = 0;
+    assert_eq!(
+        unsafe { (raw.api.fmi2SerializedFMUstateSize)(raw.c, st, &mut size) },
+        Fmi2Status::Ok
+    );
+    let mut bytes = vec![0u8; size];
+    assert_eq!(
+        unsafe {
+            (raw.api.fmi2SerializeFMUstate)(raw.c, st, bytes.as_mut_ptr() as *mut c_char, size)
+        },
+        Fmi2Status::Ok
+    );
+    let good = state::deserialize(&bytes).unwrap();
+    let mut nan_q = good.clone();
+    nan_q.sim.as_mut().unwrap().next.q[0] = f64::NAN;
+    let mut other_time = good.clone();
+    other_time.time += 0.01;
+    let mut nan_stop = good.clone();
+    nan_stop.stop_time = Some(f64::NAN);
+    for (what, snap) in [
+        ("NaN q", nan_q),
+        ("time mismatch", other_time),
+        ("NaN stop", nan_stop),
+    ] {
+        let b = state::serialize(&snap).unwrap();
+        let mut out: Fmi2FmuState = null_mut();
+        raw.clear_log();
+        let s = unsafe {
+            (raw.api.fmi2DeSerializeFMUstate)(raw.c, b.as_ptr() as *const c_char, b.len(), &mut out)
+        };
+        assert_eq!(s, Fmi2Status::Error, "{what} was accepted");
+        assert!(out.is_null());
+        assert!(
+            raw.last_message().contains("inconsistent")
+                || raw.last_message().contains("non-finite"),
+            "{what}: {}",
+            raw.last_message()
+        );
+    }
+    // The untouched state still round-trips.
+    let mut out: Fmi2FmuState = null_mut();
+    let s = unsafe {
+        (raw.api.fmi2DeSerializeFMUstate)(
+            raw.c,
+            bytes.as_ptr() as *const c_char,
+            bytes.len(),
+            &mut out,
+        )
+    };
+    assert_eq!(s, Fmi2Status::Ok);
+    unsafe {
+        assert_eq!((raw.api.fmi2SetFMUstate)(raw.c, out), Fmi2Status::Ok);
+        assert_eq!((raw.api.fmi2FreeFMUstate)(raw.c, &mut out), Fmi2Status::Ok);
+        assert_eq!((raw.api.fmi2FreeFMUstate)(raw.c, &mut st), Fmi2Status::Ok);
+    }
+    assert!(raw.outputs().iter().all(|x| x.is_finite()));
+}
