@@ -6,5 +6,7 @@
 
 #![deny(unsafe_op_in_unsafe_fn)]
 
+pub mod analysis;
 pub mod fmi2;
 pub mod physics;
+pub mod plot;

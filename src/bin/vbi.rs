@@ -1,9 +1,13 @@
 //! `vbi`: command line for the vehicle–bridge interaction model.
 
 use clap::{Parser, Subcommand};
-use std::io::Write;
-use std::path::PathBuf;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use vbi::analysis::context::summarize;
+use vbi::analysis::sweep::{
+    read_csv, read_numeric_csv, run_sweep, write_csv, SpeedRange, DEFAULT_FREE_VIBRATION,
+};
 use vbi::physics::params::{ParamId, PRESET_NAMES};
 use vbi::physics::{simulate, Outputs, Params};
 
@@ -68,6 +72,203 @@ enum Command {
     },
     /// List the presets and their parameter values.
     Presets,
+    /// One simulation per speed (in parallel): extremes over the crossing plus free vibration.
+    ///
+    /// Each speed is simulated to t_end = (L+W)/v + FREE_VIBRATION and sampled at every
+    /// internal step, as `vbi simulate --t-end t_end` does by default, so a row equals the
+    /// extremes of that run. Writes FILE.csv, FILE.summary.txt and FILE.summary.json
+    /// (resonance speeds, EN 1991-2 dynamic factors, deck-acceleration limits).
+    Sweep {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Speeds FROM + i*STEP up to TO inclusive [m/s], e.g. 10:300:2.
+        #[arg(long, value_name = "FROM:TO:STEP")]
+        speeds: SpeedRange,
+        /// Free-vibration time after the rear axle leaves the beam [s].
+        #[arg(long, value_name = "S", default_value_t = DEFAULT_FREE_VIBRATION)]
+        free_vibration: f64,
+        /// Output CSV file.
+        #[arg(long)]
+        out: PathBuf,
+        /// Also draw the extremes against speed into this PNG.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
+    /// Draw figures (PNG, or GIF for `animate`).
+    Plot {
+        #[command(subcommand)]
+        figure: PlotCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum PlotCommand {
+    /// Time histories of w_mid and Q1/Q2 from a `vbi simulate` CSV (thesis Figs 4.3-4.8).
+    History {
+        /// CSV written by `vbi simulate`.
+        #[arg(long)]
+        csv: PathBuf,
+        /// Output PNG.
+        #[arg(long)]
+        out: PathBuf,
+        /// Figure title.
+        #[arg(long, default_value = "Crossing time history")]
+        title: String,
+    },
+    /// Extremes against speed from a `vbi sweep` CSV (thesis Figs 5.1-5.4); the model
+    /// arguments (those of the sweep) give f1 and the resonance speeds to mark.
+    Sweep {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// CSV written by `vbi sweep`.
+        #[arg(long)]
+        csv: PathBuf,
+        /// Output PNG.
+        #[arg(long)]
+        out: PathBuf,
+        /// Free-vibration time the sweep used [s] (for the summary text only).
+        #[arg(long, value_name = "S", default_value_t = DEFAULT_FREE_VIBRATION)]
+        free_vibration: f64,
+    },
+    /// Beam deflection along the span at one time (thesis Figs 3.1-3.4).
+    Snapshot {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Time [s]; default: the vehicle's centre over mid-span, (L+W)/(2v).
+        #[arg(long)]
+        time: Option<f64>,
+        /// Output PNG.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Animated GIF of the beam deflection along the span.
+    Animate {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// End time [s]; default: the crossing plus two periods of the first beam mode.
+        #[arg(long)]
+        t_end: Option<f64>,
+        /// Number of frames.
+        #[arg(long, default_value_t = 60)]
+        frames: usize,
+        /// Frames per second.
+        #[arg(long, default_value_t = 20)]
+        fps: u32,
+        /// Output GIF.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+/// `FILE.csv` -> `FILE.summary.<ext>`.
+fn summary_path(csv: &Path, ext: &str) -> PathBuf {
+    csv.with_extension(format!("summary.{ext}"))
+}
+
+fn write_text(path: &Path, text: &str) -> Result<(), String> {
+    std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+fn sweep_command(
+    model: ModelArgs,
+    speeds: SpeedRange,
+    free_vibration: f64,
+    out: PathBuf,
+    plot: Option<PathBuf>,
+    jobs: Option<usize>,
+) -> Result<(), String> {
+    let p = model.params()?;
+    let list = speeds.speeds();
+    let bar = if std::io::stderr().is_terminal() {
+        let bar = indicatif::ProgressBar::new(list.len() as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} sweep [{bar:40}] {pos}/{len} speeds, {elapsed} elapsed, ETA {eta}",
+            )
+            .map_err(|e| e.to_string())?
+            .progress_chars("=> "),
+        );
+        bar
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let start = std::time::Instant::now();
+    let tick = || bar.inc(1);
+    let rows = match jobs {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .map_err(|e| e.to_string())?
+            .install(|| run_sweep(&p, &list, free_vibration, &tick)),
+        None => run_sweep(&p, &list, free_vibration, &tick),
+    }?;
+    bar.finish_and_clear();
+    write_csv(&out, &rows)?;
+    let summary = summarize(&p, &rows, free_vibration);
+    let text = summary.to_text();
+    write_text(&summary_path(&out, "txt"), &text)?;
+    write_text(&summary_path(&out, "json"), &summary.to_json())?;
+    println!("{text}");
+    eprintln!(
+        "wrote {} speeds to {} (+ {}, {}) in {:.2} s",
+        rows.len(),
+        out.display(),
+        summary_path(&out, "txt").display(),
+        summary_path(&out, "json").display(),
+        start.elapsed().as_secs_f64()
+    );
+    if let Some(png) = plot {
+        vbi::plot::sweep_png(&rows, Some(&summary), &png, "Speed sweep")?;
+        eprintln!("wrote {}", png.display());
+    }
+    Ok(())
+}
+
+fn plot_command(figure: PlotCommand) -> Result<(), String> {
+    let out = match &figure {
+        PlotCommand::History { out, .. }
+        | PlotCommand::Sweep { out, .. }
+        | PlotCommand::Snapshot { out, .. }
+        | PlotCommand::Animate { out, .. } => out.clone(),
+    };
+    match figure {
+        PlotCommand::History { csv, out, title } => {
+            let table = read_numeric_csv(&csv)?;
+            vbi::plot::history_png(&table, &out, &title)?;
+        }
+        PlotCommand::Sweep {
+            model,
+            csv,
+            out,
+            free_vibration,
+        } => {
+            let p = model.params()?;
+            let rows = read_csv(&csv)?;
+            let summary = summarize(&p, &rows, free_vibration);
+            vbi::plot::sweep_png(&rows, Some(&summary), &out, "Speed sweep")?;
+        }
+        PlotCommand::Snapshot { model, time, out } => {
+            let p = model.params()?;
+            let t = time.unwrap_or_else(|| 0.5 * p.crossing_time());
+            vbi::plot::snapshot_png(&p, t, &out)?;
+        }
+        PlotCommand::Animate {
+            model,
+            t_end,
+            frames,
+            fps,
+            out,
+        } => {
+            let p = model.params()?;
+            let t_end = t_end.unwrap_or_else(|| p.default_end_time());
+            vbi::plot::animate_gif(&p, t_end, frames, fps, &out)?;
+        }
+    }
+    eprintln!("wrote {}", out.display());
+    Ok(())
 }
 
 /// CSV header; the first six columns are the public contract.
@@ -133,6 +334,15 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Ok(())
         }
+        Command::Sweep {
+            model,
+            speeds,
+            free_vibration,
+            out,
+            plot,
+            jobs,
+        } => sweep_command(model, speeds, free_vibration, out, plot, jobs),
+        Command::Plot { figure } => plot_command(figure),
     }
 }
 

@@ -1,0 +1,11 @@
+//! Post-processing on top of [`crate::physics`]: speed sweeps of the extreme response and the
+//! resonance / EN 1991-2 context they are read against.
+//!
+//! - [`sweep`]: one simulation per speed (in parallel with rayon), the extremes of w_mid, Q1,
+//!   Q2, a_mid and M_mid over the crossing plus a free-vibration time, and the DAF.
+//! - [`context`]: the first beam frequency, the speeds v = f₁·d/i at which the axle spacing d
+//!   excites mode 1, the EN 1991-2 dynamic factors Φ₂/Φ₃ and the EN 1990 A2 deck-acceleration
+//!   limits, as a text and JSON summary.
+
+pub mod context;
+pub mod sweep;

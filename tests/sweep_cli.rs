@@ -1,0 +1,242 @@
+//! `vbi sweep` and `vbi plot`: a sweep row equals an individual `vbi simulate` run evaluated
+//! the same way, the low-speed DAF, resonance peaks near v = f1·d/i, and the figures.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use vbi::analysis::context::{first_frequency_hz, local_maxima, resonance_speeds};
+use vbi::analysis::sweep::{
+    evaluate, params_at_speed, read_csv, read_numeric_csv, run_sweep, static_midspan_deflection,
+    SweepRow, SWEEP_CSV_HEADER,
+};
+use vbi::physics::Params;
+
+const VBI: &str = env!("CARGO_BIN_EXE_vbi");
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("sweep-{name}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn vbi(args: &[&str]) -> String {
+    let out = Command::new(VBI).args(args).output().expect("run vbi");
+    assert!(
+        out.status.success(),
+        "vbi {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * a.abs().max(b.abs()) + 1e-300
+}
+
+/// The extremes of a `vbi simulate` CSV, computed here independently of the library.
+fn extremes_of_simulate_csv(path: &Path, w_static: f64) -> [f64; 9] {
+    let t = read_numeric_csv(path).unwrap();
+    let col = |n: &str| t.values(n).unwrap();
+    let max = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let min = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+    let (w, q1, q2, a, m) = (
+        col("w_mid"),
+        col("Q1"),
+        col("Q2"),
+        col("a_mid"),
+        col("M_mid"),
+    );
+    let abs_a: Vec<f64> = a.iter().map(|x| x.abs()).collect();
+    [
+        max(&w),
+        min(&w),
+        max(&q1),
+        min(&q1),
+        max(&q2),
+        min(&q2),
+        max(&abs_a),
+        max(&m),
+        max(&w) / w_static,
+    ]
+}
+
+/// Each sweep row equals the extremes of `vbi simulate --set vehicle.speed=v --t-end t_end`
+/// (default output interval = the internal step). Both CSVs print 13 significant digits, so
+/// they agree to ~1e-12 relative; 1e-10 leaves room for the last printed digit only.
+#[test]
+fn sweep_rows_equal_individual_simulate_runs() {
+    let dir = scratch("equal");
+    let csv = dir.join("sweep.csv");
+    let csv_s = csv.to_str().unwrap();
+    vbi(&[
+        "sweep",
+        "--preset",
+        "train-bridge",
+        "--speeds",
+        "40:120:40",
+        "--free-vibration",
+        "0.5",
+        "--out",
+        csv_s,
+    ]);
+    let header = std::fs::read_to_string(&csv).unwrap();
+    assert!(header.starts_with(
+        "speed,max_w_mid,min_w_mid,max_Q1,min_Q1,max_Q2,min_Q2,max_abs_a_mid,max_M_mid,daf"
+    ));
+    assert!(header.starts_with(SWEEP_CSV_HEADER));
+    assert!(dir.join("sweep.summary.txt").exists());
+    assert!(dir.join("sweep.summary.json").exists());
+    let text = std::fs::read_to_string(dir.join("sweep.summary.txt")).unwrap();
+    assert!(text.contains("NOT a Eurocode load model"), "{text}");
+
+    let rows = read_csv(&csv).unwrap();
+    assert_eq!(
+        rows.iter().map(|r| r.speed).collect::<Vec<_>>(),
+        [40.0, 80.0, 120.0]
+    );
+    let p = Params::preset("train-bridge").unwrap();
+    let w_static = static_midspan_deflection(&p);
+    for r in &rows {
+        // The evaluated interval is the crossing plus the free vibration.
+        assert!(close(r.t_end, (105.0 + 12.6) / r.speed + 0.5, 1e-14));
+        let sim_csv = dir.join(format!("sim-{}.csv", r.speed));
+        vbi(&[
+            "simulate",
+            "--preset",
+            "train-bridge",
+            "--set",
+            &format!("vehicle.speed={}", r.speed),
+            "--t-end",
+            &format!("{}", r.t_end),
+            "--out",
+            sim_csv.to_str().unwrap(),
+        ]);
+        let e = extremes_of_simulate_csv(&sim_csv, w_static);
+        let got = &r.values()[1..10];
+        let names = SWEEP_CSV_HEADER.split(',').skip(1);
+        for ((name, a), b) in names.zip(got).zip(e) {
+            assert!(close(*a, b, 1e-10), "v = {}: {name} {a} vs {b}", r.speed);
+        }
+    }
+}
+
+/// At v = 1 m/s the crossing is quasi-static. DAF is defined against the whole weight at
+/// mid-span, M·g·L³/(48EI); two axles d = 12.6 m apart give at most (both symmetric about
+/// mid-span, a = (L − d)/2 from the supports) w = M·g·a(3L² − 4a²)/(48EI), i.e.
+/// DAF → a(3L² − 4a²)/L³ = 0.9793 for L = 105 m. The dynamic part at 1 m/s is the vehicle's
+/// bounce on entry and the beam's response to a load moving at α = v/(2 f1 L) = 0.003, both
+/// well below 0.5 % of the static deflection: so DAF(1 m/s) is within 0.5 % of 0.9793, and
+/// within 3 % of 1.
+#[test]
+fn low_speed_daf_tends_to_the_static_value() {
+    let p = Params::preset("train-bridge").unwrap();
+    let (l, d) = (p.beam.length, p.vehicle.wheelbase);
+    let a = 0.5 * (l - d);
+    let quasi_static = a * (3.0 * l * l - 4.0 * a * a) / l.powi(3);
+    assert!((quasi_static - 0.9793).abs() < 1e-4);
+    let r = evaluate(&params_at_speed(&p, 1.0).unwrap(), 2.0).unwrap();
+    assert!(
+        close(r.daf, quasi_static, 5e-3),
+        "DAF {} vs {quasi_static}",
+        r.daf
+    );
+    assert!((r.daf - 1.0).abs() < 0.03, "DAF {}", r.daf);
+    // The contact forces hardly leave M·g/2.
+    let half_weight = 0.5 * p.vehicle.mass * p.gravity;
+    assert!(close(r.max_q1, half_weight, 1e-3) && close(r.min_q2, half_weight, 1e-3));
+}
+
+/// Around each predicted v_i = f1·d/i (i = 1, 2, 3) a sweep (±12 %, 1 % steps) has a
+/// local maximum of max_w_mid within 4 % of v_i. Measured in 0.1–0.25 m/s sweeps: 18.0 vs
+/// v_1 = 17.96, 6.0 vs v_3 = 5.99 m/s; around v_2 = 8.98 m/s the response rises over a broad
+/// hump (8.3–10.1 m/s, two axles give a weak, wide resonance) with a notch at 9.0 m/s where
+/// the time of the maximum jumps between the forced and the free phase, so its local maxima
+/// sit at 8.7 (−3.1 %) and 9.5 (+5.8 %) m/s: hence 4 %, not the 0.3 % of i = 1 and 3.
+#[test]
+fn sweep_peaks_lie_near_the_predicted_resonance_speeds() {
+    let p = Params::preset("train-bridge").unwrap();
+    let f1 = first_frequency_hz(&p);
+    assert!((f1 - 1.4252).abs() < 1e-3, "f1 = {f1}");
+    let predicted = resonance_speeds(&p, 5.0);
+    for r in predicted.iter().take(3) {
+        let speeds: Vec<f64> = (0..=24)
+            .map(|k| r.speed * (0.88 + 0.01 * k as f64))
+            .collect();
+        let rows: Vec<SweepRow> = run_sweep(&p, &speeds, 2.0, &|| {}).unwrap();
+        let w: Vec<f64> = rows.iter().map(|x| x.max_w_mid).collect();
+        let peaks: Vec<f64> = local_maxima(&w).iter().map(|&k| rows[k].speed).collect();
+        assert!(
+            peaks.iter().any(|v| (v - r.speed).abs() <= 0.04 * r.speed),
+            "no peak within 4 % of v_{} = {} m/s; peaks at {peaks:?}",
+            r.i,
+            r.speed
+        );
+    }
+}
+
+fn assert_image(path: &Path, magic: &[u8]) {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert!(
+        bytes.starts_with(magic),
+        "{} is not the expected format",
+        path.display()
+    );
+    assert!(
+        bytes.len() > 10_000,
+        "{} has only {} bytes",
+        path.display(),
+        bytes.len()
+    );
+}
+
+#[test]
+fn figures_are_written() {
+    const PNG: &[u8] = b"\x89PNG\r\n\x1a\n";
+    let dir = scratch("figures");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let (sweep_csv, sweep_png, sweep_png2) = (
+        dir.join("sweep.csv"),
+        dir.join("sweep.png"),
+        dir.join("sweep-replot.png"),
+    );
+    vbi(&[
+        "sweep",
+        "--speeds",
+        "20:200:30",
+        "--free-vibration",
+        "0.5",
+        "--out",
+        &s(&sweep_csv),
+        "--plot",
+        &s(&sweep_png),
+    ]);
+    assert_image(&sweep_png, PNG);
+    vbi(&[
+        "plot",
+        "sweep",
+        "--csv",
+        &s(&sweep_csv),
+        "--out",
+        &s(&sweep_png2),
+    ]);
+    assert_image(&sweep_png2, PNG);
+
+    let (sim_csv, hist_png) = (dir.join("sim.csv"), dir.join("history.png"));
+    vbi(&["simulate", "--out", &s(&sim_csv)]);
+    vbi(&[
+        "plot",
+        "history",
+        "--csv",
+        &s(&sim_csv),
+        "--out",
+        &s(&hist_png),
+    ]);
+    assert_image(&hist_png, PNG);
+
+    let snap = dir.join("snapshot.png");
+    vbi(&["plot", "snapshot", "--time", "1.0", "--out", &s(&snap)]);
+    assert_image(&snap, PNG);
+
+    let gif = dir.join("beam.gif");
+    vbi(&["plot", "animate", "--frames", "8", "--out", &s(&gif)]);
+    assert_image(&gif, b"GIF8");
+}
