@@ -1,0 +1,141 @@
+//! Long runs: 10⁶ communication steps (10⁵ in a debug build, see [`steps`]) of the FMU (N = 5, h = 1 ms, so 1000 s: the crossing
+//! takes 2.1 s, then free vibration), the communication points computed as `start + i·h`.
+//!
+//! - Time: every `fmi2DoStep(start + i·h, h)` is accepted (its point matches the FMU's time
+//!   within the 1e-9 relative tolerance although `start + i·h + h` and `start + (i+1)·h` may
+//!   differ by an ulp), and the final `fmi2LastSuccessfulTime` is exactly `start + n·h`.
+//! - Energy: the FMU's outputs at the end are bit-identical to a library `Simulation` driven
+//!   to the same communication points, whose energy is then checked after the crossing. With
+//!   c = ζ = 0 the free system is linear and undamped; with ρ∞ = 1 the generalized-α scheme is
+//!   Newmark's average acceleration, which conserves the discrete energy of a linear
+//!   undamped system exactly, so E may only change by rounding: tolerance 1e-9·E*
+//!   (E* = the largest |E − E_exit| scale, here the energy after the crossing, ~1e6 rounding
+//!   errors of 1e-16 each accumulate at most to ~1e-10 in a random walk). With the default
+//!   ρ∞ = 0.5 the scheme is dissipative: E must not grow.
+
+mod common;
+
+use common::{output_vrs, vr, Fmi2Status, Raw};
+use vbi::physics::{Params, Simulation};
+
+/// 10⁶ in a release test build (`cargo test --release --test hardening_long_run`), 10⁵ in a
+/// debug one (~1 min for 10⁶ steps in debug);
+/// `VBI_LONG_STEPS` overrides.
+fn steps() -> u64 {
+    std::env::var("VBI_LONG_STEPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(if cfg!(debug_assertions) {
+            100_000
+        } else {
+            1_000_000
+        })
+}
+const H: f64 = 1e-3;
+const START: f64 = 0.0;
+
+fn undamped(rho: f64) -> Params {
+    let mut p = Params::preset("train-bridge").unwrap();
+    p.vehicle.damping = 0.0;
+    p.beam.damping_ratio = 0.0;
+    p.solver.rho_infinity = rho;
+    p
+}
+
+/// Energy samples after the crossing every 1000 steps, from the library simulation driven
+/// through the same communication points; and its final outputs.
+fn library_run(p: &Params) -> (Vec<f64>, Vec<f64>) {
+    let mut sim = Simulation::new(p.clone()).unwrap();
+    let exit = p.crossing_time();
+    let mut energies = Vec::new();
+    for i in 1..=steps() {
+        sim.advance_to(START + i as f64 * H).unwrap();
+        if i % 1000 == 0 && sim.time() > exit + 0.01 {
+            energies.push(sim.energy());
+        }
+    }
+    let o = sim.outputs();
+    let outs = vbi::fmi2::variables::OutputId::ALL
+        .iter()
+        .map(|id| id.value(&o))
+        .collect();
+    (energies, outs)
+}
+
+fn fmu_run(rho: f64) -> Vec<f64> {
+    let mut raw = Raw::new("long");
+    assert_eq!(
+        raw.set_real(
+            &[
+                vr("vehicle.damping"),
+                vr("beam.dampingRatio"),
+                vr("solver.rhoInfinity")
+            ],
+            &[0.0, 0.0, rho]
+        ),
+        Fmi2Status::Ok
+    );
+    let n = steps();
+    let stop = START + n as f64 * H;
+    raw.init(Some(stop));
+    for i in 0..n {
+        let s = raw.do_step(START + i as f64 * H, H);
+        assert_eq!(s, Fmi2Status::Ok, "step {i}: {}", raw.last_message());
+    }
+    let mut t = f64::NAN;
+    assert_eq!(
+        unsafe { (raw.api.fmi2GetRealStatus)(raw.c, 2, &mut t) },
+        Fmi2Status::Ok
+    );
+    // The FMU's time is the last target, start + (n-1)·h + h, which must be the exact value
+    // start + n·h within one ulp (here both are exactly 1000.0).
+    assert_eq!(t, START + (n - 1) as f64 * H + H);
+    assert_eq!(t, stop, "final time {t} differs from start + n·h = {stop}");
+    // One more step would pass stopTime: refused.
+    assert_eq!(raw.do_step(t, H), Fmi2Status::Error);
+    raw.get_real(&output_vrs()).unwrap()
+}
+
+fn check(rho: f64) {
+    let p = undamped(rho);
+    let t0 = std::time::Instant::now();
+    let outs = fmu_run(rho);
+    let t_fmu = t0.elapsed();
+    let (energies, lib_outs) = library_run(&p);
+    assert!(
+        outs.iter()
+            .zip(&lib_outs)
+            .all(|(a, b)| a.to_bits() == b.to_bits()),
+        "FMU {outs:?} vs library {lib_outs:?}"
+    );
+    let e_exit = energies[0];
+    let scale = e_exit.abs();
+    let drift = energies
+        .iter()
+        .map(|e| (e - e_exit) / scale)
+        .fold(0.0f64, |m, d| if d.abs() > m.abs() { d } else { m });
+    let growth = energies
+        .iter()
+        .map(|e| (e - e_exit) / scale)
+        .fold(f64::NEG_INFINITY, f64::max);
+    println!(
+        "rhoInfinity = {rho}: {} DoSteps in {:.1} s; energy after the crossing {e_exit:.6e} J, largest relative change {drift:.3e}, largest growth {growth:.3e}",
+        steps(),
+        t_fmu.as_secs_f64()
+    );
+    if rho == 1.0 {
+        assert!(drift.abs() < 1e-9, "energy drift {drift:e}");
+    } else {
+        assert!(growth < 1e-12, "energy grew by {growth:e}");
+    }
+}
+
+#[test]
+fn a_million_steps_conserving() {
+    check(1.0);
+}
+
+#[test]
+fn a_million_steps_dissipative_default() {
+    check(0.5);
+}
