@@ -40,6 +40,35 @@ pub fn natural_frequencies(n_modes: usize, length: f64, ei: f64, mass_per_length
         .collect()
 }
 
+/// Mode shapes and slopes at two sections at once, from (sin, cos) of their first-mode phases;
+/// the two independent recurrences interleave, which roughly halves their latency.
+pub fn shapes_and_slopes_pair(
+    first: (f64, f64),
+    second: (f64, f64),
+    k1: f64,
+    phi: &mut [Vec<f64>; 2],
+    dphi: &mut [Vec<f64>; 2],
+) {
+    let [phi_a, phi_b] = phi;
+    let [dphi_a, dphi_b] = dphi;
+    let n = phi_a
+        .len()
+        .min(phi_b.len())
+        .min(dphi_a.len())
+        .min(dphi_b.len());
+    let ((sa1, ca1), (sb1, cb1)) = (first, second);
+    let (mut sa, mut ca, mut sb, mut cb) = (sa1, ca1, sb1, cb1);
+    for i in 0..n {
+        let kn = (i as f64 + 1.0) * k1;
+        phi_a[i] = sa;
+        dphi_a[i] = kn * ca;
+        phi_b[i] = sb;
+        dphi_b[i] = kn * cb;
+        (sa, ca) = (sa * ca1 + ca * sa1, ca * ca1 - sa * sa1);
+        (sb, cb) = (sb * cb1 + cb * sb1, cb * cb1 - sb * sb1);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

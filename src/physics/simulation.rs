@@ -35,7 +35,7 @@
 //! Between grid points outputs are cubic Hermite interpolants, so they do not depend on the
 //! times at which they are asked for.
 
-use super::modes::{natural_frequencies, shapes_and_slopes, shapes_and_slopes_from};
+use super::modes::{natural_frequencies, shapes_and_slopes, shapes_and_slopes_pair};
 use super::params::{ParamError, Params};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -680,18 +680,15 @@ fn step(
     let k1 = PI / m.length;
     let (s_front, c_front) = (k1 * m.speed * (from.t + (1.0 - af) * h)).sin_cos();
     let (s_w, c_w) = m.wheelbase_phase;
-    let first = [
-        (s_front * c_w - c_front * s_w, c_front * c_w + s_front * s_w),
-        (s_front, c_front),
-    ];
-    for a in 0..2 {
-        if on[a] {
-            shapes_and_slopes_from(first[a].0, first[a].1, k1, &mut w.phi[a], &mut w.dphi[a]);
-        } else {
-            w.phi[a].fill(0.0);
-            w.dphi[a].fill(0.0);
-        }
-    }
+    // An axle off the beam starts its recurrence from (0, 0), which gives zero shapes.
+    let first = |a: usize, s: f64, c: f64| if on[a] { (s, c) } else { (0.0, 0.0) };
+    let rear = first(
+        REAR,
+        s_front * c_w - c_front * s_w,
+        c_front * c_w + s_front * s_w,
+    );
+    let front = first(FRONT, s_front, c_front);
+    shapes_and_slopes_pair(rear, front, k1, &mut w.phi, &mut w.dphi);
     let [phi_r, phi_f] = &w.phi;
     let [dphi_r, dphi_f] = &w.dphi;
     let (q_known, rate_known, rhs, dinv) = (
