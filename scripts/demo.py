@@ -62,10 +62,25 @@ def vbi_presets(outdir: Path) -> None:
             print(f"wrote {p}")
 
 
+def speed_sweep(outdir: Path) -> None:
+    """``vbi sweep`` train-bridge 10..300 m/s (thesis Figs 5.1/5.3) + summary, and the beam
+    snapshot / animation (Figs 3.1-3.4) and time history (Figs 4.3/4.4) as PNG/GIF."""
+    csv = outdir / "sweep_train-bridge.csv"
+    run([VBI, "sweep", "--preset", "train-bridge", "--speeds", "10:300:2", "--out", csv,
+         "--plot", outdir / "sweep_train-bridge.png"])
+    run([VBI, "plot", "history", "--csv", outdir / "train-bridge.csv",
+         "--out", outdir / "history_train-bridge.png", "--title", "train-bridge, v = 55.6 m/s"])
+    run([VBI, "plot", "snapshot", "--preset", "train-bridge",
+         "--out", outdir / "snapshot_train-bridge.png"])
+    run([VBI, "plot", "animate", "--preset", "train-bridge",
+         "--out", outdir / "beam_train-bridge.gif"])
+
+
 STEPS: list[Callable[[Path], None]] = [
     build,
     fmu_default,
     vbi_presets,
+    speed_sweep,
     # ---- add further demo steps here (e.g. the speed sweep, thesis Figs 5.1-5.4) ----
 ]
 
