@@ -1315,6 +1315,9 @@ use common::Raw;
 
 /// Runs `f` on another thread and fails if it does not finish in `secs` seconds (a hang).
 fn within<T: Send + 'static>(secs: u64, what: &str, f: impl FnOnce() -> T + Send + 'static) -> T {
+    // Build and load the library before the clock starts: on a loaded machine the first
+    // `cargo build --lib` alone can take longer than the hang timeout.
+    let _ = api();
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
         let _ = tx.send(f());
