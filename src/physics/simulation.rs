@@ -322,8 +322,6 @@ fn automatic_step(p: &Params, omega: &[f64]) -> f64 {
 struct Workspace {
     phi: [Vec<f64>; 2],
     dphi: [Vec<f64>; 2],
-    q_known: Vec<f64>,
-    rate_known: Vec<f64>,
     rhs: Vec<f64>,
     /// 1/Dᵢ for the step `dinv_step`.
     dinv: Vec<f64>,
@@ -335,8 +333,6 @@ impl Workspace {
         Workspace {
             phi: [vec![0.0; n], vec![0.0; n]],
             dphi: [vec![0.0; n], vec![0.0; n]],
-            q_known: vec![0.0; n],
-            rate_known: vec![0.0; n],
             rhs: vec![0.0; n],
             dinv: vec![0.0; n],
             dinv_step: f64::NAN,
@@ -543,16 +539,20 @@ impl Simulation {
         let seg_end = self.model.boundaries[self.state.segment + 1];
         let j = self.state.step_in_segment + 1;
         let h_nominal = self.model.step;
+        // Grid times from the segment start (no accumulated rounding); regular steps use the
+        // nominal h, so the step matrices are computed once per segment.
         let mut t_new = seg_start + j as f64 * h_nominal;
+        let mut h = h_nominal;
         // A sliver left before the boundary is absorbed into this step.
         if t_new >= seg_end - 1e-6 * h_nominal {
             t_new = seg_end;
+            h = seg_end - self.state.next.t;
         }
         let on = self.segment_status(self.state.segment);
         // The old `prev` is overwritten by the new `next`: no allocation per step.
         std::mem::swap(&mut self.state.prev, &mut self.state.next);
         let State { prev, next, .. } = &mut self.state;
-        step(&self.model, &mut self.work, prev, next, t_new, on)?;
+        step(&self.model, &mut self.work, prev, next, t_new, h, on)?;
         self.state.step_in_segment = j;
         Ok(())
     }
@@ -648,17 +648,19 @@ impl Simulation {
     }
 }
 
-/// One generalized-α step from grid point `from` (at `from.t`) to time `t_new`, written into
-/// `to`. Axles off the beam get zero mode shapes, so every loop runs over both axles.
+/// One generalized-α step of size `h` from grid point `from` to time `t_new` (equal to
+/// `from.t + h` up to rounding), written into `to`. Axles off the beam get zero mode shapes,
+/// so every loop runs over both axles.
+#[allow(clippy::too_many_arguments)]
 fn step(
     m: &Model,
     w: &mut Workspace,
     from: &GridPoint,
     to: &mut GridPoint,
     t_new: f64,
+    h: f64,
     on: [bool; 2],
 ) -> Result<(), SimError> {
-    let h = t_new - from.t;
     let (am, af, gamma, beta) = (m.alpha_m, m.alpha_f, m.gamma, m.beta);
     let hh_beta = h * h * beta;
     let h_gamma = h * gamma;
@@ -689,14 +691,12 @@ fn step(
     );
     let front = first(FRONT, s_front, c_front);
     shapes_and_slopes_pair(rear, front, k1, &mut w.phi, &mut w.dphi);
-    let [phi_r, phi_f] = &w.phi;
-    let [dphi_r, dphi_f] = &w.dphi;
-    let (q_known, rate_known, rhs, dinv) = (
-        &mut w.q_known[..n],
-        &mut w.rate_known[..n],
-        &mut w.rhs[..n],
-        &w.dinv[..n],
-    );
+    // Every array cut to length n up front, so the loops below carry no bounds checks.
+    let (phi_r, phi_f) = (&w.phi[0][..n], &w.phi[1][..n]);
+    let (dphi_r, dphi_f) = (&w.dphi[0][..n], &w.dphi[1][..n]);
+    let (rhs, dinv) = (&mut w.rhs[..n], &w.dinv[..n]);
+    let (fq, fr, fa) = (&from.q[..n], &from.q_rate[..n], &from.q_acc[..n]);
+    let (beam_damping, beam_stiffness) = (&m.beam_damping[..n], &m.beam_stiffness[..n]);
 
     // Known parts of the α-weighted displacement, rate and acceleration, the residual
     // without contact, and the dot products the contact needs.
@@ -704,14 +704,11 @@ fn step(
     let mut phi_rate = [0.0; 2];
     let mut dphi_q = [0.0; 2];
     for i in 0..n {
-        let q_pred = from.q[i] + h * from.q_rate[i] + pred_acc * from.q_acc[i];
-        let r_pred = from.q_rate[i] + pred_rate * from.q_acc[i];
-        let qk = (1.0 - af) * q_pred + af * from.q[i];
-        let rk = (1.0 - af) * r_pred + af * from.q_rate[i];
-        q_known[i] = qk;
-        rate_known[i] = rk;
-        rhs[i] =
-            -m.modal_mass * am * from.q_acc[i] - m.beam_damping[i] * rk - m.beam_stiffness[i] * qk;
+        let q_pred = fq[i] + h * fr[i] + pred_acc * fa[i];
+        let r_pred = fr[i] + pred_rate * fa[i];
+        let qk = (1.0 - af) * q_pred + af * fq[i];
+        let rk = (1.0 - af) * r_pred + af * fr[i];
+        rhs[i] = -m.modal_mass * am * fa[i] - beam_damping[i] * rk - beam_stiffness[i] * qk;
         phi_q[0] += phi_r[i] * qk;
         phi_q[1] += phi_f[i] * qk;
         phi_rate[0] += phi_r[i] * rk;
@@ -793,12 +790,13 @@ fn step(
 
     // a_{n+1} = x0 − Σᵦ λᵦ D⁻¹gᵦ (gᵦ's beam part is −φᵦ), then the Newmark updates.
     let mut sum = 0.0;
+    let (tq, tr, ta) = (&mut to.q[..n], &mut to.q_rate[..n], &mut to.q_acc[..n]);
     for i in 0..n {
         let acc = rhs[i] + (lambda[0] * phi_r[i] + lambda[1] * phi_f[i]) * dinv[i];
-        to.q_acc[i] = acc;
-        to.q[i] = from.q[i] + h * from.q_rate[i] + pred_acc * from.q_acc[i] + hh_beta * acc;
-        to.q_rate[i] = from.q_rate[i] + pred_rate * from.q_acc[i] + h_gamma * acc;
-        sum += to.q[i];
+        ta[i] = acc;
+        tq[i] = fq[i] + h * fr[i] + pred_acc * fa[i] + hh_beta * acc;
+        tr[i] = fr[i] + pred_rate * fa[i] + h_gamma * acc;
+        sum += tq[i];
     }
     let body_acc = [
         body_x0[0] - (lambda[0] + lambda[1]) * body_dinv[0],
