@@ -311,11 +311,21 @@ pub fn format_guid(h: u128) -> String {
 }
 
 /// The instantiation token: FNV-1a 128 of [`table_text`], formatted as a GUID.
+///
+/// Cached in a fixed-size array, not on the heap: a process-lifetime heap allocation inside
+/// the shared library is never freed, so an importer that loads and unloads the FMU for each
+/// run (FMPy's `FMU2Slave.freeInstance` unloads it) would leak it on every load. For the same
+/// reason the table is built, hashed and dropped here rather than taken from [`variables`].
 pub fn guid() -> Result<&'static str, String> {
-    static GUID: OnceLock<Result<String, String>> = OnceLock::new();
-    match GUID.get_or_init(|| variables().map(|t| format_guid(fnv1a128(table_text(t).as_bytes()))))
-    {
-        Ok(g) => Ok(g.as_str()),
+    static GUID: OnceLock<Result<[u8; 38], String>> = OnceLock::new();
+    let cached = GUID.get_or_init(|| {
+        let table = build_table()?;
+        let g = format_guid(fnv1a128(table_text(&table).as_bytes()));
+        <[u8; 38]>::try_from(g.as_bytes())
+            .map_err(|_| format!("internal error: GUID {g} is not 38 bytes long"))
+    });
+    match cached {
+        Ok(bytes) => std::str::from_utf8(bytes).map_err(|e| e.to_string()),
         Err(e) => Err(e.clone()),
     }
 }

@@ -1,0 +1,63 @@
+"""Independent validators of the FMU: all must report no problem.
+
+- ``fmpy validate`` (FMPy's own checks of the model description);
+- ``fmutool -input X.fmu -check`` (fmu-manipulation-toolbox): it exits 0 even when it finds
+  errors, so its output is parsed: it must say the FMU is compliant and has no semantic error,
+  and contain no ERROR/WARNING line;
+- ``xmllint --schema`` against the FMI 2.0 XSD shipped inside FMPy
+  (site-packages/fmpy/schema/fmi2/), for the committed XML and the one inside the .fmu;
+- the ``fmi`` crate's strict parse is a Rust test (tests/hardening_validators.rs).
+
+CI needs the Debian package libxml2-utils (xmllint) and the pip packages in
+scripts/requirements.txt.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import fmpy
+import pytest
+from fmpy.validation import validate_fmu
+
+from conftest import REPO_ROOT
+
+XSD = Path(fmpy.__file__).resolve().parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
+COMMITTED_XML = REPO_ROOT / "modelDescription" / "VehicleBridge.xml"
+
+
+def test_fmpy_validate(fmu_path):
+    problems = validate_fmu(str(fmu_path))
+    assert not problems, problems
+
+
+def test_fmu_manipulation_toolbox_check(fmu_path):
+    exe = shutil.which("fmutool")
+    assert exe, "fmutool missing: pip install -r scripts/requirements.txt"
+    out = subprocess.run([exe, "-input", str(fmu_path), "-check"], capture_output=True, text=True)
+    text = out.stdout + out.stderr
+    print(text)
+    assert out.returncode == 0, text
+    assert "This FMU seems to be compliant with FMI-2.0" in text, text
+    assert "No semantic error" in text, text
+    bad = [l for l in text.splitlines() if l.split("|")[0].strip() in ("ERROR", "WARNING", "CRITICAL")]
+    assert not bad, bad
+
+
+@pytest.mark.parametrize("source", ["committed", "packed"])
+def test_xmllint_against_the_fmi2_xsd(fmu_path, tmp_path, source):
+    exe = shutil.which("xmllint")
+    assert exe, "xmllint missing: apt-get install libxml2-utils"
+    assert XSD.exists(), XSD
+    if source == "committed":
+        xml = COMMITTED_XML
+    else:
+        xml = tmp_path / "modelDescription.xml"
+        with zipfile.ZipFile(fmu_path) as z:
+            xml.write_bytes(z.read("modelDescription.xml"))
+    out = subprocess.run([exe, "--noout", "--schema", str(XSD), str(xml)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "validates" in out.stderr, out.stderr

@@ -1,0 +1,28 @@
+//! The model description as the `fmi` crate (rust-fmi 0.8) reads it.
+//!
+//! fmi-schema 0.8 has no `ModelDescription::validate()`; what it offers is a strict typed
+//! parse (`hard_xml`, `FmiModelDescription::deserialize`): unknown or malformed attributes of
+//! the known elements and wrong value types are errors. This test parses the committed XML
+//! with it and cross-checks the parsed model against the variable table; the XSD validation
+//! (xmllint), `fmpy validate` and `fmutool -check` are in scripts/tests/test_validators.py.
+
+use fmi::schema::traits::FmiModelDescription;
+use fmi::schema::fmi2::Fmi2ModelDescription;
+
+#[test]
+fn the_fmi_crate_parses_the_model_description_and_agrees_with_the_table() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(vbi::fmi2::COMMITTED_PATH);
+    let xml = std::fs::read_to_string(path).unwrap();
+    let md = Fmi2ModelDescription::deserialize(&xml).expect("fmi-schema parse");
+    assert_eq!(md.version_string(), "2.0");
+    assert_eq!(md.model_name(), "VehicleBridge");
+    assert!(matches!(md.major_version().unwrap(), fmi::schema::MajorVersion::FMI2));
+    let table = vbi::fmi2::variables::variables().unwrap();
+    assert_eq!(md.num_variables(), table.len());
+    for v in table {
+        let sv = md.model_variable_by_name(v.name).expect(v.name);
+        assert_eq!(sv.value_reference, v.vr, "{}", v.name);
+    }
+    assert_eq!(md.num_states(), 0);
+    assert_eq!(md.guid, vbi::fmi2::guid().unwrap());
+}
