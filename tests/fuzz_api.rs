@@ -1317,7 +1317,7 @@ use common::Raw;
 fn within<T: Send + 'static>(secs: u64, what: &str, f: impl FnOnce() -> T + Send + 'static) -> T {
     // Build and load the library before the clock starts: on a loaded machine the first
     // `cargo build --lib` alone can take longer than the hang timeout.
-    let _ = api();
+    let _ = setup_env();
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
         let _ = tx.send(f());
