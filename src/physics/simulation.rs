@@ -439,8 +439,37 @@ impl Simulation {
                 state.prev.t, state.time, state.next.t
             )));
         }
+        let (start, end) = (
+            self.model.boundaries[state.segment],
+            self.model.boundaries[state.segment + 1],
+        );
+        let j = state.step_in_segment;
+        let expected = if j == 0 {
+            start
+        } else {
+            self.grid_time(start, end, j)
+        };
+        // States come from `state()`, which stores grid times computed exactly this way.
+        if !(expected == state.next.t && state.prev.t <= state.next.t) {
+            return Err(SimError::StateMismatch(format!(
+                "grid point {j} of segment {} should be at t = {expected}, not {}",
+                state.segment, state.next.t
+            )));
+        }
         self.state = state.clone();
         Ok(())
+    }
+
+    /// Time of grid point `j ≥ 1` of the segment [start, end]: start + j·h (no accumulated
+    /// rounding), or the segment's end, which also absorbs a sliver shorter than 1e-6·h.
+    fn grid_time(&self, start: f64, end: f64, j: u64) -> f64 {
+        let h = self.model.step;
+        let t = start + j as f64 * h;
+        if t >= end - 1e-6 * h {
+            end
+        } else {
+            t
+        }
     }
 
     /// All outputs at the current time.
@@ -537,17 +566,19 @@ impl Simulation {
         }
         let seg_start = self.model.boundaries[self.state.segment];
         let seg_end = self.model.boundaries[self.state.segment + 1];
-        let j = self.state.step_in_segment + 1;
-        let h_nominal = self.model.step;
-        // Grid times from the segment start (no accumulated rounding); regular steps use the
-        // nominal h, so the step matrices are computed once per segment.
-        let mut t_new = seg_start + j as f64 * h_nominal;
-        let mut h = h_nominal;
-        // A sliver left before the boundary is absorbed into this step.
-        if t_new >= seg_end - 1e-6 * h_nominal {
-            t_new = seg_end;
-            h = seg_end - self.state.next.t;
-        }
+        let j = self
+            .state
+            .step_in_segment
+            .checked_add(1)
+            .ok_or_else(|| SimError::StateMismatch("step counter overflow".to_string()))?;
+        // Regular steps use the nominal h, so the step matrices are computed once per segment;
+        // the last one of a segment ends exactly on its boundary.
+        let t_new = self.grid_time(seg_start, seg_end, j);
+        let h = if t_new == seg_end {
+            seg_end - self.state.next.t
+        } else {
+            self.model.step
+        };
         let on = self.segment_status(self.state.segment);
         // The old `prev` is overwritten by the new `next`: no allocation per step.
         std::mem::swap(&mut self.state.prev, &mut self.state.next);
@@ -934,4 +965,42 @@ pub fn simulate(params: &Params, t_end: f64, interval: f64) -> Result<Vec<Output
         out.push(sim.outputs());
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn restore_refuses_a_state_off_the_grid() {
+        let p = Params::preset("train-bridge").unwrap();
+        let mut sim = Simulation::new(p).unwrap();
+        sim.advance_to(0.5).unwrap();
+        let good = sim.state();
+        let mut bad = good.clone();
+        bad.step_in_segment = u64::MAX;
+        assert!(matches!(sim.restore(&bad), Err(SimError::StateMismatch(_))));
+        bad = good.clone();
+        bad.next.t += 1e-9;
+        assert!(sim.restore(&bad).is_err());
+        bad = good.clone();
+        bad.segment = 99;
+        assert!(sim.restore(&bad).is_err());
+        sim.restore(&good).unwrap();
+        sim.advance_to(1.0).unwrap();
+        assert!(sim.outputs().w_mid.is_finite());
+    }
+
+    #[test]
+    fn restored_state_continues_bit_for_bit() {
+        let p = Params::preset("hyperloop-tube").unwrap();
+        let mut a = Simulation::new(p.clone()).unwrap();
+        a.advance_to(0.07).unwrap();
+        let saved = a.state();
+        a.advance_to(0.3).unwrap();
+        let mut b = Simulation::new(p).unwrap();
+        b.restore(&saved).unwrap();
+        b.advance_to(0.3).unwrap();
+        assert_eq!(a.outputs(), b.outputs());
+    }
 }
