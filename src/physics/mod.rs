@@ -1,8 +1,18 @@
 //! The physics of the thesis' system, free of any FMI type.
+//!
+//! - [`simulation`]: the coupled vehicle–beam system (`VehicleBridge.fmu`, `vbi simulate`).
+//! - [`beam`]: the modal beam alone under prescribed moving loads (`Bridge.fmu`).
+//! - [`vehicle`]: the 2-DOF vehicle alone on prescribed rails (`Vehicle2DOF.fmu`).
+//!
+//! All three share the mode shapes ([`modes`]), the parameter table ([`params`]) and the
+//! generalized-α integrator ([`integrator`]).
 
+pub mod beam;
+pub mod integrator;
 pub mod modes;
 pub mod params;
 pub mod simulation;
+pub mod vehicle;
 
 pub use params::{ParamError, ParamId, ParamKind, ParamValue, Params};
 pub use simulation::{simulate, Outputs, Section, SimError, Simulation, State};

@@ -35,6 +35,7 @@
 //! Between grid points outputs are cubic Hermite interpolants, so they do not depend on the
 //! times at which they are asked for.
 
+use super::integrator::GenAlpha;
 use super::modes::{natural_frequencies, shapes_and_slopes, shapes_and_slopes_pair};
 use super::params::{ParamError, Params};
 use serde::{Deserialize, Serialize};
@@ -232,11 +233,12 @@ impl Model {
             })
             .collect();
 
-        let rho = p.solver.rho_infinity;
-        let alpha_m = (2.0 * rho - 1.0) / (rho + 1.0);
-        let alpha_f = rho / (rho + 1.0);
-        let gamma = 0.5 - alpha_m + alpha_f;
-        let beta = 0.25 * (1.0 - alpha_m + alpha_f).powi(2);
+        let GenAlpha {
+            alpha_m,
+            alpha_f,
+            gamma,
+            beta,
+        } = GenAlpha::new(p.solver.rho_infinity);
 
         let step = if p.solver.step > 0.0 {
             p.solver.step

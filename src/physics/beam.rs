@@ -1,0 +1,394 @@
+//! The simply supported modal beam alone, loaded by prescribed moving point forces: the
+//! physics of `Bridge.fmu`.
+//!
+//! With w(x,t) = Σ φₙ(x) qₙ(t), φₙ = sin(nπx/L) (see [`super::modes`]), each mode obeys
+//!
+//!   m_b (q̈ₙ + 2ζωₙ q̇ₙ + ωₙ² qₙ) = Σᵢ Fᵢ(t) φₙ(xᵢ(t)),   m_b = ρAL/2            (eq. 2.17)
+//!
+//! where load i acts only while 0 ≤ xᵢ ≤ L (off the beam it rests on rigid ground). Between two
+//! communication points the inputs are extrapolated to first order from their values and
+//! derivatives at the step's start: xᵢ(t) = xᵢ + ẋᵢ(t − t₀), Fᵢ(t) = Fᵢ + Ḟᵢ(t − t₀). Each mode is
+//! advanced by generalized-α ([`super::integrator`]); sub-steps end exactly where a load enters
+//! or leaves the span, where the modal force has a kink.
+//!
+//! The rate a wheel at the moving point xᵢ(t) sees is the total derivative
+//! d/dt w(xᵢ(t), t) = ∂w/∂t + ẋᵢ·∂w/∂x (`load[i].velocity`); the partial ∂w/∂t is also given.
+
+use super::integrator::GenAlpha;
+use super::modes::{natural_frequencies, shapes_and_slopes};
+use super::params::{BeamParams, ParamError, SolverParams};
+use super::simulation::{SimError, RESOLVED_FREQUENCY, RESOLVED_MODES, STEPS_PER_PERIOD};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Largest number of moving loads.
+pub const MAX_LOADS: usize = 8;
+
+/// One moving load's inputs at the current time and their time derivatives.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LoadInput {
+    /// Position x [m] along the span (outside [0, L]: on rigid ground).
+    pub position: f64,
+    /// dx/dt [m/s].
+    pub position_rate: f64,
+    /// Force F [N], positive downward.
+    pub force: f64,
+    /// dF/dt [N/s].
+    pub force_rate: f64,
+}
+
+/// The beam's response under one load.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LoadResponse {
+    /// w(xᵢ, t) [m] (0 off the beam).
+    pub deflection: f64,
+    /// d/dt w(xᵢ(t), t) = ∂w/∂t + ẋᵢ ∂w/∂x [m/s] (0 off the beam).
+    pub velocity: f64,
+    /// ∂w/∂t at xᵢ [m/s].
+    pub velocity_partial: f64,
+}
+
+/// Everything that evolves in time; plain data.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BeamState {
+    /// Time [s].
+    pub t: f64,
+    /// Modal coordinates [m], rates [m/s], (algorithmic) accelerations [m/s²].
+    pub q: Vec<f64>,
+    pub q_rate: Vec<f64>,
+    pub q_acc: Vec<f64>,
+    /// The inputs, valid at `t`.
+    pub loads: Vec<LoadInput>,
+}
+
+/// A modal beam under prescribed moving loads.
+#[derive(Clone, Debug)]
+pub struct LoadedBeam {
+    length: f64,
+    ei: f64,
+    modal_mass: f64,
+    beam_damping: Vec<f64>,
+    beam_stiffness: Vec<f64>,
+    integrator: GenAlpha,
+    max_step: f64,
+    state: BeamState,
+    phi: Vec<f64>,
+    dphi: Vec<f64>,
+}
+
+impl LoadedBeam {
+    /// A beam at rest with `loads` loads (1…8) of zero force.
+    pub fn new(
+        beam: &BeamParams,
+        solver: &SolverParams,
+        loads: usize,
+    ) -> Result<LoadedBeam, ParamError> {
+        if !(1..=MAX_LOADS).contains(&loads) {
+            return Err(ParamError::OutOfRange {
+                name: "loads.count",
+                value: loads.to_string(),
+                allowed: format!("[1, {MAX_LOADS}]"),
+            });
+        }
+        let n = beam.modes.max(1) as usize;
+        let rho_a = beam.density * beam.area;
+        let modal_mass = 0.5 * rho_a * beam.length;
+        let omega = natural_frequencies(n, beam.length, beam.ei, rho_a);
+        let first = RESOLVED_MODES.min(n);
+        let band = (2.0 * PI * RESOLVED_FREQUENCY).max(omega[first - 1]);
+        let fastest = omega
+            .iter()
+            .copied()
+            .take_while(|&w| w <= band)
+            .last()
+            .unwrap_or(omega[0])
+            .max(omega[first - 1]);
+        let max_step = if solver.step > 0.0 {
+            solver.step
+        } else {
+            2.0 * PI / (STEPS_PER_PERIOD * fastest)
+        };
+        Ok(LoadedBeam {
+            length: beam.length,
+            ei: beam.ei,
+            modal_mass,
+            beam_damping: omega
+                .iter()
+                .map(|w| 2.0 * beam.damping_ratio * w * modal_mass)
+                .collect(),
+            beam_stiffness: omega.iter().map(|w| w * w * modal_mass).collect(),
+            integrator: GenAlpha::new(solver.rho_infinity),
+            max_step,
+            state: BeamState {
+                t: 0.0,
+                q: vec![0.0; n],
+                q_rate: vec![0.0; n],
+                q_acc: vec![0.0; n],
+                loads: vec![LoadInput::default(); loads],
+            },
+            phi: vec![0.0; n],
+            dphi: vec![0.0; n],
+        })
+    }
+
+    /// Current time [s].
+    pub fn time(&self) -> f64 {
+        self.state.t
+    }
+
+    /// Largest internal step [s].
+    pub fn max_step(&self) -> f64 {
+        self.max_step
+    }
+
+    /// Sets the time origin (before the first step).
+    pub fn set_time(&mut self, t: f64) {
+        self.state.t = t;
+    }
+
+    /// Number of loads.
+    pub fn load_count(&self) -> usize {
+        self.state.loads.len()
+    }
+
+    /// The inputs of load `i`.
+    pub fn load(&self, i: usize) -> LoadInput {
+        self.state.loads[i]
+    }
+
+    /// Sets the inputs of load `i` at the current time; the modal accelerations are made
+    /// consistent with the new forces.
+    pub fn set_load(&mut self, i: usize, input: LoadInput) {
+        self.state.loads[i] = input;
+        self.make_acceleration_consistent();
+    }
+
+    /// A copy of the state.
+    pub fn state(&self) -> BeamState {
+        self.state.clone()
+    }
+
+    /// Restores a state of a beam with the same parameters.
+    pub fn restore(&mut self, s: &BeamState) -> Result<(), SimError> {
+        let n = self.phi.len();
+        if s.q.len() != n || s.q_rate.len() != n || s.q_acc.len() != n {
+            return Err(SimError::StateMismatch(format!("expected {n} modes")));
+        }
+        if s.loads.len() != self.state.loads.len() || !s.t.is_finite() {
+            return Err(SimError::StateMismatch("wrong load count or time".into()));
+        }
+        self.state = s.clone();
+        Ok(())
+    }
+
+    fn on_beam(&self, x: f64) -> bool {
+        (0.0..=self.length).contains(&x)
+    }
+
+    /// Modal force Σᵢ Fᵢ φₙ(xᵢ) into `out`, for the inputs extrapolated by `dt`.
+    fn modal_force(&mut self, dt: f64, out: &mut [f64]) {
+        out.fill(0.0);
+        for load in &self.state.loads {
+            let x = load.position + load.position_rate * dt;
+            if !self.on_beam(x) {
+                continue;
+            }
+            let f = load.force + load.force_rate * dt;
+            shapes_and_slopes(x, self.length, &mut self.phi, &mut self.dphi);
+            for (o, p) in out.iter_mut().zip(&self.phi) {
+                *o += f * p;
+            }
+        }
+    }
+
+    // Indexing keeps the several per-mode arrays side by side.
+    #[allow(clippy::needless_range_loop)]
+    fn make_acceleration_consistent(&mut self) {
+        let mut force = vec![0.0; self.phi.len()];
+        self.modal_force(0.0, &mut force);
+        let s = &mut self.state;
+        for i in 0..force.len() {
+            s.q_acc[i] =
+                (force[i] - self.beam_damping[i] * s.q_rate[i] - self.beam_stiffness[i] * s.q[i])
+                    / self.modal_mass;
+        }
+    }
+
+    /// Advances by one communication step `h` [s] with the inputs extrapolated linearly; at
+    /// the end the inputs hold their extrapolated values.
+    #[allow(clippy::needless_range_loop)]
+    pub fn advance(&mut self, h: f64) -> Result<(), SimError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(SimError::BadTime { target: h });
+        }
+        // Pieces end where a load crosses x = 0 or x = L.
+        let mut cuts = vec![0.0, h];
+        for load in &self.state.loads {
+            if load.position_rate != 0.0 {
+                for edge in [0.0, self.length] {
+                    let dt = (edge - load.position) / load.position_rate;
+                    if dt > 0.0 && dt < h {
+                        cuts.push(dt);
+                    }
+                }
+            }
+        }
+        cuts.sort_by(f64::total_cmp);
+        cuts.dedup();
+        let n = self.phi.len();
+        let mut force = vec![0.0; n];
+        let mut elapsed = 0.0;
+        for piece in cuts.windows(2) {
+            let length = piece[1] - piece[0];
+            let count = (length / self.max_step).ceil().max(1.0);
+            let sub = length / count;
+            for j in 0..count as usize {
+                let start = piece[0] + j as f64 * sub;
+                let end = if j + 1 == count as usize {
+                    piece[1]
+                } else {
+                    start + sub
+                };
+                let hs = end - start;
+                self.modal_force(start + (1.0 - self.integrator.alpha_f) * hs, &mut force);
+                let s = &mut self.state;
+                for i in 0..n {
+                    (s.q[i], s.q_rate[i], s.q_acc[i]) = self.integrator.step_diagonal(
+                        hs,
+                        (
+                            self.modal_mass,
+                            self.beam_damping[i],
+                            self.beam_stiffness[i],
+                        ),
+                        (s.q[i], s.q_rate[i], s.q_acc[i]),
+                        force[i],
+                    );
+                }
+                elapsed = end;
+            }
+        }
+        let s = &mut self.state;
+        s.t += elapsed;
+        for load in &mut s.loads {
+            load.position += load.position_rate * elapsed;
+            load.force += load.force_rate * elapsed;
+        }
+        if !s.q.iter().chain(&s.q_rate).all(|v| v.is_finite()) {
+            return Err(SimError::NonFinite { time: s.t });
+        }
+        Ok(())
+    }
+
+    /// w, ∂w/∂t and ∂w/∂x at x [m].
+    pub fn field(&mut self, x: f64) -> (f64, f64, f64) {
+        if !self.on_beam(x) {
+            return (0.0, 0.0, 0.0);
+        }
+        shapes_and_slopes(x, self.length, &mut self.phi, &mut self.dphi);
+        let s = &self.state;
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        (
+            dot(&self.phi, &s.q),
+            dot(&self.phi, &s.q_rate),
+            dot(&self.dphi, &s.q),
+        )
+    }
+
+    /// The response under load `i`.
+    pub fn load_response(&mut self, i: usize) -> LoadResponse {
+        let load = self.state.loads[i];
+        let (w, w_t, w_x) = self.field(load.position);
+        LoadResponse {
+            deflection: w,
+            velocity: w_t + load.position_rate * w_x,
+            velocity_partial: w_t,
+        }
+    }
+
+    /// Mid-span deflection [m], acceleration [m/s²] and bending moment −EI·∂²w/∂x² [N·m].
+    pub fn mid_span(&self) -> (f64, f64, f64) {
+        let s = &self.state;
+        let (mut w, mut a, mut m) = (0.0, 0.0, 0.0);
+        for i in 0..s.q.len() {
+            let n = i as f64 + 1.0;
+            let shape = (n * PI / 2.0).sin();
+            let kn = n * PI / self.length;
+            w += shape * s.q[i];
+            a += shape * s.q_acc[i];
+            m += self.ei * kn * kn * shape * s.q[i];
+        }
+        (w, a, m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::physics::Params;
+
+    /// Frýba's closed form for one undamped constant force P at speed v, 0 ≤ t ≤ L/v.
+    fn fryba_mid(p: &Params, force: f64, v: f64, t: f64) -> f64 {
+        let (l, rho_a) = (p.beam.length, p.mass_per_length());
+        (1..=p.beam.modes as usize)
+            .map(|n| {
+                let omega = (n as f64 * PI / l).powi(2) * (p.beam.ei / rho_a).sqrt();
+                let big = n as f64 * PI * v / l;
+                let amp = 2.0 * force / (rho_a * l * (omega * omega - big * big));
+                (n as f64 * PI / 2.0).sin()
+                    * amp
+                    * ((big * t).sin() - big / omega * (omega * t).sin())
+            })
+            .sum()
+    }
+
+    #[test]
+    fn constant_moving_force_matches_fryba() {
+        let p = Params::preset("train-bridge").unwrap();
+        let mut solver = p.solver.clone();
+        solver.step = 2e-5;
+        let mut beam = LoadedBeam::new(&p.beam, &solver, 1).unwrap();
+        let (force, v) = (1.0e5, 55.6);
+        beam.set_load(
+            0,
+            LoadInput {
+                position: 0.0,
+                position_rate: v,
+                force,
+                force_rate: 0.0,
+            },
+        );
+        let (mut err, mut scale) = (0.0f64, 0.0f64);
+        // Communication steps of 1 ms; the load's input is only set once (extrapolated).
+        let steps = (p.beam.length / v / 1e-3) as usize;
+        for k in 1..=steps {
+            beam.advance(1e-3).unwrap();
+            let exact = fryba_mid(&p, force, v, k as f64 * 1e-3);
+            err = err.max((beam.mid_span().0 - exact).abs());
+            scale = scale.max(exact.abs());
+        }
+        assert!(err / scale < 1e-6, "relative error {:e}", err / scale);
+    }
+
+    #[test]
+    fn a_load_off_the_beam_does_nothing() {
+        let p = Params::preset("train-bridge").unwrap();
+        let mut beam = LoadedBeam::new(&p.beam, &p.solver, 2).unwrap();
+        let input = LoadInput {
+            position: -5.0,
+            position_rate: 0.0,
+            force: 1e6,
+            force_rate: 0.0,
+        };
+        beam.set_load(0, input);
+        beam.set_load(
+            1,
+            LoadInput {
+                position: 200.0,
+                ..input
+            },
+        );
+        beam.advance(0.1).unwrap();
+        assert_eq!(beam.mid_span(), (0.0, 0.0, 0.0));
+        assert_eq!(beam.load_response(0), LoadResponse::default());
+    }
+}
