@@ -30,6 +30,8 @@ vbi:
 
 cargo-test: system-deps
 	$(CARGO) test --workspace
+	# 10^6 communication steps: in release (the debug build runs 10^5).
+	$(CARGO) test --release --test hardening_long_run
 
 pytest: venv
 	$(VPY) -m pytest scripts/tests -v -rA $(PYTEST_ARGS)

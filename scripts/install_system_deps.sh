@@ -2,12 +2,16 @@
 # Installs the Debian packages the build and tests need, only those that are missing:
 #   libclang-dev  - bindgen in the `fmi` dev-dependency (cargo test)
 #   python3-venv  - only when `python3 -m venv` cannot work (no ensurepip/venv module)
+#   valgrind      - memcheck tests (tests/hardening_valgrind.rs, scripts/tests/test_valgrind_fmpy.py)
+#   libxml2-utils - xmllint, to validate the modelDescription against the FMI 2.0 XSD
 # Runs apt-get directly as root, through sudo otherwise (when available); idempotent.
 set -euo pipefail
 
 missing=()
 if command -v dpkg >/dev/null 2>&1; then
     dpkg -s libclang-dev >/dev/null 2>&1 || missing+=(libclang-dev)
+    command -v valgrind >/dev/null 2>&1 || missing+=(valgrind)
+    command -v xmllint >/dev/null 2>&1 || missing+=(libxml2-utils)
 else
     echo "install_system_deps: no dpkg; assuming libclang is installed" >&2
 fi
