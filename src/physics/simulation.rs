@@ -425,7 +425,8 @@ impl Simulation {
                 state.next.q.len()
             )));
         }
-        if state.segment + 1 >= self.model.boundaries.len() {
+        // (`segment + 1` could overflow for a corrupted state.)
+        if state.segment >= self.model.on_beam.len() {
             return Err(SimError::StateMismatch(format!(
                 "segment {} out of range",
                 state.segment
@@ -985,9 +986,11 @@ mod tests {
         bad = good.clone();
         bad.next.t += 1e-9;
         assert!(sim.restore(&bad).is_err());
-        bad = good.clone();
-        bad.segment = 99;
-        assert!(sim.restore(&bad).is_err());
+        for segment in [99, usize::MAX] {
+            bad = good.clone();
+            bad.segment = segment;
+            assert!(sim.restore(&bad).is_err());
+        }
         sim.restore(&good).unwrap();
         sim.advance_to(1.0).unwrap();
         assert!(sim.outputs().w_mid.is_finite());
