@@ -1,19 +1,21 @@
-//! Builds `target/fmu/VehicleBridge.fmu` or regenerates the committed model description.
+//! Builds `target/fmu/{VehicleBridge,Bridge,Vehicle2DOF}.fmu` or regenerates the committed model
+//! descriptions.
 //!
 //! ```text
-//! cargo run -p fmu-build                                 # build the release .so and pack the FMU
-//! cargo run -p fmu-build -- --write-model-description    # rewrite modelDescription/VehicleBridge.xml
-//! cargo run -p fmu-build -- --check-model-description    # exit 1 if the committed XML is stale
+//! cargo run -p fmu-build                                 # build the release .so and pack the FMUs
+//! cargo run -p fmu-build -- --write-model-description    # rewrite modelDescription/*.xml
+//! cargo run -p fmu-build -- --check-model-description    # exit 1 if a committed XML is stale
 //! ```
 //!
-//! The FMU holds `modelDescription.xml`, `binaries/linux64/VehicleBridge.so` and
-//! `documentation/index.html`, all generated from the variable table in `vbi::fmi2`.
+//! Each FMU holds `modelDescription.xml`, `binaries/linux64/<modelIdentifier>.so` and
+//! `documentation/index.html`, generated from the variable tables in `vbi::fmi2`. The three
+//! FMUs carry the same shared library; `fmi2Instantiate` picks the model by the GUID.
 
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, Stdio};
 
-use vbi::fmi2::{documentation_html, model_description_xml, COMMITTED_PATH, MODEL_IDENTIFIER};
+use vbi::fmi2::ModelKind;
 
 fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -65,10 +67,10 @@ fn build_cdylib() -> Result<PathBuf, String> {
     lib.ok_or_else(|| "cargo reported no vbi cdylib (.so) artifact".to_string())
 }
 
-fn pack(so: &Path, fmu: &Path) -> Result<(), String> {
+fn pack(kind: ModelKind, so: &Path, fmu: &Path) -> Result<(), String> {
     use zip::write::SimpleFileOptions;
-    let xml = model_description_xml()?;
-    let html = documentation_html()?;
+    let xml = kind.model_description_xml()?;
+    let html = kind.documentation_html()?;
     let binary = std::fs::read(so).map_err(|e| format!("{}: {e}", so.display()))?;
     if let Some(dir) = fmu.parent() {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -78,7 +80,10 @@ fn pack(so: &Path, fmu: &Path) -> Result<(), String> {
     let opts = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
     let entries: [(String, &[u8]); 3] = [
         ("modelDescription.xml".to_string(), xml.as_bytes()),
-        (format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), &binary),
+        (
+            format!("binaries/linux64/{}.so", kind.identifier()),
+            &binary,
+        ),
         ("documentation/index.html".to_string(), html.as_bytes()),
     ];
     for (name, data) in entries {
@@ -92,7 +97,6 @@ fn pack(so: &Path, fmu: &Path) -> Result<(), String> {
 
 fn run() -> Result<(), String> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let committed = workspace_root().join(COMMITTED_PATH);
     match args
         .iter()
         .map(String::as_str)
@@ -100,22 +104,28 @@ fn run() -> Result<(), String> {
         .as_slice()
     {
         ["--write-model-description"] => {
-            std::fs::write(&committed, model_description_xml()?)
-                .map_err(|e| format!("{}: {e}", committed.display()))?;
-            println!("wrote {}", committed.display());
+            for kind in ModelKind::ALL {
+                let committed = workspace_root().join(kind.committed_path());
+                std::fs::write(&committed, kind.model_description_xml()?)
+                    .map_err(|e| format!("{}: {e}", committed.display()))?;
+                println!("wrote {}", committed.display());
+            }
             Ok(())
         }
         ["--check-model-description"] => {
-            let on_disk = std::fs::read_to_string(&committed).unwrap_or_default();
-            if on_disk == model_description_xml()? {
-                println!("{} is up to date", committed.display());
-                Ok(())
-            } else {
-                Err(format!(
-                    "{} differs from the generated model description; run: cargo run -p fmu-build -- --write-model-description",
-                    committed.display()
-                ))
+            for kind in ModelKind::ALL {
+                let committed = workspace_root().join(kind.committed_path());
+                let on_disk = std::fs::read_to_string(&committed).unwrap_or_default();
+                if on_disk == kind.model_description_xml()? {
+                    println!("{} is up to date", committed.display());
+                } else {
+                    return Err(format!(
+                        "{} differs from the generated model description; run: cargo run -p fmu-build -- --write-model-description",
+                        committed.display()
+                    ));
+                }
             }
+            Ok(())
         }
         [] => {
             let so = build_cdylib()?;
@@ -124,9 +134,13 @@ fn run() -> Result<(), String> {
                 .parent()
                 .and_then(Path::parent)
                 .ok_or("unexpected artifact path")?;
-            let fmu = target.join("fmu").join(format!("{MODEL_IDENTIFIER}.fmu"));
-            pack(&so, &fmu)?;
-            println!("{}", fmu.display());
+            for kind in ModelKind::ALL {
+                let fmu = target
+                    .join("fmu")
+                    .join(format!("{}.fmu", kind.identifier()));
+                pack(kind, &so, &fmu)?;
+                println!("{}", fmu.display());
+            }
             Ok(())
         }
         _ => Err("usage: fmu-build [--write-model-description | --check-model-description]".into()),

@@ -18,6 +18,7 @@
 #![allow(non_snake_case)]
 
 use super::instance::{c_string, CallResult, Failure, Func, Instance, LogCategory, Logger};
+use super::part::{deserialize_model, ModelKind};
 use super::state::{self, FmuStateBox};
 use super::types::*;
 use super::variables::guid;
@@ -256,18 +257,28 @@ pub unsafe extern "C" fn fmi2Instantiate(
             Ok(g) => g,
             Err(e) => return fail(name, e),
         };
+        // One binary serves VehicleBridge, Bridge and Vehicle2DOF: the GUID picks the model.
         // SAFETY: the caller's contract for strings.
-        match unsafe { c_str(fmuGUID, "fmuGUID") } {
-            Ok(g) if g == expected => {}
-            Ok(g) => {
-                return fail(
-                    name,
-                    format!("fmuGUID {g} does not match this FMU's GUID {expected}"),
-                )
-            }
+        let kind = match unsafe { c_str(fmuGUID, "fmuGUID") } {
+            Ok(g) => match ModelKind::from_guid(g) {
+                Some(kind) => kind,
+                None => {
+                    let others: Vec<String> = ModelKind::ALL[1..]
+                        .iter()
+                        .map(|k| format!("{} {}", k.identifier(), k.guid().unwrap_or("?")))
+                        .collect();
+                    return fail(
+                        name,
+                        format!(
+                            "fmuGUID {g} does not match this FMU's GUID {expected} (nor those of the other models of this binary: {})",
+                            others.join(", ")
+                        ),
+                    );
+                }
+            },
             Err(f) => return fail(name, f.message),
-        }
-        match Instance::new(c_string(name), logger, loggingOn != FMI2_FALSE) {
+        };
+        match Instance::new_model(kind, c_string(name), logger, loggingOn != FMI2_FALSE) {
             Ok(inst) => {
                 inst.log_event("instantiated");
                 Box::into_raw(Box::new(inst)) as Fmi2Component
@@ -707,10 +718,10 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
 ) -> Fmi2Status {
     // SAFETY: the caller's contract (module documentation).
     unsafe {
-        guard(c, Func::DeSerializeFmuState, |_| {
+        guard(c, Func::DeSerializeFmuState, |inst| {
             let slot = out(FMUstate, "FMUstate")?;
             let bytes = slice(serializedState as *const u8, size, "serializedState[]")?;
-            let snap = state::deserialize(bytes)?;
+            let snap = deserialize_model(inst.model(), bytes)?;
             store_state(slot, snap)
         })
     }
@@ -748,7 +759,8 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     }
 }
 
-/// Not supported (no inputs, `canInterpolateInputs="false"`): `fmi2Error`.
+/// `VehicleBridge`: not supported (no inputs, `canInterpolateInputs="false"`): `fmi2Error`.
+/// `Bridge`, `Vehicle2DOF`: sets first derivatives of inputs (order 1 only).
 ///
 /// # Safety
 /// See the module documentation.
@@ -760,18 +772,24 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     order: *const Fmi2Integer,
     value: *const Fmi2Real,
 ) -> Fmi2Status {
-    let _ = (vr, nvr, order, value);
     // SAFETY: the caller's contract (module documentation).
     unsafe {
-        guard(c, Func::SetRealInputDerivatives, |_| {
-            Err(Failure::error(
-                "not supported: the FMU has no inputs (canInterpolateInputs=\"false\")",
-            ))
+        guard(c, Func::SetRealInputDerivatives, |inst| {
+            if inst.model() == ModelKind::VehicleBridge {
+                return Err(Failure::error(
+                    "not supported: the FMU has no inputs (canInterpolateInputs=\"false\")",
+                ));
+            }
+            let vrs = slice(vr, nvr, "vr[]")?;
+            let orders = slice(order, nvr, "order[]")?;
+            let values = slice(value, nvr, "value[]")?;
+            inst.set_real_input_derivatives(vrs, orders, values)
         })
     }
 }
 
-/// Not supported (`maxOutputDerivativeOrder="0"`): `fmi2Error`.
+/// `VehicleBridge`: not supported (`maxOutputDerivativeOrder="0"`): `fmi2Error`.
+/// `Bridge`, `Vehicle2DOF`: first derivatives of outputs (order 1 only).
 ///
 /// # Safety
 /// See the module documentation.
@@ -783,13 +801,18 @@ pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
     order: *const Fmi2Integer,
     value: *mut Fmi2Real,
 ) -> Fmi2Status {
-    let _ = (vr, nvr, order, value);
     // SAFETY: the caller's contract (module documentation).
     unsafe {
-        guard(c, Func::GetRealOutputDerivatives, |_| {
-            Err(Failure::error(
-                "not supported: the FMU provides no output derivatives (maxOutputDerivativeOrder=\"0\")",
-            ))
+        guard(c, Func::GetRealOutputDerivatives, |inst| {
+            if inst.model() == ModelKind::VehicleBridge {
+                return Err(Failure::error(
+                    "not supported: the FMU provides no output derivatives (maxOutputDerivativeOrder=\"0\")",
+                ));
+            }
+            let vrs = slice(vr, nvr, "vr[]")?;
+            let orders = slice(order, nvr, "order[]")?;
+            let values = slice_mut(value, nvr, "value[]")?;
+            inst.get_real_output_derivatives(vrs, orders, values)
         })
     }
 }

@@ -372,6 +372,9 @@ pub struct Instance {
     /// Outputs computed before a simulation exists (initialization mode, error state), for
     /// these parameters and this start time.
     init_outputs: Option<(Params, f64, Outputs)>,
+    /// `None` for `VehicleBridge`; the inputs and physics of `Bridge` or `Vehicle2DOF`
+    /// (chosen by the GUID at instantiation, see [`super::part`]).
+    pub(crate) part: Option<Box<super::part::Part>>,
 }
 
 impl Instance {
@@ -389,6 +392,7 @@ impl Instance {
             time: 0.0,
             sim: None,
             init_outputs: None,
+            part: None,
         })
     }
 
@@ -513,6 +517,9 @@ impl Instance {
 
     /// `fmi2ExitInitializationMode`: validates the parameters and builds the simulation.
     pub fn exit_initialization_mode(&mut self) -> CallResult {
+        if self.part.is_some() {
+            return self.exit_initialization_mode_part();
+        }
         match self.initial_simulation() {
             Ok(sim) => {
                 self.sim = Some(sim);
@@ -538,6 +545,9 @@ impl Instance {
 
     /// `fmi2Reset`: back to `instantiated` with start values (logging settings are kept).
     pub fn reset(&mut self) -> CallResult {
+        if self.part.is_some() {
+            return self.reset_part();
+        }
         self.params = start_params().map_err(Failure::error)?;
         self.mode = Mode::Instantiated;
         self.start_time = 0.0;
@@ -574,6 +584,9 @@ impl Instance {
                     "a step from {t} by {h} to {target} goes past stopTime = {stop}"
                 )));
             }
+        }
+        if self.part.is_some() {
+            return self.do_step_part(target);
         }
         let sim = self
             .sim
@@ -660,6 +673,9 @@ impl Instance {
 
     /// `fmi2GetReal`.
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> CallResult {
+        if self.part.is_some() {
+            return self.get_real_part(vrs, out);
+        }
         self.get(vrs, out, ParamKind::Real, |v| match v {
             ParamValue::Real(x) => Ok(x),
             _ => Err(Failure::error("internal type error")),
@@ -668,6 +684,9 @@ impl Instance {
 
     /// `fmi2GetInteger`.
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> CallResult {
+        if self.part.is_some() {
+            return self.get_integer_part(vrs, out);
+        }
         self.get(vrs, out, ParamKind::Integer, |v| match v {
             ParamValue::Integer(n) => i32::try_from(n)
                 .map_err(|_| Failure::error(format!("value {n} does not fit an fmi2Integer"))),
@@ -677,6 +696,9 @@ impl Instance {
 
     /// `fmi2GetBoolean`.
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> CallResult {
+        if self.part.is_some() {
+            return self.no_variables_of_type_part(vrs, "Boolean");
+        }
         self.get(vrs, out, ParamKind::Boolean, |v| match v {
             ParamValue::Boolean(b) => Ok(b),
             _ => Err(Failure::error("internal type error")),
@@ -685,6 +707,9 @@ impl Instance {
 
     /// `fmi2GetString` / `fmi2SetString`: the model has no String variable.
     pub fn no_string_variables(&self, vrs: &[u32]) -> CallResult {
+        if self.part.is_some() {
+            return self.no_variables_of_type_part(vrs, "String");
+        }
         match vrs.first() {
             None => Ok(()),
             Some(&vr) => match VarId::from_vr(vr) {
@@ -700,6 +725,9 @@ impl Instance {
 
     /// Writes parameters; every value reference is checked before any value is written.
     pub fn set(&mut self, vrs: &[u32], values: &[ParamValue], kind: ParamKind) -> CallResult {
+        if self.part.is_some() {
+            return self.set_part(vrs, values, kind);
+        }
         let mut targets = Vec::with_capacity(vrs.len());
         for (&vr, &value) in vrs.iter().zip(values) {
             match Self::resolve(vr, kind)? {

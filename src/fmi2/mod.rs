@@ -19,9 +19,11 @@
 pub mod api;
 pub mod instance;
 pub mod model_description;
+pub mod part;
 pub mod state;
 pub mod types;
 pub mod variables;
 
 pub use model_description::{documentation_html, model_description_xml, COMMITTED_PATH};
+pub use part::ModelKind;
 pub use variables::{guid, MODEL_IDENTIFIER};

@@ -41,6 +41,11 @@ pub struct Snapshot {
     pub stop_time: Option<f64>,
     pub time: f64,
     pub sim: Option<State>,
+    /// `Bridge` and `Vehicle2DOF` only (`None` for `VehicleBridge`, whose serialized form
+    /// keeps its layout: the field is not part of it; parts serialize through
+    /// [`super::part::serialize_part`]).
+    #[serde(skip)]
+    pub part: Option<super::part::PartSnapshot>,
 }
 
 /// What an `fmi2FMUstate` points to.
@@ -69,6 +74,9 @@ impl FmuStateBox {
 impl Snapshot {
     /// Checks that the fields fit together (a simulation state exactly when one is needed).
     pub fn check(&self) -> CallResult {
+        if let Some(p) = &self.part {
+            return super::part::check_part_snapshot(self, p.kind);
+        }
         let needs_sim = match self.mode {
             Mode::Instantiated | Mode::InitializationMode => Some(false),
             Mode::StepComplete | Mode::StepFailed | Mode::Terminated => Some(true),
@@ -142,11 +150,15 @@ impl Instance {
             stop_time: self.stop_time,
             time: self.time,
             sim: self.sim.as_ref().map(|s| s.state()),
+            part: self.part_snapshot(),
         }
     }
 
     /// Makes `snap` this instance's state; on failure the instance is unchanged.
     pub fn restore(&mut self, snap: &Snapshot) -> CallResult {
+        if self.part.is_some() || snap.part.is_some() {
+            return self.restore_part(snap);
+        }
         snap.check()?;
         // A fresh simulation each time: a failed restore leaves the instance untouched.
         let sim = match &snap.sim {
@@ -171,6 +183,9 @@ impl Instance {
 
 /// Serializes a snapshot with header and checksum.
 pub fn serialize(snap: &Snapshot) -> CallResult<Vec<u8>> {
+    if let Some(p) = &snap.part {
+        return super::part::serialize_part(snap, p);
+    }
     let guid = guid().map_err(Failure::error)?;
     if guid.len() != GUID_LEN {
         return Err(Failure::error(
@@ -270,6 +285,7 @@ mod tests {
             stop_time: Some(2.5),
             time: 0.0,
             sim: None,
+            part: None,
         }
     }
 

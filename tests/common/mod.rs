@@ -376,3 +376,114 @@ impl Drop for Raw {
         unsafe { (self.api.fmi2FreeInstance)(self.c) };
     }
 }
+
+// ----- Bridge and Vehicle2DOF (the same shared library, chosen by the GUID) -----
+
+pub use vbi::fmi2::ModelKind;
+
+/// The GUID of `kind`.
+pub fn guid_of(kind: ModelKind) -> CString {
+    CString::new(kind.guid().unwrap()).unwrap()
+}
+
+/// Value reference of a variable of `kind` (Bridge or Vehicle2DOF), from its table.
+pub fn vr_of(kind: ModelKind, name: &str) -> u32 {
+    vbi::fmi2::part::part_table(kind)
+        .unwrap()
+        .iter()
+        .find(|v| v.name == name)
+        .unwrap_or_else(|| panic!("no variable {name} in {kind:?}"))
+        .vr
+}
+
+impl Raw {
+    /// Instantiates `kind` through the shared library's raw API.
+    pub fn new_model(name: &str, kind: ModelKind) -> Raw {
+        Raw::try_new(name, 1, &guid_of(kind), true).expect("fmi2Instantiate returned null")
+    }
+
+    /// fmi2SetRealInputDerivatives.
+    pub fn set_input_derivatives(
+        &self,
+        vrs: &[u32],
+        orders: &[c_int],
+        values: &[f64],
+    ) -> Fmi2Status {
+        unsafe {
+            (self.api.fmi2SetRealInputDerivatives)(
+                self.c,
+                vrs.as_ptr(),
+                vrs.len(),
+                orders.as_ptr(),
+                values.as_ptr(),
+            )
+        }
+    }
+
+    /// fmi2GetRealOutputDerivatives.
+    pub fn output_derivatives(
+        &self,
+        vrs: &[u32],
+        orders: &[c_int],
+    ) -> Result<Vec<f64>, Fmi2Status> {
+        let mut v = vec![0.0; vrs.len()];
+        let s = unsafe {
+            (self.api.fmi2GetRealOutputDerivatives)(
+                self.c,
+                vrs.as_ptr(),
+                vrs.len(),
+                orders.as_ptr(),
+                v.as_mut_ptr(),
+            )
+        };
+        if s == Fmi2Status::Ok {
+            Ok(v)
+        } else {
+            Err(s)
+        }
+    }
+
+    /// Serializes the current FMU state and returns its bytes (the state is freed).
+    pub fn serialized_state(&self) -> Vec<u8> {
+        unsafe {
+            let mut st: Fmi2FmuState = std::ptr::null_mut();
+            assert_eq!((self.api.fmi2GetFMUstate)(self.c, &mut st), Fmi2Status::Ok);
+            let mut size = 0;
+            assert_eq!(
+                (self.api.fmi2SerializedFMUstateSize)(self.c, st, &mut size),
+                Fmi2Status::Ok
+            );
+            let mut bytes = vec![0u8; size];
+            assert_eq!(
+                (self.api.fmi2SerializeFMUstate)(
+                    self.c,
+                    st,
+                    bytes.as_mut_ptr() as *mut c_char,
+                    size
+                ),
+                Fmi2Status::Ok
+            );
+            assert_eq!((self.api.fmi2FreeFMUstate)(self.c, &mut st), Fmi2Status::Ok);
+            bytes
+        }
+    }
+
+    /// Deserializes `bytes` and sets the state; returns the status of the first failing call.
+    pub fn restore_serialized(&self, bytes: &[u8]) -> Fmi2Status {
+        unsafe {
+            let mut st: Fmi2FmuState = std::ptr::null_mut();
+            let s = (self.api.fmi2DeSerializeFMUstate)(
+                self.c,
+                bytes.as_ptr() as *const c_char,
+                bytes.len(),
+                &mut st,
+            );
+            if s != Fmi2Status::Ok {
+                return s;
+            }
+            let s = (self.api.fmi2SetFMUstate)(self.c, st);
+            (self.api.fmi2FreeFMUstate)(self.c, &mut st);
+            s
+        }
+    }
+}
