@@ -252,32 +252,32 @@
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="26" dependencies=""/>
-      <Unknown index="27" dependencies=""/>
-      <Unknown index="28" dependencies=""/>
-      <Unknown index="29" dependencies=""/>
-      <Unknown index="30" dependencies=""/>
-      <Unknown index="31" dependencies=""/>
-      <Unknown index="32" dependencies=""/>
-      <Unknown index="33" dependencies=""/>
-      <Unknown index="34" dependencies=""/>
-      <Unknown index="35" dependencies=""/>
-      <Unknown index="36" dependencies=""/>
-      <Unknown index="37" dependencies=""/>
-      <Unknown index="38" dependencies=""/>
-      <Unknown index="39" dependencies=""/>
-      <Unknown index="40" dependencies=""/>
-      <Unknown index="41" dependencies=""/>
-      <Unknown index="42" dependencies=""/>
-      <Unknown index="43" dependencies=""/>
-      <Unknown index="44" dependencies=""/>
-      <Unknown index="45" dependencies=""/>
-      <Unknown index="46" dependencies=""/>
-      <Unknown index="47" dependencies=""/>
-      <Unknown index="48" dependencies=""/>
-      <Unknown index="49" dependencies=""/>
+      <Unknown index="26" dependencies="10"/>
+      <Unknown index="27" dependencies="10"/>
+      <Unknown index="28" dependencies="10"/>
+      <Unknown index="29" dependencies="12"/>
+      <Unknown index="30" dependencies="12"/>
+      <Unknown index="31" dependencies="12"/>
+      <Unknown index="32" dependencies="14"/>
+      <Unknown index="33" dependencies="14"/>
+      <Unknown index="34" dependencies="14"/>
+      <Unknown index="35" dependencies="16"/>
+      <Unknown index="36" dependencies="16"/>
+      <Unknown index="37" dependencies="16"/>
+      <Unknown index="38" dependencies="18"/>
+      <Unknown index="39" dependencies="18"/>
+      <Unknown index="40" dependencies="18"/>
+      <Unknown index="41" dependencies="20"/>
+      <Unknown index="42" dependencies="20"/>
+      <Unknown index="43" dependencies="20"/>
+      <Unknown index="44" dependencies="22"/>
+      <Unknown index="45" dependencies="22"/>
+      <Unknown index="46" dependencies="22"/>
+      <Unknown index="47" dependencies="24"/>
+      <Unknown index="48" dependencies="24"/>
+      <Unknown index="49" dependencies="24"/>
       <Unknown index="50" dependencies=""/>
-      <Unknown index="51" dependencies=""/>
+      <Unknown index="51" dependencies="10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25"/>
       <Unknown index="52" dependencies=""/>
     </Outputs>
     <InitialUnknowns>

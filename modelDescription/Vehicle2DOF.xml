@@ -130,8 +130,8 @@
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="14" dependencies=""/>
-      <Unknown index="15" dependencies=""/>
+      <Unknown index="14" dependencies="10 11"/>
+      <Unknown index="15" dependencies="12 13"/>
       <Unknown index="16" dependencies=""/>
       <Unknown index="17" dependencies=""/>
       <Unknown index="18" dependencies=""/>

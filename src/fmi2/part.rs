@@ -610,12 +610,32 @@ fn part_model_description_xml(kind: ModelKind) -> Result<String, String> {
             .collect()
     };
     let outputs = index(&|v| v.causality == PartCausality::Output);
-    // In Co-Simulation every output depends (through the state) on the inputs of earlier
-    // steps; none depends on an input of the same instant without a step (no direct
-    // feed-through), hence empty dependencies.
+    // Direct feed-through (an output that changes when an input is set, without a step):
+    // the deflection and its rates under load i depend on its position; a_mid on every load
+    // (the accelerations are made consistent with the inputs); Q_a on the rail inputs of
+    // axle a. Everything else depends on the inputs only through the state.
+    let position_of = |var: &PartVar| -> Vec<PartVar> {
+        match *var {
+            PartVar::LoadDeflection(i)
+            | PartVar::LoadVelocity(i)
+            | PartVar::LoadVelocityPartial(i) => vec![PartVar::LoadPosition(i)],
+            PartVar::AMid => (0..MAX_LOADS)
+                .flat_map(|i| [PartVar::LoadPosition(i), PartVar::LoadForce(i)])
+                .collect(),
+            PartVar::Q1 => vec![PartVar::RailDeflection(0), PartVar::RailVelocity(0)],
+            PartVar::Q2 => vec![PartVar::RailDeflection(1), PartVar::RailVelocity(1)],
+            _ => vec![],
+        }
+    };
     for i in &outputs {
+        let deps: Vec<String> = position_of(&table[i - 1].var)
+            .iter()
+            .filter_map(|d| table.iter().position(|v| v.var == *d))
+            .map(|j| (j + 1).to_string())
+            .collect();
         x.push_str(&format!(
-            "      <Unknown index=\"{i}\" dependencies=\"\"/>\n"
+            "      <Unknown index=\"{i}\" dependencies=\"{}\"/>\n",
+            deps.join(" ")
         ));
     }
     x.push_str("    </Outputs>\n    <InitialUnknowns>\n");
@@ -760,15 +780,43 @@ impl Part {
     }
 
     /// Pushes the inputs into the physics object.
+    ///
+    /// `set_load`/`set_rails` make the generalized-α accelerations consistent with the new
+    /// inputs, i.e. replace the algorithmic accelerations by the physical ones. Done at every
+    /// communication point that is an error of the order of the integration error per point,
+    /// which accumulates as 1/H (measured: the co-simulation error grew as the step shrank).
+    /// So only the *change* of the consistent acceleration is applied: a ← a + (a_c(new) −
+    /// a_c(old)). From rest (initialization) this is the consistent acceleration itself.
     fn apply_inputs(&mut self) {
         let n = self.active_loads();
         match &mut self.physics {
             Some(PartPhysics::Beam(b)) => {
+                let before = b.state();
+                for (i, load) in before.loads.iter().enumerate() {
+                    b.set_load(i, *load);
+                }
+                let old = b.state().q_acc;
                 for i in 0..n {
                     b.set_load(i, self.loads[i]);
                 }
+                let mut s = b.state();
+                for ((a, a0), c0) in s.q_acc.iter_mut().zip(&before.q_acc).zip(&old) {
+                    *a = a0 + (*a - c0);
+                }
+                // Same parameters, same sizes: cannot fail; keep the consistent ones if it did.
+                let _ = b.restore(&s);
             }
-            Some(PartPhysics::Vehicle(v)) => v.set_rails(self.rails),
+            Some(PartPhysics::Vehicle(v)) => {
+                let before = v.state();
+                v.set_rails(before.rails);
+                let old = v.state().body_acc;
+                v.set_rails(self.rails);
+                let mut s = v.state();
+                for ((a, a0), c0) in s.body_acc.iter_mut().zip(&before.body_acc).zip(&old) {
+                    *a = a0 + (*a - c0);
+                }
+                let _ = v.restore(&s);
+            }
             None => {}
         }
     }
