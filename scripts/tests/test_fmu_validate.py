@@ -72,3 +72,28 @@ def test_simulate_fmu_cli_writes_vbi_columns(fmu_path, vbi_bin, tmp_path):
     for col in a:
         scale = max(abs(b[col]).max(), 1e-300)
         assert abs(a[col] - b[col]).max() <= 1e-9 * scale, col
+
+
+# ----- Bridge.fmu and Vehicle2DOF.fmu (same shared library, own model descriptions) -----
+
+def _split_fmu(name):
+    path = simulate_fmu.REPO_ROOT / "target" / "fmu" / f"{name}.fmu"
+    if not path.exists():
+        subprocess.run(["cargo", "run", "--release", "-p", "fmu-build"],
+                       cwd=simulate_fmu.REPO_ROOT, check=True)
+    return path
+
+
+def test_validate_bridge_and_vehicle_fmus(fmu_path):
+    guids = {read_model_description(str(fmu_path)).guid}
+    for name in ("Bridge", "Vehicle2DOF"):
+        path = _split_fmu(name)
+        problems = validate_fmu(str(path))
+        assert not problems, f"{name}: " + "\n".join(problems)
+        md = read_model_description(str(path))
+        cs = md.coSimulation
+        assert cs.modelIdentifier == name and md.modelName == name
+        assert cs.canInterpolateInputs and cs.maxOutputDerivativeOrder == 1
+        assert cs.canHandleVariableCommunicationStepSize and cs.canSerializeFMUstate
+        guids.add(md.guid)
+    assert len(guids) == 3
