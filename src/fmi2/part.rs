@@ -1212,11 +1212,38 @@ impl Instance {
                 (h / sub).ceil()
             )));
         }
-        let result = match part.physics.as_mut() {
-            Some(PartPhysics::Beam(b)) => b.advance(h).map(|()| b.set_time(target)),
-            Some(PartPhysics::Vehicle(v)) => v.advance(h).map(|()| v.set_time(target)),
-            None => Ok(()),
-        };
+        // The physics splits a call of length h into ceil(h / max_step) equal sub-steps. A
+        // communication step computed as (t + H) − t is H only to rounding, so with a
+        // max_step that divides H, ceil would often give one sub-step more and the internal
+        // grid would change from step to step (measured: 1786 of 5120 steps at H = 1e-4 s,
+        // max_step = 2.5e-5 s — an error floor that grew as H shrank). So the sub-steps are
+        // counted here with a relative tolerance of 1e-9 and advanced one call each, each
+        // capped at max_step; the clock is then set to the exact target.
+        let count = (h / sub * (1.0 - 1e-9)).ceil().max(1.0);
+        let piece = (h / count).min(sub);
+        let mut result = Ok(());
+        for j in 0..count as usize {
+            let d = if j + 1 == count as usize {
+                (h - piece * (count - 1.0)).min(sub)
+            } else {
+                piece
+            };
+            result = match part.physics.as_mut() {
+                Some(PartPhysics::Beam(b)) => b.advance(d),
+                Some(PartPhysics::Vehicle(v)) => v.advance(d),
+                None => Ok(()),
+            };
+            if result.is_err() {
+                break;
+            }
+        }
+        if result.is_ok() {
+            match part.physics.as_mut() {
+                Some(PartPhysics::Beam(b)) => b.set_time(target),
+                Some(PartPhysics::Vehicle(v)) => v.set_time(target),
+                None => {}
+            }
+        }
         match result {
             Ok(()) => {
                 part.sync_inputs();
