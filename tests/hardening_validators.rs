@@ -6,8 +6,8 @@
 //! with it and cross-checks the parsed model against the variable table; the XSD validation
 //! (xmllint), `fmpy validate` and `fmutool -check` are in scripts/tests/test_validators.py.
 
-use fmi::schema::traits::FmiModelDescription;
 use fmi::schema::fmi2::Fmi2ModelDescription;
+use fmi::schema::traits::FmiModelDescription;
 
 #[test]
 fn the_fmi_crate_parses_the_model_description_and_agrees_with_the_table() {
@@ -16,7 +16,10 @@ fn the_fmi_crate_parses_the_model_description_and_agrees_with_the_table() {
     let md = Fmi2ModelDescription::deserialize(&xml).expect("fmi-schema parse");
     assert_eq!(md.version_string(), "2.0");
     assert_eq!(md.model_name(), "VehicleBridge");
-    assert!(matches!(md.major_version().unwrap(), fmi::schema::MajorVersion::FMI2));
+    assert!(matches!(
+        md.major_version().unwrap(),
+        fmi::schema::MajorVersion::FMI2
+    ));
     let table = vbi::fmi2::variables::variables().unwrap();
     assert_eq!(md.num_variables(), table.len());
     for v in table {
