@@ -156,11 +156,20 @@ impl LoadedBeam {
         self.state.loads[i]
     }
 
-    /// Sets the inputs of load `i` at the current time; the modal accelerations are made
-    /// consistent with the new forces.
+    /// Sets the inputs of load `i` at the current time. The modal accelerations change by
+    /// what the change of the modal force implies, Δa = ΔF·φ/m_b: replacing them by the
+    /// consistent ones instead would discard generalized-α's algorithmic acceleration at every
+    /// communication point, an error that accumulates as 1/H.
     pub fn set_load(&mut self, i: usize, input: LoadInput) {
+        let n = self.phi.len();
+        let mut before = vec![0.0; n];
+        self.modal_force(0.0, &mut before);
         self.state.loads[i] = input;
-        self.make_acceleration_consistent();
+        let mut after = vec![0.0; n];
+        self.modal_force(0.0, &mut after);
+        for ((a, f1), f0) in self.state.q_acc.iter_mut().zip(&after).zip(&before) {
+            *a += (f1 - f0) / self.modal_mass;
+        }
     }
 
     /// A copy of the state.
@@ -201,19 +210,6 @@ impl LoadedBeam {
         }
     }
 
-    // Indexing keeps the several per-mode arrays side by side.
-    #[allow(clippy::needless_range_loop)]
-    fn make_acceleration_consistent(&mut self) {
-        let mut force = vec![0.0; self.phi.len()];
-        self.modal_force(0.0, &mut force);
-        let s = &mut self.state;
-        for i in 0..force.len() {
-            s.q_acc[i] =
-                (force[i] - self.beam_damping[i] * s.q_rate[i] - self.beam_stiffness[i] * s.q[i])
-                    / self.modal_mass;
-        }
-    }
-
     /// Advances by one communication step `h` [s] with the inputs extrapolated linearly; at
     /// the end the inputs hold their extrapolated values.
     #[allow(clippy::needless_range_loop)]
@@ -240,7 +236,8 @@ impl LoadedBeam {
         let mut elapsed = 0.0;
         for piece in cuts.windows(2) {
             let length = piece[1] - piece[0];
-            let count = (length / self.max_step).ceil().max(1.0);
+            // A piece that is the maximum step up to rounding is one sub-step, not two.
+            let count = (length / self.max_step * (1.0 - 1e-9)).ceil().max(1.0);
             let sub = length / count;
             for j in 0..count as usize {
                 let start = piece[0] + j as f64 * sub;
@@ -367,6 +364,27 @@ mod tests {
             scale = scale.max(exact.abs());
         }
         assert!(err / scale < 1e-6, "relative error {:e}", err / scale);
+    }
+
+    #[test]
+    fn setting_the_same_inputs_again_changes_nothing() {
+        let p = Params::preset("hyperloop-tube").unwrap();
+        let input = LoadInput {
+            position: 0.0,
+            position_rate: 277.8,
+            force: 4e4,
+            force_rate: 0.0,
+        };
+        let mut once = LoadedBeam::new(&p.beam, &p.solver, 1).unwrap();
+        once.set_load(0, input);
+        let mut again = once.clone();
+        for _ in 0..100 {
+            once.advance(1e-3).unwrap();
+            again.advance(1e-3).unwrap();
+            let same = again.load(0);
+            again.set_load(0, same);
+        }
+        assert_eq!(once.state(), again.state());
     }
 
     #[test]

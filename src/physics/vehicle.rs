@@ -127,17 +127,16 @@ impl Vehicle {
         self.state.rails
     }
 
-    /// Sets the rail inputs at the current time and makes the accelerations consistent.
+    /// Sets the rail inputs at the current time. The accelerations change by what the change
+    /// of the forcing implies (Δa = ΔF/M, ΔM_θ/J), keeping generalized-α's algorithmic
+    /// acceleration: resetting it at every communication point would cost an error that
+    /// accumulates as 1/H.
     pub fn set_rails(&mut self, rails: [RailInput; 2]) {
+        let (fu0, ft0) = self.forcing(0.0);
         self.state.rails = rails;
-        let (m, c, k) = self.bounce_coefficients();
-        let (j, cj, kj) = self.pitch_coefficients();
-        let (fu, ft) = self.forcing(0.0);
-        let s = &mut self.state;
-        s.body_acc = [
-            (fu - c * s.body_rate[0] - k * s.body[0]) / m,
-            (ft - cj * s.body_rate[1] - kj * s.body[1]) / j,
-        ];
+        let (fu1, ft1) = self.forcing(0.0);
+        self.state.body_acc[0] += (fu1 - fu0) / self.mass;
+        self.state.body_acc[1] += (ft1 - ft0) / self.inertia;
     }
 
     /// A copy of the state.
@@ -184,7 +183,8 @@ impl Vehicle {
         if !(h.is_finite() && h > 0.0) {
             return Err(SimError::BadTime { target: h });
         }
-        let count = (h / self.max_step).ceil().max(1.0) as usize;
+        // A step that is the maximum step up to rounding is one sub-step, not two.
+        let count = (h / self.max_step * (1.0 - 1e-9)).ceil().max(1.0) as usize;
         let sub = h / count as f64;
         let bounce = self.bounce_coefficients();
         let pitch = self.pitch_coefficients();
@@ -266,6 +266,27 @@ mod tests {
             );
             assert!((o.x_front - p.vehicle.speed).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn setting_the_same_rails_again_changes_nothing() {
+        let p = Params::preset("train-bridge").unwrap();
+        let mut once = Vehicle::new(&p).unwrap();
+        let rails = [RailInput {
+            deflection: 1e-3,
+            deflection_rate: 1e-3,
+            velocity: 1e-3,
+            velocity_rate: 0.0,
+        }; 2];
+        once.set_rails(rails);
+        let mut again = once.clone();
+        for _ in 0..100 {
+            once.advance(1e-3).unwrap();
+            again.advance(1e-3).unwrap();
+            let same = again.rails();
+            again.set_rails(same);
+        }
+        assert_eq!(once.state(), again.state());
     }
 
     #[test]
