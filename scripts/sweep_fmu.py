@@ -105,11 +105,10 @@ def automatic_step(values: Mapping[str, Any]) -> float:
     omega = [(n * math.pi / length) ** 2 * root for n in range(1, n_modes + 1)]
     k = float(values["vehicle.stiffness"])
     mass = float(values["vehicle.mass"])
-    beam_stiffness_mid = 48.0 * ei / length ** 3
-    axle_in_series = 1.0 / (1.0 / k + 1.0 / beam_stiffness_mid)
-    bounce = math.sqrt(2.0 * axle_in_series / mass)
+    # suspension_frequencies in src/physics/vehicle.rs: over rigid rails.
+    bounce = math.sqrt(2.0 * k / mass)
     half = 0.5 * float(values["vehicle.wheelbase"])
-    pitch = math.sqrt(2.0 * axle_in_series * half * half / float(values["vehicle.inertia"]))
+    pitch = math.sqrt(2.0 * k * half * half / float(values["vehicle.inertia"]))
     first = min(RESOLVED_MODES, len(omega))
     band = max(2.0 * math.pi * RESOLVED_FREQUENCY, omega[first - 1])
     count = 0

@@ -170,6 +170,10 @@ fn stiff_spring_deviation(mass: f64) -> (f64, f64) {
     p.vehicle.inertia *= mass / p.vehicle.mass;
     p.vehicle.mass = mass;
     p.beam.modes = 20;
+    // k → ∞ is a constraint: a step far longer than the contact period (1.2e6 rad/s for
+    // 1.4 kg) with ρ∞ = 0.5 integrates the contact as that constraint, which is the limit
+    // checked here (the automatic step would resolve the ringing: 4e8 steps).
+    p.solver.step = 5e-5;
     let half_weight = 0.5 * p.vehicle.mass * p.gravity;
     let delay = p.vehicle.wheelbase / p.vehicle.speed;
     let events = [delay, p.beam.length / p.vehicle.speed];
@@ -426,8 +430,10 @@ fn stiff_fast_heavily_damped_vehicle_is_stable_at_any_step() {
         p.solver.step = step;
         let mut sim = Simulation::new(p.clone()).unwrap();
         max_energy(&mut sim, 0.0, crossing);
-        let early = max_energy(&mut sim, crossing, crossing + 5.0);
-        let late = max_energy(&mut sim, crossing + 15.0, crossing + 20.0);
+        // The automatic step resolves the contact (h = 2.7e-7 s): watch 0.2 s instead of 20 s.
+        let span = if step == 0.0 { 0.01 } else { 1.0 };
+        let early = max_energy(&mut sim, crossing, crossing + 5.0 * span);
+        let late = max_energy(&mut sim, crossing + 15.0 * span, crossing + 20.0 * span);
         let scale = early.abs().max(1.0);
         assert!(
             late <= early + 1e-9 * scale,
@@ -471,18 +477,66 @@ fn stiff_vehicle_is_accurate_at_five_milliseconds() {
 }
 
 #[test]
-fn very_stiff_springs_do_not_shrink_the_automatic_step() {
+fn the_automatic_step_resolves_a_stiff_suspension_but_not_high_modes() {
+    use vbi::physics::simulation::automatic_step_for;
     let mut p = train();
-    let soft = vbi::physics::simulation::automatic_step_for(&p);
+    let soft = automatic_step_for(&p);
     p.vehicle.stiffness = 1e13;
-    let stiff = vbi::physics::simulation::automatic_step_for(&p);
-    assert!(stiff > 0.2 * soft, "stiff {stiff} vs soft {soft}");
+    let stiff = automatic_step_for(&p);
+    // 200 steps per period of the pitch over rigid rails, √(2k(W/2)²/J).
+    let half = 0.5 * p.vehicle.wheelbase;
+    let pitch = (2.0 * p.vehicle.stiffness * half * half / p.vehicle.inertia).sqrt();
+    let expected = 2.0 * std::f64::consts::PI / (200.0 * pitch);
+    assert!(
+        (stiff / expected - 1.0).abs() < 1e-12,
+        "stiff {stiff} vs {expected} (soft {soft})"
+    );
     p.beam.modes = 1000;
-    let many_modes = vbi::physics::simulation::automatic_step_for(&p);
     assert_eq!(
-        many_modes, stiff,
+        automatic_step_for(&p),
+        stiff,
         "N beyond the resolved band must not change the step"
     );
+}
+
+/// Undamped energy balance max |E(t) − E(0) − ∫P dt| / E* over 1.2 crossings, sampled 16 times
+/// per internal step (E* = the spring's and the beam's static energies under Mg).
+fn energy_balance(p: &Params) -> f64 {
+    let mut sim = Simulation::new(p.clone()).unwrap();
+    let dt = sim.step_size() / 16.0;
+    let t_end = 1.2 * p.crossing_time();
+    let mg = p.vehicle.mass * p.gravity;
+    let scale = mg * mg / (4.0 * p.vehicle.stiffness)
+        + mg * mg * p.beam.length.powi(3) / (48.0 * p.beam.ei);
+    let e0 = sim.energy();
+    let (mut work, mut p_prev, mut worst) = (0.0, sim.power_input(), 0.0f64);
+    let n = (t_end / dt).ceil() as usize;
+    for i in 1..=n {
+        sim.advance_to(i as f64 * dt).unwrap();
+        let pw = sim.power_input();
+        work += 0.5 * (pw + p_prev) * dt;
+        p_prev = pw;
+        worst = worst.max(((sim.energy() - e0 - work) / scale).abs());
+    }
+    worst
+}
+
+#[test]
+fn a_stiff_suspension_keeps_the_energy_balance_at_the_automatic_step() {
+    // Found by the property test: k = 4.8e12, v = 411 m/s, N = 1, W = 1 mm, ρ∞ = 1. With the
+    // suspension taken in series with 48EI/L³ the step was 2.3e-4 s and the balance was off by
+    // 4.9e-2 of E* (converging at order 1.8 with h): the body rings on the stiff contact at
+    // √(2k/M) = 1.8e4 rad/s near the supports and after the exit. Resolved: measured 5.0e-6.
+    let mut p = train();
+    p.vehicle.stiffness = 4.8e12;
+    p.vehicle.damping = 0.0;
+    p.vehicle.speed = 411.0;
+    p.vehicle.wheelbase = 1e-3;
+    p.beam.modes = 1;
+    p.beam.damping_ratio = 0.0;
+    p.solver.rho_infinity = 1.0;
+    let dev = energy_balance(&p);
+    assert!(dev < 1e-4, "energy balance off by {dev:e} of E*");
 }
 
 #[test]

@@ -78,3 +78,22 @@ def test_speed_list_matches_vbi():
     assert sweep_fmu.parse_speeds("0.1:0.3:0.1") == [0.1, 0.1 + 0.1, 0.1 + 2 * 0.1]
     with pytest.raises(ValueError):
         sweep_fmu.parse_speeds("1:2")
+
+
+
+@pytest.mark.parametrize("speed,sets", [
+    (50.0, ()),                                                       # beam mode 4
+    (50.0, ("vehicle.stiffness=1e10",)),                              # pitch
+    (50.0, ("vehicle.stiffness=1e10", "vehicle.wheelbase=0.01")),     # bounce
+    (900.0, ("beam.modes=1", "vehicle.wheelbase=0.01")),              # the load's travel
+])
+def test_automatic_step_mirror_matches_vbi(vbi_bin, fmu_path, tmp_path, speed, sets):
+    """The Python mirror of the automatic step equals vbi's ``step`` column wherever the
+    step comes from: a beam mode, the vehicle's pitch or bounce over rigid rails, the load's
+    travel."""
+    csv = tmp_path / "vbi.csv"
+    vbi_sweep(vbi_bin, csv, f"{speed}:{speed}:1", 0.0, sets)
+    md = __import__("fmpy").read_model_description(str(fmu_path))
+    values = sweep_fmu.model_values("train-bridge", sets, md)
+    values["vehicle.speed"] = speed
+    assert sweep_fmu.automatic_step(values) == read_csv(csv)["step"][0]

@@ -38,7 +38,6 @@ use super::state::{Snapshot, FORMAT_VERSION, GUID_LEN, HEADER_LEN, MAGIC};
 use super::variables::{fnv1a128, fnv1a64, format_guid, format_value, kind_name};
 use crate::physics::beam::{BeamState, LoadInput, LoadedBeam, MAX_LOADS};
 use crate::physics::modes::shapes_and_slopes;
-use crate::physics::simulation::STEPS_PER_PERIOD;
 use crate::physics::vehicle::{RailInput, Vehicle, VehicleState};
 use crate::physics::{ParamId, ParamKind, ParamValue, Params};
 use serde::{Deserialize, Serialize};
@@ -885,18 +884,6 @@ impl Part {
     }
 }
 
-/// The internal step of a vehicle (the same rule as [`Vehicle::new`]).
-fn vehicle_max_step(p: &Params) -> f64 {
-    if p.solver.step > 0.0 {
-        return p.solver.step;
-    }
-    let v = &p.vehicle;
-    let half = 0.5 * v.wheelbase;
-    let bounce = (2.0 * v.stiffness / v.mass).sqrt();
-    let pitch = (2.0 * v.stiffness * half * half / v.inertia).sqrt();
-    2.0 * PI / (STEPS_PER_PERIOD * bounce.max(pitch))
-}
-
 /// ∂w/∂x, ∂²w/∂t², ∂²w/∂x∂t, ∂²w/∂x² at x from a beam state (0 off the beam).
 fn beam_second_derivatives(s: &BeamState, length: f64, x: f64) -> (f64, f64, f64, f64) {
     if !(0.0..=length).contains(&x) {
@@ -1202,7 +1189,7 @@ impl Instance {
         let part = self.part_mut()?;
         let (sub, per) = match &part.physics {
             Some(PartPhysics::Beam(b)) => (b.max_step(), params.beam.modes as f64 + 2.0),
-            Some(PartPhysics::Vehicle(_)) => (vehicle_max_step(&params), 2.0),
+            Some(PartPhysics::Vehicle(_)) => (crate::physics::vehicle::vehicle_step(&params), 2.0),
             None => return Err(Failure::error("no physics (internal error)")),
         };
         let work = ((h / sub).ceil() + 2.0 * MAX_LOADS as f64 + 1.0) * per;

@@ -38,6 +38,7 @@
 use super::integrator::GenAlpha;
 use super::modes::{natural_frequencies, shapes_and_slopes, shapes_and_slopes_pair};
 use super::params::{ParamError, Params};
+use super::vehicle::suspension_frequencies;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::fmt;
@@ -285,8 +286,9 @@ impl Model {
     }
 }
 
-/// The step that resolves what varies: the vehicle on its suspension in series with the
-/// beam's static stiffness (so a rigid suspension does not shrink it), the beam modes up to
+/// The step that resolves what varies: the vehicle's bounce and pitch on its suspension over
+/// rigid rails (the stiffest the contact gets: at the supports and off the beam; a stiff
+/// suspension rings there after the kink of the entry and exit), the beam modes up to
 /// [`RESOLVED_FREQUENCY`] (and at least the first [`RESOLVED_MODES`]), and the load's travel
 /// over their half-waves. Higher modes respond quasi-statically and do not limit it.
 pub fn automatic_step_for(p: &Params) -> f64 {
@@ -305,11 +307,7 @@ pub fn automatic_step_for(p: &Params) -> f64 {
 pub const RESOLVED_FREQUENCY: f64 = 30.0;
 
 fn automatic_step(p: &Params, omega: &[f64]) -> f64 {
-    let beam_stiffness_mid = 48.0 * p.beam.ei / p.beam.length.powi(3);
-    let axle_in_series = 1.0 / (1.0 / p.vehicle.stiffness + 1.0 / beam_stiffness_mid);
-    let bounce = (2.0 * axle_in_series / p.vehicle.mass).sqrt();
-    let half = 0.5 * p.vehicle.wheelbase;
-    let pitch = (2.0 * axle_in_series * half * half / p.vehicle.inertia).sqrt();
+    let (bounce, pitch) = suspension_frequencies(p);
     let first = RESOLVED_MODES.min(omega.len());
     let band = (2.0 * PI * RESOLVED_FREQUENCY).max(omega[first - 1]);
     let resolved = omega.iter().take_while(|&&w| w <= band).count().max(first);

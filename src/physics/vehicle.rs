@@ -18,6 +18,28 @@ use super::simulation::{SimError, STEPS_PER_PERIOD};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
+/// Bounce and pitch angular frequencies of the vehicle on its suspension over rigid rails,
+/// √(2k/M) and √(2k(W/2)²/J) [rad/s]. On a beam the contact is at most this stiff (at the
+/// supports, and on the rigid approach), so these bound the vehicle's motion that a step must
+/// resolve.
+pub fn suspension_frequencies(p: &Params) -> (f64, f64) {
+    let v = &p.vehicle;
+    let half = 0.5 * v.wheelbase;
+    let bounce = (2.0 * v.stiffness / v.mass).sqrt();
+    let pitch = (2.0 * v.stiffness * half * half / v.inertia).sqrt();
+    (bounce, pitch)
+}
+
+/// Internal step of the vehicle alone: `solver.step`, or 200 steps per period of the faster
+/// of its bounce and pitch [s].
+pub fn vehicle_step(p: &Params) -> f64 {
+    if p.solver.step > 0.0 {
+        return p.solver.step;
+    }
+    let (bounce, pitch) = suspension_frequencies(p);
+    2.0 * PI / (STEPS_PER_PERIOD * bounce.max(pitch))
+}
+
 /// Rail motion under one axle, at the current time, and its time derivatives.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RailInput {
@@ -84,14 +106,7 @@ impl Vehicle {
     pub fn new(p: &Params) -> Result<Vehicle, ParamError> {
         p.validate()?;
         let v = &p.vehicle;
-        let half = 0.5 * v.wheelbase;
-        let bounce = (2.0 * v.stiffness / v.mass).sqrt();
-        let pitch = (2.0 * v.stiffness * half * half / v.inertia).sqrt();
-        let max_step = if p.solver.step > 0.0 {
-            p.solver.step
-        } else {
-            2.0 * PI / (STEPS_PER_PERIOD * bounce.max(pitch))
-        };
+        let max_step = vehicle_step(p);
         Ok(Vehicle {
             mass: v.mass,
             inertia: v.inertia,
