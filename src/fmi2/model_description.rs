@@ -8,7 +8,7 @@ use super::variables::{
     format_value, guid, kind_name, variables, Causality, Variable, DEFAULT_STEP_SIZE,
     MODEL_IDENTIFIER,
 };
-use crate::physics::ParamKind;
+use crate::physics::{ParamKind, ParamValue};
 
 /// Path of the committed model description, relative to the workspace root.
 pub const COMMITTED_PATH: &str = "modelDescription/VehicleBridge.xml";
@@ -94,14 +94,30 @@ fn units_used(table: &[Variable]) -> Vec<&'static str> {
     units
 }
 
-fn variable_xml(index: usize, v: &Variable) -> String {
+/// The attributes of one `<ScalarVariable>`, whichever model's table it comes from.
+pub(crate) struct ScalarVariableXml<'a> {
+    pub name: &'a str,
+    pub vr: u32,
+    pub description: &'a str,
+    pub causality: &'a str,
+    pub variability: &'a str,
+    pub initial: Option<&'a str>,
+    pub kind: ParamKind,
+    pub unit: &'a str,
+    pub min: Option<ParamValue>,
+    pub max: Option<ParamValue>,
+    pub start: Option<ParamValue>,
+}
+
+/// One `<ScalarVariable>` element, numbered `index` (1-based) in a comment.
+pub(crate) fn scalar_variable_xml(index: usize, v: &ScalarVariableXml) -> String {
     let mut s = format!(
         "    <!-- {index} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"{}\" variability=\"{}\"",
         escape(v.name),
         v.vr,
         escape(v.description),
-        v.causality.name(),
-        v.variability.name()
+        v.causality,
+        v.variability
     );
     if let Some(init) = v.initial {
         s.push_str(&format!(" initial=\"{init}\""));
@@ -118,6 +134,25 @@ fn variable_xml(index: usize, v: &Variable) -> String {
     }
     s.push_str("/>\n    </ScalarVariable>\n");
     s
+}
+
+fn variable_xml(index: usize, v: &Variable) -> String {
+    scalar_variable_xml(
+        index,
+        &ScalarVariableXml {
+            name: v.name,
+            vr: v.vr,
+            description: v.description,
+            causality: v.causality.name(),
+            variability: v.variability.name(),
+            initial: v.initial,
+            kind: v.kind,
+            unit: v.unit,
+            min: v.min,
+            max: v.max,
+            start: v.start,
+        },
+    )
 }
 
 /// The complete `modelDescription.xml`.

@@ -33,9 +33,9 @@
 //! accelerations for `u_rate`, `theta_rate`.
 
 use super::instance::{CallResult, Failure, Instance, Logger, Mode};
-use super::model_description::{base_unit, escape};
-use super::state::{Snapshot, FORMAT_VERSION, GUID_LEN, HEADER_LEN, MAGIC};
-use super::variables::{fnv1a128, fnv1a64, format_guid, format_value, kind_name};
+use super::model_description::{base_unit, escape, scalar_variable_xml, ScalarVariableXml};
+use super::state::{decode, encode, frame, unframe, Snapshot};
+use super::variables::{fnv1a128, format_guid, format_value, kind_name, param_bounds};
 use crate::physics::beam::{BeamState, LoadInput, LoadedBeam, MAX_LOADS};
 use crate::physics::modes::shapes_and_slopes;
 use crate::physics::vehicle::{RailInput, Vehicle, VehicleState};
@@ -447,15 +447,7 @@ pub fn part_table(kind: ModelKind) -> Result<Vec<PartVariable>, String> {
             let causality = var.causality();
             let (variability, initial, start, min, max) = match var {
                 PartVar::Param(p) => {
-                    let (lo, hi) = p.range();
-                    let (min, max) = match p.kind() {
-                        ParamKind::Real => (Some(ParamValue::Real(lo)), Some(ParamValue::Real(hi))),
-                        ParamKind::Integer => (
-                            Some(ParamValue::Integer(lo as i64)),
-                            Some(ParamValue::Integer(hi as i64)),
-                        ),
-                        ParamKind::Boolean => (None, None),
-                    };
+                    let (min, max) = param_bounds(p);
                     ("fixed", Some("exact"), Some(start.get(p)), min, max)
                 }
                 PartVar::LoadsCount => (
@@ -575,29 +567,22 @@ fn part_model_description_xml(kind: ModelKind) -> Result<String, String> {
     ));
     x.push_str("  <ModelVariables>\n");
     for (i, v) in table.iter().enumerate() {
-        x.push_str(&format!(
-            "    <!-- {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"{}\" variability=\"{}\"",
+        x.push_str(&scalar_variable_xml(
             i + 1,
-            escape(&v.name),
-            v.vr,
-            escape(&v.description),
-            v.causality.name(),
-            v.variability
+            &ScalarVariableXml {
+                name: &v.name,
+                vr: v.vr,
+                description: &v.description,
+                causality: v.causality.name(),
+                variability: v.variability,
+                initial: v.initial,
+                kind: v.kind,
+                unit: v.unit,
+                min: v.min,
+                max: v.max,
+                start: v.start,
+            },
         ));
-        if let Some(init) = v.initial {
-            x.push_str(&format!(" initial=\"{init}\""));
-        }
-        x.push_str(">\n      <");
-        x.push_str(kind_name(v.kind));
-        if !v.unit.is_empty() && v.kind == ParamKind::Real {
-            x.push_str(&format!(" unit=\"{}\"", escape(v.unit)));
-        }
-        for (attr, value) in [("min", v.min), ("max", v.max), ("start", v.start)] {
-            if let Some(val) = value {
-                x.push_str(&format!(" {attr}=\"{}\"", format_value(val)));
-            }
-        }
-        x.push_str("/>\n    </ScalarVariable>\n");
     }
     x.push_str("  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n");
     let index = |pred: &dyn Fn(&PartVariable) -> bool| -> Vec<usize> {
@@ -916,12 +901,6 @@ struct PartSerial {
 
 /// Serializes a part's snapshot with header and checksum.
 pub fn serialize_part(snap: &Snapshot, part: &PartSnapshot) -> CallResult<Vec<u8>> {
-    let guid = part.kind.guid().map_err(Failure::error)?;
-    if guid.len() != GUID_LEN {
-        return Err(Failure::error(
-            "internal error: GUID has an unexpected length",
-        ));
-    }
     let serial = PartSerial {
         mode: snap.mode,
         params: snap.params.clone(),
@@ -930,18 +909,7 @@ pub fn serialize_part(snap: &Snapshot, part: &PartSnapshot) -> CallResult<Vec<u8
         time: snap.time,
         part: part.clone(),
     };
-    let payload = postcard::to_allocvec(&serial)
-        .map_err(|e| Failure::error(format!("cannot serialize the FMU state: {e}")))?;
-    let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
-    out.extend_from_slice(&MAGIC);
-    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-    out.extend_from_slice(guid.as_bytes());
-    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    let mut hashed = out.clone();
-    hashed.extend_from_slice(&payload);
-    out.extend_from_slice(&fnv1a64(&hashed).to_le_bytes());
-    out.extend_from_slice(&payload);
-    Ok(out)
+    frame(part.kind.guid().map_err(Failure::error)?, &encode(&serial)?)
 }
 
 /// Checks and decodes a serialized state of model `kind`.
@@ -949,61 +917,8 @@ pub fn deserialize_model(kind: ModelKind, bytes: &[u8]) -> CallResult<Snapshot> 
     if kind == ModelKind::VehicleBridge {
         return super::state::deserialize(bytes);
     }
-    let bad = |what: String| Failure::error(format!("invalid serialized FMU state: {what}"));
-    if bytes.len() < HEADER_LEN {
-        return Err(bad(format!(
-            "{} bytes is shorter than the {HEADER_LEN}-byte header (truncated?)",
-            bytes.len()
-        )));
-    }
-    if bytes[0..8] != MAGIC {
-        return Err(bad(
-            "wrong magic number (not an FMU state of this library)".into()
-        ));
-    }
-    let mut v = [0u8; 4];
-    v.copy_from_slice(&bytes[8..12]);
-    let version = u32::from_le_bytes(v);
-    if version != FORMAT_VERSION {
-        return Err(bad(format!(
-            "format version {version}, expected {FORMAT_VERSION}"
-        )));
-    }
     let guid = kind.guid().map_err(Failure::error)?;
-    if &bytes[12..12 + GUID_LEN] != guid.as_bytes() {
-        return Err(bad(format!(
-            "made by a different model (GUID {}, expected {guid} of {})",
-            String::from_utf8_lossy(&bytes[12..12 + GUID_LEN]),
-            kind.identifier()
-        )));
-    }
-    let mut l = [0u8; 8];
-    l.copy_from_slice(&bytes[50..58]);
-    let len = u64::from_le_bytes(l);
-    let actual = (bytes.len() - HEADER_LEN) as u64;
-    if len != actual {
-        return Err(bad(format!(
-            "payload length {len} in the header, {actual} bytes present (truncated or padded)"
-        )));
-    }
-    l.copy_from_slice(&bytes[58..66]);
-    let stored = u64::from_le_bytes(l);
-    let mut hashed = bytes[0..58].to_vec();
-    hashed.extend_from_slice(&bytes[HEADER_LEN..]);
-    let computed = fnv1a64(&hashed);
-    if stored != computed {
-        return Err(bad(format!(
-            "checksum mismatch (stored {stored:016x}, computed {computed:016x}): corrupted"
-        )));
-    }
-    let (s, rest): (PartSerial, &[u8]) = postcard::take_from_bytes(&bytes[HEADER_LEN..])
-        .map_err(|e| bad(format!("payload cannot be decoded: {e}")))?;
-    if !rest.is_empty() {
-        return Err(bad(format!(
-            "{} undecoded bytes after the payload",
-            rest.len()
-        )));
-    }
+    let s: PartSerial = decode(unframe(bytes, guid, kind.identifier())?)?;
     let snap = Snapshot {
         mode: s.mode,
         params: s.params,

@@ -186,24 +186,57 @@ pub fn serialize(snap: &Snapshot) -> CallResult<Vec<u8>> {
     if let Some(p) = &snap.part {
         return super::part::serialize_part(snap, p);
     }
-    let guid = guid().map_err(Failure::error)?;
+    frame(guid().map_err(Failure::error)?, &encode(snap)?)
+}
+
+/// Checks and decodes a serialized state.
+pub fn deserialize(bytes: &[u8]) -> CallResult<Snapshot> {
+    let g = guid().map_err(Failure::error)?;
+    let snap: Snapshot = decode(unframe(bytes, g, super::variables::MODEL_IDENTIFIER)?)?;
+    snap.check()?;
+    Ok(snap)
+}
+
+/// The `postcard` encoding of a payload.
+pub(crate) fn encode<T: Serialize>(value: &T) -> CallResult<Vec<u8>> {
+    postcard::to_allocvec(value)
+        .map_err(|e| Failure::error(format!("cannot serialize the FMU state: {e}")))
+}
+
+/// Decodes a whole payload (no bytes may be left over).
+pub(crate) fn decode<T: serde::de::DeserializeOwned>(payload: &[u8]) -> CallResult<T> {
+    let (value, rest): (T, &[u8]) = postcard::take_from_bytes(payload)
+        .map_err(|e| invalid(format!("payload cannot be decoded: {e}")))?;
+    if !rest.is_empty() {
+        return Err(invalid(format!(
+            "{} undecoded bytes after the payload",
+            rest.len()
+        )));
+    }
+    Ok(value)
+}
+
+/// Puts the header of the model with GUID `guid` in front of `payload` (the layout above).
+pub(crate) fn frame(guid: &str, payload: &[u8]) -> CallResult<Vec<u8>> {
     if guid.len() != GUID_LEN {
         return Err(Failure::error(
             "internal error: GUID has an unexpected length",
         ));
     }
-    let payload = postcard::to_allocvec(snap)
-        .map_err(|e| Failure::error(format!("cannot serialize the FMU state: {e}")))?;
     let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
     out.extend_from_slice(&MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
     out.extend_from_slice(guid.as_bytes());
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     let mut hashed = out.clone();
-    hashed.extend_from_slice(&payload);
+    hashed.extend_from_slice(payload);
     out.extend_from_slice(&fnv1a64(&hashed).to_le_bytes());
-    out.extend_from_slice(&payload);
+    out.extend_from_slice(payload);
     Ok(out)
+}
+
+fn invalid(what: String) -> Failure {
+    Failure::error(format!("invalid serialized FMU state: {what}"))
 }
 
 fn read_u32(b: &[u8], at: usize) -> u32 {
@@ -218,37 +251,36 @@ fn read_u64(b: &[u8], at: usize) -> u64 {
     u64::from_le_bytes(a)
 }
 
-/// Checks and decodes a serialized state.
-pub fn deserialize(bytes: &[u8]) -> CallResult<Snapshot> {
-    let bad = |what: String| Failure::error(format!("invalid serialized FMU state: {what}"));
+/// Checks the header of a serialized state of model `model` (GUID `guid`) and returns its
+/// payload: magic, version, GUID, length and checksum, each refused with its own reason.
+pub(crate) fn unframe<'a>(bytes: &'a [u8], guid: &str, model: &str) -> CallResult<&'a [u8]> {
     if bytes.len() < HEADER_LEN {
-        return Err(bad(format!(
+        return Err(invalid(format!(
             "{} bytes is shorter than the {HEADER_LEN}-byte header (truncated?)",
             bytes.len()
         )));
     }
     if bytes[0..8] != MAGIC {
-        return Err(bad(
-            "wrong magic number (not a VehicleBridge FMU state)".into()
+        return Err(invalid(
+            "wrong magic number (not an FMU state of this library)".into(),
         ));
     }
     let version = read_u32(bytes, 8);
     if version != FORMAT_VERSION {
-        return Err(bad(format!(
+        return Err(invalid(format!(
             "format version {version}, expected {FORMAT_VERSION}"
         )));
     }
-    let guid = guid().map_err(Failure::error)?;
     if &bytes[12..12 + GUID_LEN] != guid.as_bytes() {
-        return Err(bad(format!(
-            "made by a different model (GUID {}, expected {guid})",
+        return Err(invalid(format!(
+            "made by a different model (GUID {}, expected {guid} of {model})",
             String::from_utf8_lossy(&bytes[12..12 + GUID_LEN])
         )));
     }
     let len = read_u64(bytes, 50);
     let actual = (bytes.len() - HEADER_LEN) as u64;
     if len != actual {
-        return Err(bad(format!(
+        return Err(invalid(format!(
             "payload length {len} in the header, {actual} bytes present (truncated or padded)"
         )));
     }
@@ -257,20 +289,11 @@ pub fn deserialize(bytes: &[u8]) -> CallResult<Snapshot> {
     hashed.extend_from_slice(&bytes[HEADER_LEN..]);
     let computed = fnv1a64(&hashed);
     if stored != computed {
-        return Err(bad(format!(
+        return Err(invalid(format!(
             "checksum mismatch (stored {stored:016x}, computed {computed:016x}): corrupted"
         )));
     }
-    let (snap, rest): (Snapshot, &[u8]) = postcard::take_from_bytes(&bytes[HEADER_LEN..])
-        .map_err(|e| bad(format!("payload cannot be decoded: {e}")))?;
-    if !rest.is_empty() {
-        return Err(bad(format!(
-            "{} undecoded bytes after the payload",
-            rest.len()
-        )));
-    }
-    snap.check()?;
-    Ok(snap)
+    Ok(&bytes[HEADER_LEN..])
 }
 
 #[cfg(test)]

@@ -186,21 +186,26 @@ pub fn start_params() -> Result<Params, String> {
     Params::preset(START_PRESET).map_err(|e| format!("start values: {e}"))
 }
 
+/// The `min` and `max` attributes of a parameter: its valid range (none for Booleans).
+pub(crate) fn param_bounds(p: ParamId) -> (Option<ParamValue>, Option<ParamValue>) {
+    let (lo, hi) = p.range();
+    match p.kind() {
+        ParamKind::Real => (Some(ParamValue::Real(lo)), Some(ParamValue::Real(hi))),
+        ParamKind::Integer => (
+            Some(ParamValue::Integer(lo as i64)),
+            Some(ParamValue::Integer(hi as i64)),
+        ),
+        ParamKind::Boolean => (None, None),
+    }
+}
+
 fn build_table() -> Result<Vec<Variable>, String> {
     let start = start_params()?;
     let mut table = Vec::new();
     for id in VarId::all() {
         let row = match id {
             VarId::Param(p) => {
-                let (lo, hi) = p.range();
-                let (min, max) = match p.kind() {
-                    ParamKind::Real => (Some(ParamValue::Real(lo)), Some(ParamValue::Real(hi))),
-                    ParamKind::Integer => (
-                        Some(ParamValue::Integer(lo as i64)),
-                        Some(ParamValue::Integer(hi as i64)),
-                    ),
-                    ParamKind::Boolean => (None, None),
-                };
+                let (min, max) = param_bounds(p);
                 Variable {
                     id,
                     name: p.name(),
