@@ -727,44 +727,19 @@ impl Part {
         self.loads_count.clamp(1, MAX_LOADS as i64) as usize
     }
 
-    /// Pushes the inputs into the physics object.
-    ///
-    /// `set_load`/`set_rails` make the generalized-α accelerations consistent with the new
-    /// inputs, i.e. replace the algorithmic accelerations by the physical ones. Done at every
-    /// communication point that is an error of the order of the integration error per point,
-    /// which accumulates as 1/H (measured: the co-simulation error grew as the step shrank).
-    /// So only the *change* of the consistent acceleration is applied: a ← a + (a_c(new) −
-    /// a_c(old)). From rest (initialization) this is the consistent acceleration itself.
+    /// Pushes the inputs into the physics object. `set_load`/`set_rails` change the
+    /// generalized-α accelerations by the change of the forcing only (replacing them by the
+    /// consistent ones at every communication point would be an error that accumulates as
+    /// 1/H).
     fn apply_inputs(&mut self) {
         let n = self.active_loads();
         match &mut self.physics {
             Some(PartPhysics::Beam(b)) => {
-                let before = b.state();
-                for (i, load) in before.loads.iter().enumerate() {
-                    b.set_load(i, *load);
-                }
-                let old = b.state().q_acc;
                 for i in 0..n {
                     b.set_load(i, self.loads[i]);
                 }
-                let mut s = b.state();
-                for ((a, a0), c0) in s.q_acc.iter_mut().zip(&before.q_acc).zip(&old) {
-                    *a = a0 + (*a - c0);
-                }
-                // Same parameters, same sizes: cannot fail; keep the consistent ones if it did.
-                let _ = b.restore(&s);
             }
-            Some(PartPhysics::Vehicle(v)) => {
-                let before = v.state();
-                v.set_rails(before.rails);
-                let old = v.state().body_acc;
-                v.set_rails(self.rails);
-                let mut s = v.state();
-                for ((a, a0), c0) in s.body_acc.iter_mut().zip(&before.body_acc).zip(&old) {
-                    *a = a0 + (*a - c0);
-                }
-                let _ = v.restore(&s);
-            }
+            Some(PartPhysics::Vehicle(v)) => v.set_rails(self.rails),
             None => {}
         }
     }
@@ -1087,38 +1062,14 @@ impl Instance {
                 (h / sub).ceil()
             )));
         }
-        // The physics splits a call of length h into ceil(h / max_step) equal sub-steps. A
-        // communication step computed as (t + H) − t is H only to rounding, so with a
-        // max_step that divides H, ceil would often give one sub-step more and the internal
-        // grid would change from step to step (measured: 1786 of 5120 steps at H = 1e-4 s,
-        // max_step = 2.5e-5 s — an error floor that grew as H shrank). So the sub-steps are
-        // counted here with a relative tolerance of 1e-9 and advanced one call each, each
-        // capped at max_step; the clock is then set to the exact target.
-        let count = (h / sub * (1.0 - 1e-9)).ceil().max(1.0);
-        let piece = (h / count).min(sub);
-        let mut result = Ok(());
-        for j in 0..count as usize {
-            let d = if j + 1 == count as usize {
-                (h - piece * (count - 1.0)).min(sub)
-            } else {
-                piece
-            };
-            result = match part.physics.as_mut() {
-                Some(PartPhysics::Beam(b)) => b.advance(d),
-                Some(PartPhysics::Vehicle(v)) => v.advance(d),
-                None => Ok(()),
-            };
-            if result.is_err() {
-                break;
-            }
-        }
-        if result.is_ok() {
-            match part.physics.as_mut() {
-                Some(PartPhysics::Beam(b)) => b.set_time(target),
-                Some(PartPhysics::Vehicle(v)) => v.set_time(target),
-                None => {}
-            }
-        }
+        // One call: the physics divides it into equal sub-steps of at most `sub` (a step
+        // that is `sub` up to rounding stays one sub-step); the clock then takes the exact
+        // target, so communication points do not accumulate rounding.
+        let result = match part.physics.as_mut() {
+            Some(PartPhysics::Beam(b)) => b.advance(h).map(|()| b.set_time(target)),
+            Some(PartPhysics::Vehicle(v)) => v.advance(h).map(|()| v.set_time(target)),
+            None => Ok(()),
+        };
         match result {
             Ok(()) => {
                 part.sync_inputs();
@@ -1259,7 +1210,17 @@ impl Instance {
                 }
             })
         })?;
-        r.map_err(Failure::error)
+        let x = r.map_err(Failure::error)?;
+        // Finite inputs can still overflow an output (e.g. rail[1].velocity = -1.8e308 makes
+        // Q1 = c·(ż − ṙ) infinite); a non-finite number is refused, never returned with fmi2OK.
+        if !x.is_finite() {
+            return Err(Failure::error(format!(
+                "{}{} = {x} is not finite: the inputs or the state overflow",
+                if order == 0 { "" } else { "the derivative of " },
+                var.name()
+            )));
+        }
+        Ok(x)
     }
 
     /// `fmi2GetReal` of a part.
