@@ -118,7 +118,8 @@ def automatic_step(values: Mapping[str, Any]) -> float:
     beam = omega[resolved - 1]
     travel = resolved * math.pi * float(values["vehicle.speed"]) / length
     fastest = max(bounce, pitch, beam, travel)
-    return 2.0 * math.pi / (STEPS_PER_PERIOD * fastest)
+    quarter_wave = length / (2.0 * len(omega) * float(values["vehicle.speed"]))
+    return min(2.0 * math.pi / (STEPS_PER_PERIOD * fastest), quarter_wave)
 
 
 def case_grid(values: Mapping[str, Any], free_vibration: float,

@@ -522,6 +522,26 @@ fn energy_balance(p: &Params) -> f64 {
 }
 
 #[test]
+fn the_moving_load_does_not_drive_an_unresolved_mode_at_resonance() {
+    // Found by the property test: N = 645, v = 799 m/s, ρ∞ = 1. At h = 2.19e-4 s the load's
+    // passage over mode n ≈ L/(v·h) ≈ 600, nπv/L, met that mode's discrete frequency, which
+    // tends to π/h: the energy error grew as t² to 1.5e-2 of E* within 0.1 s (at h/2: 8.7e-7).
+    // The automatic step now lets the load pass at most a quarter wave of mode N per step.
+    let mut p = train();
+    p.vehicle.stiffness = 3.58e7;
+    p.vehicle.damping = 0.0;
+    p.vehicle.speed = 799.0;
+    p.vehicle.wheelbase = 2.02;
+    p.beam.modes = 645;
+    p.solver.rho_infinity = 1.0;
+    let h = vbi::physics::simulation::automatic_step_for(&p);
+    assert!(h * p.vehicle.speed <= p.beam.length / (2.0 * 645.0) * (1.0 + 1e-12));
+    let dev = energy_balance(&p);
+    eprintln!("energy balance: {dev:.2e} of E*");
+    assert!(dev < 1e-4, "energy balance off by {dev:e} of E*");
+}
+
+#[test]
 fn a_stiff_suspension_keeps_the_energy_balance_at_the_automatic_step() {
     // Found by the property test: k = 4.8e12, v = 411 m/s, N = 1, W = 1 mm, ρ∞ = 1. With the
     // suspension taken in series with 48EI/L³ the step was 2.3e-4 s and the balance was off by
@@ -536,6 +556,7 @@ fn a_stiff_suspension_keeps_the_energy_balance_at_the_automatic_step() {
     p.beam.damping_ratio = 0.0;
     p.solver.rho_infinity = 1.0;
     let dev = energy_balance(&p);
+    eprintln!("energy balance: {dev:.2e} of E*");
     assert!(dev < 1e-4, "energy balance off by {dev:e} of E*");
 }
 

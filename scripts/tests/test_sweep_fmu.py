@@ -86,6 +86,7 @@ def test_speed_list_matches_vbi():
     (50.0, ("vehicle.stiffness=1e10",)),                              # pitch
     (50.0, ("vehicle.stiffness=1e10", "vehicle.wheelbase=0.01")),     # bounce
     (900.0, ("beam.modes=1", "vehicle.wheelbase=0.01")),              # the load's travel
+    (900.0, ("beam.modes=1000",)),                                    # a quarter wave of mode N
 ])
 def test_automatic_step_mirror_matches_vbi(vbi_bin, fmu_path, tmp_path, speed, sets):
     """The Python mirror of the automatic step equals vbi's ``step`` column wherever the

@@ -290,7 +290,8 @@ impl Model {
 /// rigid rails (the stiffest the contact gets: at the supports and off the beam; a stiff
 /// suspension rings there after the kink of the entry and exit), the beam modes up to
 /// [`RESOLVED_FREQUENCY`] (and at least the first [`RESOLVED_MODES`]), and the load's travel
-/// over their half-waves. Higher modes respond quasi-statically and do not limit it.
+/// over their half-waves. Higher modes respond quasi-statically and do not limit it, except
+/// that the load may not pass more than a quarter wave of the highest mode in one step.
 pub fn automatic_step_for(p: &Params) -> f64 {
     let rho_a = p.mass_per_length();
     let omega = natural_frequencies(
@@ -314,7 +315,12 @@ fn automatic_step(p: &Params, omega: &[f64]) -> f64 {
     let beam = omega[resolved - 1];
     let travel = resolved as f64 * PI * p.vehicle.speed / p.beam.length;
     let fastest = bounce.max(pitch).max(beam).max(travel);
-    2.0 * PI / (STEPS_PER_PERIOD * fastest)
+    // Per step the load passes at most a quarter wave of the highest mode, L/(2N): its modal
+    // force then stays below half the step's Nyquist frequency π/h, to which the discrete
+    // frequency of an unresolved mode tends. Otherwise that mode is driven at resonance
+    // (measured with ρ∞ = 1, N = 645, v = 799 m/s: energy error growing as t², 1.5e-2 of E*).
+    let quarter_wave = p.beam.length / (2.0 * omega.len() as f64 * p.vehicle.speed);
+    (2.0 * PI / (STEPS_PER_PERIOD * fastest)).min(quarter_wave)
 }
 
 /// Scratch space reused by every step (not part of the state).
