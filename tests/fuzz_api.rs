@@ -1,38 +1,54 @@
-//! Call-sequence fuzzing of the C API through the loaded shared library.
+//! Call-sequence fuzzing of the C API through the loaded shared library, for each of the three
+//! models the library serves (`VehicleBridge`, `Bridge`, `Vehicle2DOF`, chosen by the GUID).
 //!
-//! A seeded random driver (no nightly, no extra dependency) calls every fmi2 function in
-//! random order with random arguments: null pointers, `nvr` 0 and `usize::MAX` (the latter
-//! always with null pointers: a huge length with a small buffer would be undefined behaviour
-//! of the caller, not a bug of the FMU), unknown value references, NaN/±inf/negative values,
-//! zero/negative/NaN/huge step sizes, wrong communication points, calls out of sequence, and
-//! serialized FMU states that are truncated, bit-flipped, padded, random, or decoded, mutated
-//! and re-encoded with a valid checksum (structure-aware). Invariants checked after every call:
+//! A seeded random driver (no nightly, no extra dependency) picks a model per sequence (case
+//! number modulo 3), instantiates it with its GUID and calls every fmi2 function in random
+//! order with random arguments drawn from that model's variable table: parameters, inputs
+//! (the halves), outputs, unknown value references; null pointers, `nvr` 0 and `usize::MAX`
+//! (the latter always with null pointers: a huge length with a small buffer would be undefined
+//! behaviour of the caller, not a bug of the FMU), NaN/±inf/negative values, input and output
+//! derivatives of orders 0, 1, 2 and −1, zero/negative/NaN/huge step sizes, wrong
+//! communication points, calls out of sequence, and serialized FMU states that are truncated,
+//! bit-flipped, padded, random, decoded, mutated and re-encoded with a valid checksum
+//! (structure-aware), or serialized by another of the three models (in memory or as bytes).
+//! Invariants checked after every call:
 //!
 //! - no crash, no hang (a watchdog aborts with the call trace if one call takes > 60 s), no
 //!   `fmi2Fatal` (that would be a caught panic);
 //! - every call that does not return `fmi2OK` on a live instance has logged a message with that
 //!   status, naming the function;
-//! - an `fmi2OK` `fmi2GetReal` of outputs gives finite numbers; an `fmi2OK` `fmi2DoStep(t, h)`
-//!   leaves `fmi2LastSuccessfulTime` exactly `t + h`;
-//! - at the end of each sequence `fmi2Reset` succeeds and a normal run afterwards gives outputs
-//!   bit-identical to those of a fresh instance.
+//! - an `fmi2OK` `fmi2GetReal` of outputs (and of the halves' inputs) and an `fmi2OK`
+//!   `fmi2GetRealOutputDerivatives` give finite numbers; an `fmi2OK` `fmi2DoStep(t, h)` leaves
+//!   `fmi2LastSuccessfulTime` exactly `t + h`;
+//! - a state serialized by another model is refused (`fmi2DeSerializeFMUstate`,
+//!   `fmi2SetFMUstate`) with a logged error; an unmodified state serialized by this model is
+//!   accepted (unless the call is out of sequence);
+//! - at the end of each sequence `fmi2Reset` succeeds and a normal run of that model afterwards
+//!   (Bridge: three loads, two of them set and moved along the beam each step with their
+//!   derivatives; Vehicle2DOF: rail inputs set each step) gives outputs bit-identical to those
+//!   of a fresh instance of the model.
 //!
-//! Budget: `VBI_FUZZ_SECONDS` (default 60 when `CI` is set, 10 otherwise); `VBI_FUZZ_SEED`
-//! fixes the base seed (printed at the start), `VBI_FUZZ_CASE` replays one sequence with its
-//! trace printed. Run by hand with e.g.
+//! Budget: `VBI_FUZZ_SECONDS` (default 60 when `CI` is set, 10 otherwise) for all three models
+//! together (they take turns: case `n` fuzzes `ModelKind::ALL[n % 3]`); `VBI_FUZZ_SEED` fixes
+//! the base seed (printed at the start), `VBI_FUZZ_CASE` replays one sequence with its trace
+//! printed, `VBI_FUZZ_KIND` (`VehicleBridge`, `Bridge` or `Vehicle2DOF`) runs only that
+//! model's cases. Run by hand with e.g.
 //! `VBI_FUZZ_SECONDS=600 cargo test --test fuzz_api -- --nocapture`.
 
 mod common;
 
-use common::{api, guid, output_vrs, Api, Fmi2CallbackFunctions, Fmi2Component, Fmi2FmuState};
-use common::{recording_logger, Fmi2Status, Log};
+use common::{api, guid_of, output_vrs, Api, Fmi2CallbackFunctions, Fmi2Component};
+use common::{recording_logger, Fmi2FmuState, Fmi2Status, Log, ModelKind};
 use std::ffi::{c_char, c_int, c_void, CString};
 use std::ptr::{null, null_mut};
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Mutex, Once};
+use std::sync::{Mutex, Once, OnceLock};
 use std::time::{Duration, Instant};
 use vbi::fmi2::instance::{Mode, MAX_WORK_ENV};
+use vbi::fmi2::part::{self, PartCausality, PartVar};
 use vbi::fmi2::state;
+use vbi::physics::beam::{BeamState, LoadInput};
+use vbi::physics::vehicle::{RailInput, VehicleState};
 use vbi::physics::{ParamId, ParamKind};
 
 /// Work limit per call for this test binary (internal steps × (modes + 2)): every call returns
@@ -104,16 +120,105 @@ const EDGE_REALS: &[f64] = &[
 const EDGE_INTS: &[c_int] = &[c_int::MIN, -1, 0, 1, 2, 5, 50, 1000, 1001, c_int::MAX];
 const EDGE_BOOLS: &[c_int] = &[0, 1, 2, -1, c_int::MAX];
 const STATUS_KINDS: &[c_int] = &[0, 1, 2, 3, 4, -1, 99, c_int::MIN];
+/// Derivative orders: the supported one (1) most often.
+const ORDERS: &[c_int] = &[1, 1, 1, 1, 1, 0, 2, -1];
 
-/// Splits into `(param, kind)` for parameters; outputs and unknowns are `None`.
-fn param_of(vr: u32) -> Option<ParamId> {
-    ParamId::ALL.get(vr as usize).copied()
+// ----- the models -----
+
+fn kind_index(kind: ModelKind) -> usize {
+    ModelKind::ALL.iter().position(|&k| k == kind).unwrap()
 }
 
-fn unknown_vrs() -> Vec<u32> {
-    let n = ParamId::ALL.len() as u32;
-    let o = 1000 + output_vrs().len() as u32;
-    vec![n, n + 1, 999, o, o + 1, 5000, u32::MAX, u32::MAX - 1]
+/// What the driver knows about one model: its value references by role, from its table.
+struct Model {
+    kind: ModelKind,
+    guid: CString,
+    /// `(vr, type, parameter)`; the parameter is `None` for `loads.count`.
+    params: Vec<(u32, ParamKind, Option<ParamId>)>,
+    inputs: Vec<u32>,
+    outputs: Vec<u32>,
+    /// Value references that are not in the table.
+    unknown: Vec<u32>,
+}
+
+impl Model {
+    fn build(kind: ModelKind) -> Model {
+        let (params, inputs, outputs) = if kind == ModelKind::VehicleBridge {
+            let params = ParamId::ALL
+                .iter()
+                .enumerate()
+                .map(|(i, &p)| (i as u32, p.kind(), Some(p)))
+                .collect();
+            (params, Vec::new(), output_vrs())
+        } else {
+            let (mut params, mut inputs, mut outputs) = (Vec::new(), Vec::new(), Vec::new());
+            for v in part::part_table(kind).unwrap() {
+                match v.causality {
+                    PartCausality::Parameter => {
+                        let p = match v.var {
+                            PartVar::Param(p) => Some(p),
+                            _ => None,
+                        };
+                        params.push((v.vr, v.kind, p));
+                    }
+                    PartCausality::Input => inputs.push(v.vr),
+                    PartCausality::Output => outputs.push(v.vr),
+                }
+            }
+            (params, inputs, outputs)
+        };
+        let known: Vec<u32> = params
+            .iter()
+            .map(|p| p.0)
+            .chain(inputs.iter().copied())
+            .chain(outputs.iter().copied())
+            .collect();
+        let n = ParamId::ALL.len() as u32;
+        let o = 1000 + output_vrs().len() as u32;
+        let unknown: Vec<u32> = (0..n + 2)
+            .chain([
+                99, 100, 101, 999, 1007, 1008, 1023, 1024, 1099, 1100, 1102, 1103,
+            ])
+            .chain([
+                o,
+                o + 1,
+                1999,
+                2003,
+                2004,
+                2015,
+                2016,
+                5000,
+                u32::MAX,
+                u32::MAX - 1,
+            ])
+            .filter(|vr| !known.contains(vr))
+            .collect();
+        Model {
+            kind,
+            guid: guid_of(kind),
+            params,
+            inputs,
+            outputs,
+            unknown,
+        }
+    }
+
+    fn param(&self, vr: u32) -> Option<ParamId> {
+        self.params.iter().find(|p| p.0 == vr).and_then(|p| p.2)
+    }
+
+    fn is_part(&self) -> bool {
+        self.kind != ModelKind::VehicleBridge
+    }
+}
+
+fn models() -> &'static [Model] {
+    static M: OnceLock<Vec<Model>> = OnceLock::new();
+    M.get_or_init(|| ModelKind::ALL.into_iter().map(Model::build).collect())
+}
+
+fn model(kind: ModelKind) -> &'static Model {
+    &models()[kind_index(kind)]
 }
 
 // ----- the watchdog -----
@@ -147,7 +252,213 @@ fn start_watchdog() {
     });
 }
 
+// ----- the normal run and the references -----
+
+/// Bridge's normal run: load speed and spacing [m/s, m]; the loads' forces [N].
+const RUN_SPEED: f64 = 55.6;
+const RUN_GAP: f64 = 12.6;
+const RUN_FORCES: [f64; 2] = [1.5e5, 1.2e5];
+const RUN_STEPS: usize = 20;
+const RUN_H: f64 = 0.005;
+
+/// The inputs of the normal run at time `t`: `(vrs, values, derivative vrs, derivatives)`.
+/// Bridge: `loads.count` is 3 and load 3 keeps its start values (off the beam), so a reset
+/// that forgot an input would show. Vehicle2DOF: `rail[2].velocity` keeps its start value.
+fn run_inputs(kind: ModelKind, t: f64) -> (Vec<u32>, Vec<f64>, Vec<u32>, Vec<f64>) {
+    match kind {
+        ModelKind::Bridge => {
+            let x1 = 10.0 + RUN_SPEED * t;
+            (
+                vec![
+                    PartVar::LoadPosition(0).vr(),
+                    PartVar::LoadForce(0).vr(),
+                    PartVar::LoadPosition(1).vr(),
+                    PartVar::LoadForce(1).vr(),
+                ],
+                // Load 2 enters the span at t ≈ 0.047 s, within the run.
+                vec![x1, RUN_FORCES[0], x1 - RUN_GAP, RUN_FORCES[1]],
+                vec![PartVar::LoadPosition(0).vr(), PartVar::LoadPosition(1).vr()],
+                vec![RUN_SPEED, RUN_SPEED],
+            )
+        }
+        ModelKind::Vehicle2DOF => {
+            let w = 2.0 * std::f64::consts::PI * 5.0;
+            let (r1, r1_dot) = (1e-3 * (w * t).sin(), 1e-3 * w * (w * t).cos());
+            let (r2, r2_dot) = (5e-4 * (w * t + 1.0).sin(), 5e-4 * w * (w * t + 1.0).cos());
+            (
+                vec![
+                    PartVar::RailDeflection(0).vr(),
+                    PartVar::RailVelocity(0).vr(),
+                    PartVar::RailDeflection(1).vr(),
+                ],
+                vec![r1, r1_dot, r2],
+                vec![
+                    PartVar::RailDeflection(0).vr(),
+                    PartVar::RailDeflection(1).vr(),
+                ],
+                vec![r1_dot, r2_dot],
+            )
+        }
+        ModelKind::VehicleBridge => (vec![], vec![], vec![], vec![]),
+    }
+}
+
+fn set_run_inputs(api: &Api, c: Fmi2Component, kind: ModelKind, t: f64) -> Result<(), String> {
+    let (vrs, vals, dvrs, ders) = run_inputs(kind, t);
+    if vrs.is_empty() {
+        return Ok(());
+    }
+    let s = unsafe { (api.fmi2SetReal)(c, vrs.as_ptr(), vrs.len(), vals.as_ptr()) };
+    if s != Fmi2Status::Ok {
+        return Err(format!("SetReal inputs at {t} {s:?}"));
+    }
+    let orders = vec![1 as c_int; dvrs.len()];
+    let s = unsafe {
+        (api.fmi2SetRealInputDerivatives)(
+            c,
+            dvrs.as_ptr(),
+            dvrs.len(),
+            orders.as_ptr(),
+            ders.as_ptr(),
+        )
+    };
+    if s != Fmi2Status::Ok {
+        return Err(format!("SetRealInputDerivatives at {t} {s:?}"));
+    }
+    Ok(())
+}
+
+/// What a normal run of `kind` gives: the outputs (and, for the halves, the inputs and the
+/// order-1 output derivatives) after each of 20 steps of 5 ms, bit patterns.
+fn normal_run(api: &Api, c: Fmi2Component, kind: ModelKind) -> Result<Vec<u64>, String> {
+    let m = model(kind);
+    unsafe {
+        let s = (api.fmi2SetupExperiment)(c, 0, 0.0, 0.0, 0, 0.0);
+        if s != Fmi2Status::Ok {
+            return Err(format!("SetupExperiment {s:?}"));
+        }
+        let s = (api.fmi2EnterInitializationMode)(c);
+        if s != Fmi2Status::Ok {
+            return Err(format!("EnterInitializationMode {s:?}"));
+        }
+        if kind == ModelKind::Bridge {
+            let vrc = [PartVar::LoadsCount.vr()];
+            let s = (api.fmi2SetInteger)(c, vrc.as_ptr(), 1, [3 as c_int].as_ptr());
+            if s != Fmi2Status::Ok {
+                return Err(format!("SetInteger loads.count {s:?}"));
+            }
+        }
+        set_run_inputs(api, c, kind, 0.0)?;
+        let s = (api.fmi2ExitInitializationMode)(c);
+        if s != Fmi2Status::Ok {
+            return Err(format!("ExitInitializationMode {s:?}"));
+        }
+        let vrs: Vec<u32> = m.outputs.iter().chain(&m.inputs).copied().collect();
+        // Every output has an order-1 derivative except Bridge's a_mid.
+        let dvrs: Vec<u32> = m
+            .outputs
+            .iter()
+            .copied()
+            .filter(|&v| !(kind == ModelKind::Bridge && v == PartVar::AMid.vr()))
+            .collect();
+        let mut out = Vec::new();
+        for i in 0..RUN_STEPS {
+            let t = i as f64 * RUN_H;
+            if i > 0 {
+                set_run_inputs(api, c, kind, t)?;
+            }
+            let s = (api.fmi2DoStep)(c, t, RUN_H, 1);
+            if s != Fmi2Status::Ok {
+                return Err(format!("DoStep {i} {s:?}"));
+            }
+            let mut v = vec![0.0; vrs.len()];
+            let s = (api.fmi2GetReal)(c, vrs.as_ptr(), vrs.len(), v.as_mut_ptr());
+            if s != Fmi2Status::Ok {
+                return Err(format!("GetReal {s:?}"));
+            }
+            out.extend(v.iter().map(|x| x.to_bits()));
+            if m.is_part() {
+                let orders = vec![1 as c_int; dvrs.len()];
+                let mut d = vec![0.0; dvrs.len()];
+                let s = (api.fmi2GetRealOutputDerivatives)(
+                    c,
+                    dvrs.as_ptr(),
+                    dvrs.len(),
+                    orders.as_ptr(),
+                    d.as_mut_ptr(),
+                );
+                if s != Fmi2Status::Ok {
+                    return Err(format!("GetRealOutputDerivatives {s:?}"));
+                }
+                out.extend(d.iter().map(|x| x.to_bits()));
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// The serialized current state of `c`.
+fn serialized(api: &Api, c: Fmi2Component) -> Option<Vec<u8>> {
+    unsafe {
+        let mut st: Fmi2FmuState = null_mut();
+        if (api.fmi2GetFMUstate)(c, &mut st) != Fmi2Status::Ok {
+            return None;
+        }
+        let mut size = 0;
+        let mut bytes = Vec::new();
+        if (api.fmi2SerializedFMUstateSize)(c, st, &mut size) == Fmi2Status::Ok {
+            bytes = vec![0u8; size];
+            if (api.fmi2SerializeFMUstate)(c, st, bytes.as_mut_ptr() as *mut c_char, size)
+                != Fmi2Status::Ok
+            {
+                bytes.clear();
+            }
+        }
+        (api.fmi2FreeFMUstate)(c, &mut st);
+        (!bytes.is_empty()).then_some(bytes)
+    }
+}
+
+/// A fresh instance's normal run, and states it serialized (instantiated, after the run).
+struct Reference {
+    run: Vec<u64>,
+    blobs: Vec<Vec<u8>>,
+}
+
+fn reference_run(kind: ModelKind) -> Reference {
+    let api = setup_env();
+    let log = Box::new(Log::default());
+    let cb = Fmi2CallbackFunctions {
+        logger: Some(recording_logger()),
+        allocate_memory: None,
+        free_memory: None,
+        step_finished: None,
+        component_environment: &*log as *const Log as *mut c_void,
+    };
+    let g = &model(kind).guid;
+    let c = unsafe { (api.fmi2Instantiate)(c"ref".as_ptr(), 1, g.as_ptr(), null(), &cb, 0, 0) };
+    assert!(!c.is_null());
+    let mut blobs = vec![serialized(api, c).expect("serialize an instantiated state")];
+    let run = normal_run(api, c, kind).expect("reference run");
+    blobs.push(serialized(api, c).expect("serialize a stepComplete state"));
+    unsafe { (api.fmi2FreeInstance)(c) };
+    Reference { run, blobs }
+}
+
+fn references() -> &'static [Reference] {
+    static R: OnceLock<Vec<Reference>> = OnceLock::new();
+    R.get_or_init(|| ModelKind::ALL.into_iter().map(reference_run).collect())
+}
+
 // ----- the driver -----
+
+#[derive(Default)]
+struct KindStats {
+    sequences: u64,
+    calls: u64,
+    ok_by_fn: std::collections::BTreeMap<&'static str, u64>,
+    foreign_refused: u64,
+}
 
 #[derive(Default)]
 struct Stats {
@@ -156,10 +467,12 @@ struct Stats {
     by_status: [u64; 7],
     calls_by_fn: std::collections::BTreeMap<&'static str, u64>,
     deepest: std::collections::BTreeMap<&'static str, u64>,
+    by_kind: [KindStats; 3],
 }
 
 struct Driver {
     api: &'static Api,
+    model: &'static Model,
     log: Box<Log>,
     callbacks: Box<Fmi2CallbackFunctions>,
     no_logger: Box<Fmi2CallbackFunctions>,
@@ -172,41 +485,8 @@ struct Driver {
     verbose: bool,
 }
 
-/// What a normal run gives: the outputs after 20 steps of 5 ms, bit patterns.
-fn normal_run(api: &Api, c: Fmi2Component) -> Result<Vec<u64>, String> {
-    unsafe {
-        let s = (api.fmi2SetupExperiment)(c, 0, 0.0, 0.0, 0, 0.0);
-        if s != Fmi2Status::Ok {
-            return Err(format!("SetupExperiment {s:?}"));
-        }
-        let s = (api.fmi2EnterInitializationMode)(c);
-        if s != Fmi2Status::Ok {
-            return Err(format!("EnterInitializationMode {s:?}"));
-        }
-        let s = (api.fmi2ExitInitializationMode)(c);
-        if s != Fmi2Status::Ok {
-            return Err(format!("ExitInitializationMode {s:?}"));
-        }
-        let vrs = output_vrs();
-        let mut out = Vec::new();
-        for i in 0..20 {
-            let s = (api.fmi2DoStep)(c, i as f64 * 0.005, 0.005, 1);
-            if s != Fmi2Status::Ok {
-                return Err(format!("DoStep {i} {s:?}"));
-            }
-            let mut v = vec![0.0; vrs.len()];
-            let s = (api.fmi2GetReal)(c, vrs.as_ptr(), vrs.len(), v.as_mut_ptr());
-            if s != Fmi2Status::Ok {
-                return Err(format!("GetReal {s:?}"));
-            }
-            out.extend(v.iter().map(|x| x.to_bits()));
-        }
-        Ok(out)
-    }
-}
-
 impl Driver {
-    fn new(seed: u64, verbose: bool) -> Driver {
+    fn new(seed: u64, kind: ModelKind, verbose: bool) -> Driver {
         let api = setup_env();
         let log = Box::new(Log::default());
         let env = &*log as *const Log as *mut c_void;
@@ -223,6 +503,7 @@ impl Driver {
         });
         Driver {
             api,
+            model: model(kind),
             log,
             callbacks,
             no_logger,
@@ -236,12 +517,29 @@ impl Driver {
         }
     }
 
+    fn kind(&self) -> ModelKind {
+        self.model.kind
+    }
+
     fn log_len(&self) -> usize {
         self.log.0.lock().unwrap().len()
     }
 
+    /// The messages logged since `before`.
+    fn logged_since(&self, before: usize) -> Vec<String> {
+        let entries = self.log.0.lock().unwrap();
+        entries[before.min(entries.len())..]
+            .iter()
+            .map(|e| e.message.clone())
+            .collect()
+    }
+
     fn fail(&mut self, what: String) {
-        let msg = format!("{what}\n  trace:\n    {}", self.trace.join("\n    "));
+        let msg = format!(
+            "[{:?}] {what}\n  trace:\n    {}",
+            self.kind(),
+            self.trace.join("\n    ")
+        );
         self.failures.push(msg);
     }
 
@@ -259,6 +557,11 @@ impl Driver {
         stats.calls += 1;
         stats.by_status[s as usize] += 1;
         *stats.calls_by_fn.entry(name).or_default() += 1;
+        let k = &mut stats.by_kind[kind_index(self.kind())];
+        k.calls += 1;
+        if s == Fmi2Status::Ok {
+            *k.ok_by_fn.entry(name).or_default() += 1;
+        }
         let line = format!("{name}({args}) -> {s:?}");
         if self.verbose {
             eprintln!("{line}");
@@ -287,47 +590,113 @@ impl Driver {
 
     fn begin(&self, name: &str) -> usize {
         if let Ok(mut c) = CURRENT.lock() {
-            *c = format!("{}\n    {name}(...)  <- running", self.trace.join("\n    "));
+            *c = format!(
+                "[{:?}]\n    {}\n    {name}(...)  <- running",
+                self.kind(),
+                self.trace.join("\n    ")
+            );
         }
         CALL_STARTED_MS.store(now_ms(), Ordering::SeqCst);
         self.log_len()
     }
 
-    fn real_value(&mut self, p: Option<ParamId>) -> f64 {
-        match p {
-            Some(p) if self.rng.chance(0.6) => {
-                let (lo, hi) = p.range();
-                match p {
-                    // Keep the work per step bounded in ordinary picks.
-                    ParamId::SolverStep => self.rng.pick(&[0.0, 0.0, 1e-4, 1e-3, 1e-2]),
-                    _ => self.rng.in_range(lo, hi),
-                }
+    /// A value of an input of the halves (`rate`: of its derivative), on the model's scale.
+    fn input_value(&mut self, vr: u32, rate: bool) -> f64 {
+        let second = vr % 2 == 1; // force / rail velocity
+        match (self.kind(), second, rate) {
+            (ModelKind::Bridge, false, false) => self.rng.in_range(-5.0, 110.0),
+            (ModelKind::Bridge, false, true) => self.rng.in_range(-120.0, 120.0),
+            (ModelKind::Bridge, true, false) => self.rng.in_range(-2e5, 2e6),
+            (ModelKind::Bridge, true, true) => self.rng.in_range(-1e7, 1e7),
+            (_, false, false) => self.rng.in_range(-1e-2, 1e-2),
+            (_, false, true) | (_, true, false) => self.rng.in_range(-1.0, 1.0),
+            (_, true, true) => self.rng.in_range(-100.0, 100.0),
+        }
+    }
+
+    /// A value for Real parameter `p`: in its range mostly, else an edge case.
+    fn param_real(&mut self, p: ParamId) -> f64 {
+        if self.rng.chance(0.6) {
+            let (lo, hi) = p.range();
+            match p {
+                // Keep the work per step bounded in ordinary picks.
+                ParamId::SolverStep => self.rng.pick(&[0.0, 0.0, 1e-4, 1e-3, 1e-2]),
+                _ => self.rng.in_range(lo, hi),
             }
-            _ => self.rng.pick(EDGE_REALS),
+        } else {
+            self.rng.pick(EDGE_REALS)
+        }
+    }
+
+    /// A value to set variable `vr` to: in range for parameters and inputs mostly, else an
+    /// edge case.
+    fn real_value(&mut self, vr: u32) -> f64 {
+        if let Some(p) = self.model.param(vr) {
+            return self.param_real(p);
+        }
+        if self.model.inputs.contains(&vr) && self.rng.chance(0.7) {
+            return self.input_value(vr, false);
+        }
+        self.rng.pick(EDGE_REALS)
+    }
+
+    /// A derivative for input `vr`.
+    fn rate_value(&mut self, vr: u32) -> f64 {
+        if self.model.inputs.contains(&vr) && self.rng.chance(0.7) {
+            self.input_value(vr, true)
+        } else {
+            self.rng.pick(EDGE_REALS)
         }
     }
 
     fn vrs(&mut self, kind: Option<ParamKind>) -> Vec<u32> {
+        let m = self.model;
         let n = self.rng.pick(&[1usize, 1, 2, 3, 8, 40]);
-        let unknown = unknown_vrs();
-        let outs = output_vrs();
-        let of_kind: Vec<u32> = (0..ParamId::ALL.len() as u32)
-            .filter(|&v| kind.is_none_or(|k| ParamId::ALL[v as usize].kind() == k))
+        // Parameters (and inputs, which are Real) of the type; any variable for `None`.
+        let of_kind: Vec<u32> = m
+            .params
+            .iter()
+            .filter(|p| kind.is_none_or(|k| p.1 == k))
+            .map(|p| p.0)
+            .chain(
+                m.inputs
+                    .iter()
+                    .copied()
+                    .filter(|_| kind.is_none_or(|k| k == ParamKind::Real)),
+            )
+            .collect();
+        let settable: Vec<u32> = m
+            .params
+            .iter()
+            .map(|p| p.0)
+            .chain(m.inputs.clone())
             .collect();
         (0..n)
             .map(|_| match self.rng.below(10) {
-                0 => self.rng.pick(&unknown),
-                1..=3 => self.rng.pick(&outs),
-                4 => self.rng.below(ParamId::ALL.len()) as u32,
+                0 => self.rng.pick(&m.unknown),
+                1..=3 => self.rng.pick(&m.outputs),
+                4 => self.rng.pick(&settable),
                 _ => {
                     if of_kind.is_empty() {
-                        self.rng.pick(&outs)
+                        self.rng.pick(&m.outputs)
                     } else {
                         self.rng.pick(&of_kind)
                     }
                 }
             })
             .collect()
+    }
+
+    /// Value references for the derivative functions: mostly the halves' inputs (`inputs`)
+    /// or outputs, else anything.
+    fn derivative_vrs(&mut self, inputs: bool) -> Vec<u32> {
+        let m = self.model;
+        let pool = if inputs { &m.inputs } else { &m.outputs };
+        if pool.is_empty() || self.rng.chance(0.3) {
+            return self.vrs(None);
+        }
+        let n = self.rng.pick(&[1usize, 1, 2, 4, pool.len()]);
+        (0..n).map(|_| self.rng.pick(pool)).collect()
     }
 
     /// `(vr_ptr_kind, nvr)` variants: 0 honest, 1 nvr 0 with nulls, 2 huge nvr with nulls,
@@ -343,7 +712,12 @@ impl Driver {
         let names = [Some(c"fuzz"), Some(c""), Some(c"   "), None];
         let bad_utf8 = CString::new(vec![0xffu8, 0xfe, b'a']).unwrap();
         let wrong_guid = CString::new("{00000000-0000-0000-0000-000000000000}").unwrap();
-        let right = guid();
+        // This model's GUID with its last hex digit changed.
+        let mut near = self.model.guid.as_bytes().to_vec();
+        let i = near.len() - 2;
+        near[i] = if near[i] == b'0' { b'1' } else { b'0' };
+        let near_guid = CString::new(near).unwrap();
+        let right = self.model.guid.clone();
         let normal = self.rng.chance(0.8);
         let name: *const c_char = if normal {
             c"fuzz".as_ptr()
@@ -360,8 +734,13 @@ impl Driver {
         let g: *const c_char = if normal {
             right.as_ptr()
         } else {
-            self.rng
-                .pick(&[right.as_ptr(), wrong_guid.as_ptr(), null(), c"".as_ptr()])
+            self.rng.pick(&[
+                right.as_ptr(),
+                wrong_guid.as_ptr(),
+                near_guid.as_ptr(),
+                null(),
+                c"".as_ptr(),
+            ])
         };
         let res: *const c_char = self
             .rng
@@ -386,6 +765,9 @@ impl Driver {
         if normal && c.is_null() {
             self.fail("fmi2Instantiate refused normal arguments".into());
         }
+        if !c.is_null() && g != right.as_ptr() {
+            self.fail("fmi2Instantiate accepted a wrong GUID".into());
+        }
         self.c = c;
     }
 
@@ -406,12 +788,11 @@ impl Driver {
     fn ensure_instance(&mut self, stats: &mut Stats) {
         if self.c.is_null() {
             let before = self.begin("fmi2Instantiate");
-            let g = guid();
             self.c = unsafe {
                 (self.api.fmi2Instantiate)(
                     c"fuzz".as_ptr(),
                     1,
-                    g.as_ptr(),
+                    self.model.guid.as_ptr(),
                     null(),
                     &*self.callbacks,
                     0,
@@ -428,9 +809,26 @@ impl Driver {
         }
     }
 
+    /// Checks an `fmi2OK` fmi2GetReal: outputs and inputs are finite.
+    fn check_finite(&mut self, what: &str, vrs: &[u32], values: &[f64]) {
+        for (vr, x) in vrs.iter().zip(values) {
+            let role = if self.model.outputs.contains(vr) {
+                "output"
+            } else if self.model.inputs.contains(vr) {
+                "input"
+            } else {
+                continue;
+            };
+            if !x.is_finite() {
+                self.fail(format!("{what} OK but {role} {vr} = {x}"));
+                return;
+            }
+        }
+    }
+
     /// One random call.
     fn step(&mut self, stats: &mut Stats) {
-        let op = self.rng.below(40);
+        let op = self.rng.below(42);
         if op == 0 || (self.c.is_null() && self.rng.chance(0.9)) {
             return self.instantiate(stats);
         }
@@ -546,11 +944,7 @@ impl Driver {
                     (api.fmi2GetReal)(c, vp, n, vv)
                 );
                 if s == Fmi2Status::Ok && shape == 0 {
-                    for (vr, x) in vrs.iter().zip(&buf) {
-                        if *vr >= 1000 && !x.is_finite() {
-                            self.fail(format!("fmi2GetReal OK but output {vr} = {x}"));
-                        }
-                    }
+                    self.check_finite("fmi2GetReal", &vrs, &buf);
                 }
             }
             11 => {
@@ -606,7 +1000,7 @@ impl Driver {
             }
             14..=16 => {
                 let vrs = self.vrs(Some(ParamKind::Real));
-                let vals: Vec<f64> = vrs.iter().map(|&v| self.real_value(param_of(v))).collect();
+                let vals: Vec<f64> = vrs.iter().map(|&v| self.real_value(v)).collect();
                 let shape = self.shape();
                 let (vp, vv, n) = match shape {
                     1 => (null(), null(), 0),
@@ -627,7 +1021,8 @@ impl Driver {
                     .iter()
                     .map(|_| {
                         if self.rng.chance(0.5) {
-                            self.rng.pick(&[1, 2, 5, 10])
+                            // loads.count is valid in 1..=8.
+                            self.rng.pick(&[1, 2, 3, 5, 8, 9, 10])
                         } else {
                             self.rng.pick(EDGE_INTS)
                         }
@@ -719,6 +1114,7 @@ impl Driver {
                     }
                 }
             }
+            22 if self.rng.chance(0.15) => self.set_foreign_state(stats, c),
             22 => {
                 let (st, which) = if self.states.is_empty() || self.rng.chance(0.1) {
                     (null_mut(), "NULL".to_string())
@@ -794,33 +1190,11 @@ impl Driver {
                 } else {
                     vrs.len()
                 };
-                match self.rng.below(3) {
-                    0 => {
-                        call!(
-                            "fmi2GetDirectionalDerivative",
-                            format!("n={n}"),
-                            (api.fmi2GetDirectionalDerivative)(c, a, n, a, n, buf.as_ptr(), b)
-                        );
-                    }
-                    1 => {
-                        let order = vec![1 as c_int; vrs.len()];
-                        let op = if a.is_null() { null() } else { order.as_ptr() };
-                        call!(
-                            "fmi2SetRealInputDerivatives",
-                            format!("n={n}"),
-                            (api.fmi2SetRealInputDerivatives)(c, a, n, op, buf.as_ptr())
-                        );
-                    }
-                    _ => {
-                        let order = vec![1 as c_int; vrs.len()];
-                        let op = if a.is_null() { null() } else { order.as_ptr() };
-                        call!(
-                            "fmi2GetRealOutputDerivatives",
-                            format!("n={n}"),
-                            (api.fmi2GetRealOutputDerivatives)(c, a, n, op, b)
-                        );
-                    }
-                }
+                call!(
+                    "fmi2GetDirectionalDerivative",
+                    format!("n={n}"),
+                    (api.fmi2GetDirectionalDerivative)(c, a, n, a, n, buf.as_ptr(), b)
+                );
             }
             30 | 31 => self.do_step(stats, c),
             32 => {
@@ -877,6 +1251,54 @@ impl Driver {
                     }
                 }
             }
+            33 | 34 => {
+                // fmi2SetRealInputDerivatives: orders 0, 1, 2, -1; in-scale or edge values.
+                let vrs = self.derivative_vrs(true);
+                let orders: Vec<c_int> = vrs.iter().map(|_| self.rng.pick(ORDERS)).collect();
+                let vals: Vec<f64> = vrs.iter().map(|&v| self.rate_value(v)).collect();
+                let shape = self.rng.pick(&[0u8, 0, 0, 0, 0, 1, 2, 3, 4, 5]);
+                let (vp, op, dp, n) = match shape {
+                    1 => (null(), null(), null(), 0),
+                    2 => (null(), null(), null(), usize::MAX),
+                    3 => (null(), orders.as_ptr(), vals.as_ptr(), vrs.len()),
+                    4 => (vrs.as_ptr(), null(), vals.as_ptr(), vrs.len()),
+                    5 => (vrs.as_ptr(), orders.as_ptr(), null(), vrs.len()),
+                    _ => (vrs.as_ptr(), orders.as_ptr(), vals.as_ptr(), vrs.len()),
+                };
+                call!(
+                    "fmi2SetRealInputDerivatives",
+                    format!("vr={vrs:?}, order={orders:?}, values={vals:?}, shape={shape}"),
+                    (api.fmi2SetRealInputDerivatives)(c, vp, n, op, dp)
+                );
+            }
+            35 | 36 => {
+                // fmi2GetRealOutputDerivatives: orders 0, 1, 2, -1.
+                let vrs = self.derivative_vrs(false);
+                let orders: Vec<c_int> = vrs.iter().map(|_| self.rng.pick(ORDERS)).collect();
+                let mut buf = vec![f64::from_bits(0x7ff4_dead_beef_0000); vrs.len()];
+                let shape = self.rng.pick(&[0u8, 0, 0, 0, 0, 1, 2, 3, 4, 5]);
+                let (vp, op, dp, n) = match shape {
+                    1 => (null(), null(), null_mut(), 0),
+                    2 => (null(), null(), null_mut(), usize::MAX),
+                    3 => (null(), orders.as_ptr(), buf.as_mut_ptr(), vrs.len()),
+                    4 => (vrs.as_ptr(), null(), buf.as_mut_ptr(), vrs.len()),
+                    5 => (vrs.as_ptr(), orders.as_ptr(), null_mut(), vrs.len()),
+                    _ => (vrs.as_ptr(), orders.as_ptr(), buf.as_mut_ptr(), vrs.len()),
+                };
+                let s = call!(
+                    "fmi2GetRealOutputDerivatives",
+                    format!("vr={vrs:?}, order={orders:?}, shape={shape}"),
+                    (api.fmi2GetRealOutputDerivatives)(c, vp, n, op, dp)
+                );
+                if s == Fmi2Status::Ok && shape == 0 {
+                    if let Some((vr, x)) = vrs.iter().zip(&buf).find(|(_, x)| !x.is_finite()) {
+                        self.fail(format!(
+                            "fmi2GetRealOutputDerivatives OK but d/dt of {vr} = {x}"
+                        ));
+                    }
+                }
+            }
+            37 if self.model.is_part() => self.normal_inputs(stats, c),
             _ => {
                 // Type platform and version need no instance.
                 let p = unsafe { std::ffi::CStr::from_ptr((api.fmi2GetTypesPlatform)()) };
@@ -897,6 +1319,9 @@ impl Driver {
                         String::new(),
                         (api.fmi2EnterInitializationMode)(c)
                     );
+                    if self.model.is_part() && self.rng.chance(0.5) {
+                        self.normal_inputs(stats, c);
+                    }
                     call!(
                         "fmi2ExitInitializationMode",
                         String::new(),
@@ -905,6 +1330,51 @@ impl Driver {
                 }
             }
         }
+    }
+
+    /// The halves: every input (or the first few) set to an in-scale value, with in-scale
+    /// order-1 derivatives for some, as a co-simulation master does.
+    fn normal_inputs(&mut self, stats: &mut Stats, c: Fmi2Component) {
+        let m = self.model;
+        let inputs = &m.inputs;
+        let n = self.rng.pick(&[2usize, 4, inputs.len()]).min(inputs.len());
+        let vrs: Vec<u32> = inputs[..n].to_vec();
+        let vals: Vec<f64> = vrs.iter().map(|&v| self.input_value(v, false)).collect();
+        let before = self.begin("fmi2SetReal");
+        let s = unsafe { (self.api.fmi2SetReal)(c, vrs.as_ptr(), n, vals.as_ptr()) };
+        self.after(
+            stats,
+            "fmi2SetReal",
+            format!("inputs vr={vrs:?}, values={vals:?}"),
+            s,
+            before,
+            !c.is_null(),
+        );
+        let dvrs: Vec<u32> = vrs
+            .iter()
+            .copied()
+            .filter(|_| self.rng.chance(0.6))
+            .collect();
+        let rates: Vec<f64> = dvrs.iter().map(|&v| self.input_value(v, true)).collect();
+        let orders = vec![1 as c_int; dvrs.len()];
+        let before = self.begin("fmi2SetRealInputDerivatives");
+        let s = unsafe {
+            (self.api.fmi2SetRealInputDerivatives)(
+                c,
+                dvrs.as_ptr(),
+                dvrs.len(),
+                orders.as_ptr(),
+                rates.as_ptr(),
+            )
+        };
+        self.after(
+            stats,
+            "fmi2SetRealInputDerivatives",
+            format!("inputs vr={dvrs:?}, order 1, values={rates:?}"),
+            s,
+            before,
+            !c.is_null(),
+        );
     }
 
     fn current_time(&mut self, stats: &mut Stats, c: Fmi2Component) -> Option<f64> {
@@ -967,6 +1437,24 @@ impl Driver {
                     ));
                 }
             }
+            // Read everything back now and then: finite after a successful step.
+            if self.rng.chance(0.3) {
+                let vrs: Vec<u32> = self
+                    .model
+                    .outputs
+                    .iter()
+                    .chain(&self.model.inputs)
+                    .copied()
+                    .collect();
+                let mut buf = vec![0.0; vrs.len()];
+                let before = self.begin("fmi2GetReal");
+                let s =
+                    unsafe { (self.api.fmi2GetReal)(c, vrs.as_ptr(), vrs.len(), buf.as_mut_ptr()) };
+                self.after(stats, "fmi2GetReal", "all".into(), s, before, true);
+                if s == Fmi2Status::Ok {
+                    self.check_finite("fmi2GetReal after fmi2DoStep", &vrs, &buf);
+                }
+            }
         }
     }
 
@@ -1019,13 +1507,75 @@ impl Driver {
         }
     }
 
-    /// Mutated serialized states.
-    fn mutated_blob(&mut self) -> (Vec<u8>, String) {
+    /// Another model than this one.
+    fn other_kind(&mut self) -> ModelKind {
+        let others: Vec<ModelKind> = ModelKind::ALL
+            .into_iter()
+            .filter(|&k| k != self.kind())
+            .collect();
+        self.rng.pick(&others)
+    }
+
+    /// fmi2SetFMUstate with an in-memory state of another model (made by a temporary
+    /// instance of that model from one of its serialized states): must be refused.
+    fn set_foreign_state(&mut self, stats: &mut Stats, c: Fmi2Component) {
+        let other = self.other_kind();
+        let blobs = &references()[kind_index(other)].blobs;
+        let blob = &blobs[self.rng.below(blobs.len())];
+        let api = self.api;
+        let g = &model(other).guid;
+        let f = unsafe {
+            (api.fmi2Instantiate)(
+                c"foreign".as_ptr(),
+                1,
+                g.as_ptr(),
+                null(),
+                &*self.callbacks,
+                0,
+                0,
+            )
+        };
+        if f.is_null() {
+            self.fail(format!("a {other:?} instance could not be instantiated"));
+            return;
+        }
+        let mut st: Fmi2FmuState = null_mut();
+        let s = unsafe {
+            (api.fmi2DeSerializeFMUstate)(f, blob.as_ptr() as *const c_char, blob.len(), &mut st)
+        };
+        if s != Fmi2Status::Ok {
+            self.fail(format!(
+                "a {other:?} instance refused its own serialized state"
+            ));
+        } else {
+            let before = self.begin("fmi2SetFMUstate");
+            let s = unsafe { (api.fmi2SetFMUstate)(c, st) };
+            self.after(
+                stats,
+                "fmi2SetFMUstate",
+                format!("a state of {other:?}"),
+                s,
+                before,
+                !c.is_null(),
+            );
+            if s == Fmi2Status::Ok {
+                self.fail(format!("fmi2SetFMUstate accepted a state of {other:?}"));
+            } else {
+                stats.by_kind[kind_index(self.kind())].foreign_refused += 1;
+            }
+            unsafe { (api.fmi2FreeFMUstate)(f, &mut st) };
+        }
+        unsafe { (api.fmi2FreeInstance)(f) };
+    }
+
+    /// Mutated serialized states, and whether the bytes are an unmodified state of this model.
+    fn mutated_blob(&mut self) -> (Vec<u8>, String, bool) {
         if self.blobs.is_empty() || self.rng.chance(0.05) {
             let n = self.rng.below(200);
             return (
                 (0..n).map(|_| self.rng.next() as u8).collect(),
                 format!("random {n} bytes"),
+                false,
             );
         }
         let mut b = self
@@ -1033,20 +1583,20 @@ impl Driver {
             .pick(&self.blobs.iter().collect::<Vec<_>>())
             .clone();
         match self.rng.below(7) {
-            0 => (b, "valid".into()),
+            0 => (b, "valid".into(), true),
             1 => {
                 let n = self.rng.below(b.len());
                 b.truncate(n);
-                (b, format!("truncated to {n}"))
+                (b, format!("truncated to {n}"), false)
             }
             2 => {
                 let i = self.rng.below(b.len());
                 b[i] ^= 1 << self.rng.below(8);
-                (b, format!("bit flip at {i}"))
+                (b, format!("bit flip at {i}"), false)
             }
             3 => {
                 b.push(self.rng.next() as u8);
-                (b, "one byte appended".into())
+                (b, "one byte appended".into(), false)
             }
             _ => self.structured_mutation(b),
         }
@@ -1054,9 +1604,9 @@ impl Driver {
 
     /// Decodes with the library's own code, changes one field, re-encodes with a valid header
     /// and checksum: the FMU must still refuse inconsistent states or run them correctly.
-    fn structured_mutation(&mut self, b: Vec<u8>) -> (Vec<u8>, String) {
-        let Ok(mut snap) = state::deserialize(&b) else {
-            return (b, "valid (undecodable)".into());
+    fn structured_mutation(&mut self, b: Vec<u8>) -> (Vec<u8>, String, bool) {
+        let Ok(mut snap) = part::deserialize_model(self.kind(), &b) else {
+            return (b, "valid (undecodable)".into(), true);
         };
         let what;
         let r = self.rng.pick(EDGE_REALS);
@@ -1084,9 +1634,19 @@ impl Driver {
                 what = format!("stop {:?}", snap.stop_time);
             }
             3 => {
-                let p = self.rng.pick(ParamId::ALL);
+                // Mostly a parameter of this model.
+                let p = match self
+                    .model
+                    .params
+                    .iter()
+                    .filter_map(|p| p.2)
+                    .collect::<Vec<_>>()
+                {
+                    own if self.rng.chance(0.8) => self.rng.pick(&own),
+                    _ => self.rng.pick(ParamId::ALL),
+                };
                 let v = match p.kind() {
-                    ParamKind::Real => vbi::physics::ParamValue::Real(self.real_value(Some(p))),
+                    ParamKind::Real => vbi::physics::ParamValue::Real(self.param_real(p)),
                     ParamKind::Integer => {
                         vbi::physics::ParamValue::Integer(self.rng.pick(EDGE_INTS) as i64)
                     }
@@ -1094,6 +1654,9 @@ impl Driver {
                 };
                 let _ = snap.params.set(p, v);
                 what = format!("{} = {v}", p.name());
+            }
+            4 if self.model.is_part() => {
+                what = self.part_mutation(&mut snap);
             }
             4 => {
                 snap.sim = None;
@@ -1103,9 +1666,12 @@ impl Driver {
                 snap.start_time = r;
                 what = format!("start {r}");
             }
+            _ if self.model.is_part() => {
+                what = self.part_mutation(&mut snap);
+            }
             _ => {
                 let Some(sim) = snap.sim.as_mut() else {
-                    return (b, "valid (no sim)".into());
+                    return (b, "valid (no sim)".into(), true);
                 };
                 match self.rng.below(7) {
                     0 => {
@@ -1141,13 +1707,168 @@ impl Driver {
             }
         }
         match state::serialize(&snap) {
-            Ok(bytes) => (bytes, format!("re-encoded with {what}")),
-            Err(_) => (b, "valid".into()),
+            Ok(bytes) => (bytes, format!("re-encoded with {what}"), false),
+            Err(_) => (b, "valid".into(), true),
+        }
+    }
+
+    /// One change to the part of a Bridge or Vehicle2DOF snapshot.
+    fn part_mutation(&mut self, snap: &mut state::Snapshot) -> String {
+        let r = self.rng.pick(EDGE_REALS);
+        let other = self.other_kind();
+        let Some(p) = snap.part.as_mut() else {
+            return "no part (unchanged)".into();
+        };
+        let vehicle_state = |rails| VehicleState {
+            t: 0.0,
+            body: [0.0; 2],
+            body_rate: [0.0; 2],
+            body_acc: [0.0; 2],
+            rails,
+        };
+        match self.rng.below(14) {
+            0 => {
+                p.loads_count = self.rng.pick(&[0, 1, 2, 3, 8, 9, -1, i64::MAX, i64::MIN]);
+                format!("loads_count {}", p.loads_count)
+            }
+            1 if self.rng.chance(0.5) => {
+                p.loads.push(LoadInput::default());
+                "one load input too many".into()
+            }
+            1 => {
+                p.loads.pop();
+                "one load input too few".into()
+            }
+            2 if !p.loads.is_empty() => {
+                let i = self.rng.below(p.loads.len());
+                let l = &mut p.loads[i];
+                match self.rng.below(4) {
+                    0 => l.position = r,
+                    1 => l.position_rate = r,
+                    2 => l.force = r,
+                    _ => l.force_rate = r,
+                }
+                format!("load input {i} field = {r}")
+            }
+            3 => {
+                let a = self.rng.below(2);
+                let x = &mut p.rails[a];
+                match self.rng.below(4) {
+                    0 => x.deflection = r,
+                    1 => x.deflection_rate = r,
+                    2 => x.velocity = r,
+                    _ => x.velocity_rate = r,
+                }
+                format!("rail input {a} field = {r}")
+            }
+            4 => {
+                p.kind = other;
+                format!("kind {other:?}")
+            }
+            5 => {
+                snap.part = None;
+                "part removed (a VehicleBridge state)".into()
+            }
+            6 => match p.beam.as_mut() {
+                Some(b) if !b.q.is_empty() => {
+                    let i = self.rng.below(b.q.len());
+                    match self.rng.below(3) {
+                        0 => b.q[i] = r,
+                        1 => b.q_rate[i] = r,
+                        _ => b.q_acc[i] = r,
+                    }
+                    format!("beam mode {i} = {r}")
+                }
+                _ => "no beam (unchanged)".into(),
+            },
+            7 => match p.beam.as_mut() {
+                Some(b) => {
+                    if self.rng.chance(0.5) {
+                        b.q.push(0.0);
+                        b.q_rate.push(0.0);
+                        b.q_acc.push(0.0);
+                        "one beam mode too many".into()
+                    } else {
+                        b.q_acc.pop();
+                        "one modal acceleration too few".into()
+                    }
+                }
+                None => "no beam (unchanged)".into(),
+            },
+            8 => match p.beam.as_mut() {
+                Some(b) => {
+                    if self.rng.chance(0.5) {
+                        b.loads.push(LoadInput::default());
+                        "one beam load too many".into()
+                    } else {
+                        b.loads.pop();
+                        "one beam load too few".into()
+                    }
+                }
+                None => "no beam (unchanged)".into(),
+            },
+            9 => {
+                if let Some(b) = p.beam.as_mut() {
+                    b.t = r;
+                }
+                if let Some(v) = p.vehicle.as_mut() {
+                    v.t = r;
+                }
+                format!("physics time {r}")
+            }
+            10 => match p.vehicle.as_mut() {
+                Some(v) => {
+                    let i = self.rng.below(2);
+                    match self.rng.below(4) {
+                        0 => v.body[i] = r,
+                        1 => v.body_rate[i] = r,
+                        2 => v.body_acc[i] = r,
+                        _ => v.rails[i].velocity = r,
+                    }
+                    format!("vehicle dof {i} = {r}")
+                }
+                None => "no vehicle (unchanged)".into(),
+            },
+            11 => {
+                // Foreign physics: a vehicle in a Bridge state, a beam in a Vehicle2DOF state.
+                if p.beam.is_some() || self.rng.chance(0.5) {
+                    p.vehicle = Some(vehicle_state(p.rails));
+                } else {
+                    p.beam = Some(BeamState {
+                        t: snap.time,
+                        q: vec![0.0; 5],
+                        q_rate: vec![0.0; 5],
+                        q_acc: vec![0.0; 5],
+                        loads: vec![LoadInput::default(); 2],
+                    });
+                }
+                "foreign physics".into()
+            }
+            12 => {
+                p.beam = None;
+                p.vehicle = None;
+                "no physics".into()
+            }
+            _ => {
+                p.rails = [RailInput {
+                    deflection: r,
+                    ..RailInput::default()
+                }; 2];
+                format!("rails {r}")
+            }
         }
     }
 
     fn deserialize(&mut self, stats: &mut Stats, c: Fmi2Component) {
-        let (bytes, what) = self.mutated_blob();
+        let foreign = self.rng.chance(0.08);
+        let (bytes, what, pristine) = if foreign {
+            let other = self.other_kind();
+            let blobs = &references()[kind_index(other)].blobs;
+            let b = blobs[self.rng.below(blobs.len())].clone();
+            (b, format!("a valid state of {other:?}"), false)
+        } else {
+            self.mutated_blob()
+        };
         let (p, n) = match self.rng.below(12) {
             0 => (null(), 0),
             1 => (null(), bytes.len().max(1)),
@@ -1171,13 +1892,29 @@ impl Driver {
             before,
             !c.is_null(),
         );
+        let honest = !c.is_null() && !p.is_null() && n == bytes.len() && !null_out;
+        if foreign && honest {
+            if s == Fmi2Status::Ok {
+                self.fail(format!("fmi2DeSerializeFMUstate accepted {what}"));
+            } else {
+                stats.by_kind[kind_index(self.kind())].foreign_refused += 1;
+            }
+        }
+        if pristine && honest && s != Fmi2Status::Ok {
+            let log = self.logged_since(before);
+            if !log.iter().any(|m| m.contains("illegal call sequence")) {
+                self.fail(format!(
+                    "fmi2DeSerializeFMUstate refused an unmodified state this model serialized: {log:?}"
+                ));
+            }
+        }
         if s == Fmi2Status::Ok && !overwrite && !null_out {
             self.states.push(slot);
         }
     }
 
-    /// One sequence, then the reset check; returns the number of calls.
-    fn sequence(&mut self, stats: &mut Stats, reference: &[u64]) {
+    /// One sequence, then the reset check.
+    fn sequence(&mut self, stats: &mut Stats) {
         self.trace.clear();
         self.log.0.lock().unwrap().clear();
         let len = 5 + self.rng.below(80);
@@ -1193,8 +1930,9 @@ impl Driver {
             self.fail(format!("final fmi2Reset returned {s:?}"));
         } else {
             CALL_STARTED_MS.store(now_ms(), Ordering::SeqCst);
-            match normal_run(self.api, self.c) {
-                Ok(out) if out == reference => {}
+            let reference = &references()[kind_index(self.kind())].run;
+            match normal_run(self.api, self.c, self.kind()) {
+                Ok(out) if out == *reference => {}
                 Ok(_) => self.fail(
                     "after fmi2Reset a normal run gives other outputs than a fresh instance".into(),
                 ),
@@ -1210,25 +1948,8 @@ impl Driver {
         }
         self.free_instance(stats);
         stats.sequences += 1;
+        stats.by_kind[kind_index(self.kind())].sequences += 1;
     }
-}
-
-fn reference_run() -> Vec<u64> {
-    let api = setup_env();
-    let log = Box::new(Log::default());
-    let cb = Fmi2CallbackFunctions {
-        logger: Some(recording_logger()),
-        allocate_memory: None,
-        free_memory: None,
-        step_finished: None,
-        component_environment: &*log as *const Log as *mut c_void,
-    };
-    let g = guid();
-    let c = unsafe { (api.fmi2Instantiate)(c"ref".as_ptr(), 1, g.as_ptr(), null(), &cb, 0, 0) };
-    assert!(!c.is_null());
-    let out = normal_run(api, c).expect("reference run");
-    unsafe { (api.fmi2FreeInstance)(c) };
-    out
 }
 
 fn budget() -> Duration {
@@ -1244,10 +1965,19 @@ fn budget() -> Duration {
     Duration::from_secs_f64(secs.max(0.0))
 }
 
+/// The model fuzzed by case `case`: they take turns.
+fn kind_of_case(case: u64) -> ModelKind {
+    ModelKind::ALL[(case % 3) as usize]
+}
+
 #[test]
 fn random_call_sequences_keep_every_invariant() {
     start_watchdog();
-    let reference = reference_run();
+    // The references of the three models (fresh instances), before the clock starts.
+    let refs = references();
+    for (k, r) in ModelKind::ALL.iter().zip(refs) {
+        assert!(!r.run.is_empty() && r.blobs.len() == 2, "{k:?}");
+    }
     let base = std::env::var("VBI_FUZZ_SEED")
         .ok()
         .and_then(|s| s.parse::<u64>().ok())
@@ -1260,6 +1990,12 @@ fn random_call_sequences_keep_every_invariant() {
     let only: Option<u64> = std::env::var("VBI_FUZZ_CASE")
         .ok()
         .and_then(|s| s.parse().ok());
+    let only_kind: Option<ModelKind> = std::env::var("VBI_FUZZ_KIND").ok().map(|name| {
+        ModelKind::ALL
+            .into_iter()
+            .find(|k| k.identifier() == name)
+            .unwrap_or_else(|| panic!("VBI_FUZZ_KIND={name}: not a model of this library"))
+    });
     let budget = budget();
     println!("fuzz: base seed {base}, budget {budget:?} (VBI_FUZZ_SEED={base} reproduces)");
     let mut stats = Stats::default();
@@ -1267,9 +2003,14 @@ fn random_call_sequences_keep_every_invariant() {
     let mut case = only.unwrap_or(0);
     let mut failures = Vec::new();
     loop {
+        let kind = kind_of_case(case);
+        if only.is_none() && only_kind.is_some_and(|k| k != kind) {
+            case += 1;
+            continue;
+        }
         let seed = base ^ case.wrapping_mul(0x2545_f491_4f6c_dd1d);
-        let mut d = Driver::new(seed, only.is_some());
-        d.sequence(&mut stats, &reference);
+        let mut d = Driver::new(seed, kind, only.is_some());
+        d.sequence(&mut stats);
         for f in d.failures.drain(..) {
             failures.push(format!(
                 "case {case} (VBI_FUZZ_SEED={base} VBI_FUZZ_CASE={case}): {f}"
@@ -1293,6 +2034,21 @@ fn random_call_sequences_keep_every_invariant() {
         stats.by_status[4],
         stats.deepest.get("fmi2DoStep OK").copied().unwrap_or(0)
     );
+    let ok = |k: &KindStats, f: &str| k.ok_by_fn.get(f).copied().unwrap_or(0);
+    for (kind, k) in ModelKind::ALL.iter().zip(&stats.by_kind) {
+        println!(
+            "fuzz: {:<13} {} sequences, {} calls; OK: DoStep {}, SetRealInputDerivatives {}, GetRealOutputDerivatives {}, DeSerializeFMUstate {}, SetFMUstate {}; states of other models refused {}",
+            kind.identifier(),
+            k.sequences,
+            k.calls,
+            ok(k, "fmi2DoStep"),
+            ok(k, "fmi2SetRealInputDerivatives"),
+            ok(k, "fmi2GetRealOutputDerivatives"),
+            ok(k, "fmi2DeSerializeFMUstate"),
+            ok(k, "fmi2SetFMUstate"),
+            k.foreign_refused
+        );
+    }
     println!("fuzz: calls per function: {:?}", stats.calls_by_fn);
     assert!(
         failures.is_empty(),
@@ -1307,11 +2063,35 @@ fn random_call_sequences_keep_every_invariant() {
             stats.calls_by_fn
         );
     }
+    // Each model's deep paths were reached (the invariants were not checked vacuously).
+    for (kind, k) in ModelKind::ALL.iter().zip(&stats.by_kind) {
+        if k.sequences < 150 {
+            continue;
+        }
+        let mut needed = vec!["fmi2DoStep", "fmi2DeSerializeFMUstate", "fmi2SetFMUstate"];
+        if *kind != ModelKind::VehicleBridge {
+            needed.extend([
+                "fmi2SetRealInputDerivatives",
+                "fmi2GetRealOutputDerivatives",
+            ]);
+        }
+        for f in needed {
+            assert!(
+                ok(k, f) > 0,
+                "{kind:?}: no fmi2OK {f} in {} sequences",
+                k.sequences
+            );
+        }
+        assert!(
+            k.foreign_refused > 0,
+            "{kind:?}: no state of another model tried"
+        );
+    }
 }
 
 // ----- regression tests for the bugs the fuzzer found -----
 
-use common::Raw;
+use common::{guid, Raw};
 
 /// Runs `f` on another thread and fails if it does not finish in `secs` seconds (a hang).
 fn within<T: Send + 'static>(secs: u64, what: &str, f: impl FnOnce() -> T + Send + 'static) -> T {
@@ -1479,4 +2259,193 @@ fn inconsistent_serialized_states_are_refused() {
         assert_eq!((raw.api.fmi2FreeFMUstate)(raw.c, &mut st), Fmi2Status::Ok);
     }
     assert!(raw.outputs().iter().all(|x| x.is_finite()));
+}
+
+// ----- Bridge and Vehicle2DOF -----
+
+use common::{vr_of, Fmi2Status as S};
+
+fn initialized_part(kind: ModelKind) -> Raw {
+    setup_env();
+    let mut raw = Raw::try_new("regression", 1, &guid_of(kind), false).expect("instantiate");
+    raw.init(None);
+    raw
+}
+
+/// The serialized state of `raw` deserializes and restores (`fmi2OK`).
+fn round_trips(raw: &Raw) -> bool {
+    raw.restore_serialized(&raw.serialized_state()) == S::Ok
+}
+
+/// Bug 5: a Bridge state re-encoded with `beam.modes = 2^31 − 1` (valid header and checksum)
+/// was accepted by fmi2DeSerializeFMUstate, and fmi2SetFMUstate then hung building a beam of
+/// 2^31 modes (the fuzzer's watchdog: seed 20261213, "re-encoded with beam.modes =
+/// 2147483647"). A state with a physics state is now refused at once unless every parameter
+/// of the model is valid (`check_part_snapshot`). Vehicle2DOF likewise.
+#[test]
+fn a_part_state_with_invalid_parameters_is_refused_at_once() {
+    for (kind, p, v) in [
+        (
+            ModelKind::Bridge,
+            ParamId::BeamModes,
+            vbi::physics::ParamValue::Integer(i32::MAX as i64),
+        ),
+        (
+            ModelKind::Vehicle2DOF,
+            ParamId::VehicleMass,
+            vbi::physics::ParamValue::Real(-1.0),
+        ),
+    ] {
+        let (status, msg) = within(30, "restoring a state with invalid parameters", move || {
+            let raw = initialized_part(kind);
+            assert_eq!(raw.do_step(0.0, 0.01), S::Ok);
+            let bytes = raw.serialized_state();
+            let mut snap = part::deserialize_model(kind, &bytes).unwrap();
+            snap.params.set(p, v).unwrap();
+            let bad = state::serialize(&snap).unwrap();
+            raw.clear_log();
+            let s = raw.restore_serialized(&bad);
+            let msg = raw.last_message();
+            // The instance goes on, and its own state still round-trips.
+            assert_eq!(raw.do_step(0.01, 0.01), S::Ok);
+            assert!(round_trips(&raw));
+            (s, msg)
+        });
+        assert_eq!(status, S::Error, "{kind:?}");
+        assert!(
+            msg.contains("fmi2DeSerializeFMUstate") && msg.contains(p.name()),
+            "{kind:?}: {msg}"
+        );
+    }
+}
+
+/// Bug 6: finite inputs that overflow the model gave non-finite numbers with fmi2OK:
+/// `rail[1].velocity = −1.8e308` made `Q1` = c·(ż − ṙ) = inf (fuzzer, seed 20261213 case
+/// 7379: "fmi2GetReal OK but output 1000 = inf"), and the infinite accelerations made the
+/// FMU's own serialized state undeserializable (seed 1797139683986550660 cases 22139, 22802:
+/// "refused an unmodified state this model serialized"). Now such an input is refused and
+/// undone, an output that is not finite is refused, and an initialization with such inputs
+/// fails.
+#[test]
+fn overflowing_inputs_are_refused_and_give_no_non_finite_number() {
+    // Vehicle2DOF after initialization: refused, the inputs unchanged.
+    let raw = initialized_part(ModelKind::Vehicle2DOF);
+    let v1 = vr_of(ModelKind::Vehicle2DOF, "rail[1].velocity");
+    let q1 = vr_of(ModelKind::Vehicle2DOF, "Q1");
+    raw.clear_log();
+    assert_eq!(raw.set_real(&[v1], &[f64::MAX]), S::Error);
+    let msg = raw.last_message();
+    assert!(
+        msg.contains("fmi2SetReal") && msg.contains("overflow"),
+        "{msg}"
+    );
+    assert_eq!(raw.get_real(&[v1]).unwrap(), vec![0.0]);
+    assert!(raw.get_real(&[q1]).unwrap()[0].is_finite());
+    assert_eq!(raw.do_step(0.0, 0.01), S::Ok);
+    assert!(round_trips(&raw));
+
+    // Bridge: a force of 1.8e308 then −1.8e308 overflows the modal accelerations.
+    let raw = initialized_part(ModelKind::Bridge);
+    let b = |n: &str| vr_of(ModelKind::Bridge, n);
+    let (x1, f1) = (b("load[1].position"), b("load[1].force"));
+    let first = raw.set_real(&[x1, f1], &[52.5, f64::MAX]);
+    let second = raw.set_real(&[f1], &[f64::MIN]);
+    assert!(
+        first == S::Error || second == S::Error,
+        "{first:?} {second:?}"
+    );
+    assert!(raw.last_message().contains("overflow"));
+    let a_mid = raw.get_real(&[b("a_mid")]);
+    assert!(a_mid.is_err() || a_mid.unwrap()[0].is_finite());
+    assert!(round_trips(&raw));
+
+    // Vehicle2DOF in initialization mode (no physics yet: accepted), then refused where it
+    // is used: the outputs and fmi2ExitInitializationMode.
+    setup_env();
+    let raw = Raw::try_new("regression", 1, &guid_of(ModelKind::Vehicle2DOF), false).unwrap();
+    unsafe {
+        assert_eq!(
+            (raw.api.fmi2SetupExperiment)(raw.c, 0, 0.0, 0.0, 0, 0.0),
+            S::Ok
+        );
+        assert_eq!((raw.api.fmi2EnterInitializationMode)(raw.c), S::Ok);
+    }
+    assert_eq!(raw.set_real(&[v1], &[f64::MIN]), S::Ok);
+    raw.clear_log();
+    assert_eq!(raw.get_real(&[q1]), Err(S::Error));
+    assert!(
+        raw.last_message().contains("overflow"),
+        "{}",
+        raw.last_message()
+    );
+    assert_eq!(
+        unsafe { (raw.api.fmi2ExitInitializationMode)(raw.c) },
+        S::Error
+    );
+    assert!(
+        raw.last_message().contains("overflow"),
+        "{}",
+        raw.last_message()
+    );
+}
+
+/// Bug 7: a step that overflowed (finite inputs with a huge derivative: the extrapolated
+/// rail deflection or load position becomes infinite) left non-finite numbers in the
+/// instance: in state `error` fmi2GetReal returned them with fmi2OK and the FMU state
+/// fmi2GetFMUstate saved could not be deserialized; an off-beam load whose position overflowed
+/// even stepped on with fmi2OK and an infinite `load[1].position`. Now such a step fails and
+/// the instance keeps the state of its last successful communication point.
+#[test]
+fn an_overflowing_step_fails_and_keeps_the_last_good_state() {
+    // Vehicle2DOF: rail[1].deflection rising at 1.8e308 m/s.
+    let raw = initialized_part(ModelKind::Vehicle2DOF);
+    let v = |n: &str| vr_of(ModelKind::Vehicle2DOF, n);
+    let d1 = v("rail[1].deflection");
+    assert_eq!(raw.set_input_derivatives(&[d1], &[1], &[f64::MAX]), S::Ok);
+    assert_eq!(raw.do_step(0.0, 0.01), S::Error);
+    assert!(raw.last_message().contains("fmi2DoStep"));
+    // (fmi2GetRealStatus is not allowed in state error: the FMU state tells the time.)
+    let time = |raw: &Raw, kind| part::deserialize_model(kind, &raw.serialized_state()).unwrap();
+    assert_eq!(time(&raw, ModelKind::Vehicle2DOF).time, 0.0);
+    let outs: Vec<u32> = [
+        "Q1",
+        "Q2",
+        "u",
+        "theta",
+        "u_rate",
+        "theta_rate",
+        "rail[1].deflection",
+    ]
+    .iter()
+    .map(|n| v(n))
+    .collect();
+    let values = raw.get_real(&outs).unwrap();
+    assert!(values.iter().all(|x| x.is_finite()), "{values:?}");
+    assert!(round_trips(&raw));
+
+    // Bridge: an off-beam load moving at 1.8e308 m/s; its position overflows within 2 s.
+    let raw = initialized_part(ModelKind::Bridge);
+    let b = |n: &str| vr_of(ModelKind::Bridge, n);
+    let x1 = b("load[1].position");
+    assert_eq!(raw.set_real(&[x1], &[200.0]), S::Ok);
+    assert_eq!(raw.set_input_derivatives(&[x1], &[1], &[f64::MAX]), S::Ok);
+    let mut failed = None;
+    for k in 0..40 {
+        let s = raw.do_step(k as f64 * 0.05, 0.05);
+        assert!(raw.get_real(&[x1]).unwrap()[0].is_finite(), "step {k}");
+        if s != S::Ok {
+            failed = Some((k, s, raw.last_message()));
+            break;
+        }
+    }
+    let (k, s, msg) = failed.expect("the position never overflowed");
+    assert_eq!(s, S::Error);
+    assert!(
+        msg.contains("fmi2DoStep") && msg.contains("overflow"),
+        "{msg}"
+    );
+    let snap = time(&raw, ModelKind::Bridge);
+    assert_eq!(snap.time, k as f64 * 0.05);
+    assert_eq!(snap.part.unwrap().beam.unwrap().t, k as f64 * 0.05);
+    assert!(round_trips(&raw));
 }

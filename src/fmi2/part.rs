@@ -727,6 +727,44 @@ impl Part {
         self.loads_count.clamp(1, MAX_LOADS as i64) as usize
     }
 
+    /// Whether the inputs and the physics state (accelerations included) are finite: what
+    /// [`check_part_snapshot`] requires of a state to restore.
+    fn is_finite(&self) -> bool {
+        let inputs = self.loads.iter().all(|l| {
+            [l.position, l.position_rate, l.force, l.force_rate]
+                .iter()
+                .all(|v| v.is_finite())
+        }) && self.rails.iter().all(|r| {
+            [r.deflection, r.deflection_rate, r.velocity, r.velocity_rate]
+                .iter()
+                .all(|v| v.is_finite())
+        });
+        inputs
+            && match &self.physics {
+                Some(PartPhysics::Beam(b)) => {
+                    let s = b.state();
+                    s.q.iter()
+                        .chain(&s.q_rate)
+                        .chain(&s.q_acc)
+                        .all(|v| v.is_finite())
+                        && s.loads.iter().all(|l| {
+                            [l.position, l.position_rate, l.force, l.force_rate]
+                                .iter()
+                                .all(|v| v.is_finite())
+                        })
+                }
+                Some(PartPhysics::Vehicle(v)) => {
+                    let s = v.state();
+                    s.body
+                        .iter()
+                        .chain(&s.body_rate)
+                        .chain(&s.body_acc)
+                        .all(|x| x.is_finite())
+                }
+                None => true,
+            }
+    }
+
     /// Pushes the inputs into the physics object. `set_load`/`set_rails` change the
     /// generalized-α accelerations by the change of the forcing only (replacing them by the
     /// consistent ones at every communication point would be an error that accumulates as
@@ -785,6 +823,11 @@ impl Part {
             ..self.clone()
         };
         tmp.apply_inputs();
+        if !tmp.is_finite() {
+            return Err(
+                "the inputs overflow the model (its accelerations would not be finite)".into(),
+            );
+        }
         tmp.physics
             .take()
             .ok_or_else(|| "internal error: no physics".to_string())
@@ -1065,18 +1108,30 @@ impl Instance {
         // One call: the physics divides it into equal sub-steps of at most `sub` (a step
         // that is `sub` up to rounding stays one sub-step); the clock then takes the exact
         // target, so communication points do not accumulate rounding.
-        let result = match part.physics.as_mut() {
+        let saved = part.clone();
+        let mut result = match part.physics.as_mut() {
             Some(PartPhysics::Beam(b)) => b.advance(h).map(|()| b.set_time(target)),
             Some(PartPhysics::Vehicle(v)) => v.advance(h).map(|()| v.set_time(target)),
             None => Ok(()),
-        };
+        }
+        .map_err(|e| e.to_string());
+        if result.is_ok() {
+            part.sync_inputs();
+            if !part.is_finite() {
+                result = Err(format!(
+                    "the state or the extrapolated inputs overflow (not finite) at t = {target}"
+                ));
+            }
+        }
         match result {
             Ok(()) => {
-                part.sync_inputs();
                 self.time = target;
                 Ok(())
             }
             Err(e) => {
+                // The instance keeps the state of its last successful communication point
+                // (finite, at fmi2LastSuccessfulTime: its outputs and FMU state stay usable).
+                *part = saved;
                 self.mode = Mode::Error;
                 Err(Failure::error(format!(
                     "the step from {t} to {target} failed: {e}"
@@ -1318,6 +1373,13 @@ impl Instance {
             }
             targets.push((var, value));
         }
+        // Finite inputs can still overflow the accelerations (e.g. load[1].force = 1.8e308
+        // after -1.8e308): such a call is refused and undone, or every later output and the
+        // FMU state would be non-finite.
+        let saved = targets
+            .iter()
+            .any(|(v, _)| v.causality() == PartCausality::Input)
+            .then(|| self.part.clone());
         let mut inputs_changed = false;
         for (var, value) in targets {
             match (var, value) {
@@ -1366,7 +1428,16 @@ impl Instance {
             }
         }
         if inputs_changed {
-            self.part_mut()?.apply_inputs();
+            let part = self.part_mut()?;
+            part.apply_inputs();
+            if !part.is_finite() {
+                if let Some(saved) = saved {
+                    self.part = saved;
+                }
+                return Err(Failure::error(
+                    "the inputs overflow the model (its accelerations would not be finite); refused, the inputs are unchanged",
+                ));
+            }
         }
         Ok(())
     }
