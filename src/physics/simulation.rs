@@ -46,6 +46,10 @@ use std::fmt;
 /// Automatic step: this many steps per period of the fastest resolved motion.
 pub const STEPS_PER_PERIOD: f64 = 200.0;
 
+/// Regular steps between two direct evaluations of the contact phase (see
+/// `Simulation::regular_phase`).
+const PHASE_BLOCK: u64 = 16;
+
 /// Modes resolved in time by the automatic step (the rest respond quasi-statically).
 pub const RESOLVED_MODES: usize = 3;
 
@@ -189,6 +193,8 @@ struct Model {
     step: f64,
     /// (sin, cos) of πW/L.
     wheelbase_phase: (f64, f64),
+    /// sin, cos of the front axle's phase advance over one nominal step, πv·h/L.
+    step_phase: (f64, f64),
     /// Segment boundaries: 0, the entry/exit times in order, +∞.
     boundaries: Vec<f64>,
     /// Which axles are on the beam in each segment.
@@ -265,6 +271,7 @@ impl Model {
             beam_stiffness,
             step,
             wheelbase_phase: (PI * wb / length).sin_cos(),
+            step_phase: (PI / length * v * step).sin_cos(),
             boundaries,
             on_beam,
             alpha_m,
@@ -332,6 +339,8 @@ struct Workspace {
     /// 1/Dᵢ for the step `dinv_step`.
     dinv: Vec<f64>,
     dinv_step: f64,
+    /// The front axle's phase (sin, cos) at regular step `j` of `segment`, last computed.
+    phase: Option<(usize, u64, f64, f64)>,
 }
 
 impl Workspace {
@@ -342,6 +351,7 @@ impl Workspace {
             rhs: vec![0.0; n],
             dinv: vec![0.0; n],
             dinv_step: f64::NAN,
+            phase: None,
         }
     }
 }
@@ -587,12 +597,55 @@ impl Simulation {
             self.model.step
         };
         let on = self.segment_status(self.state.segment);
+        let phase = if h == self.model.step {
+            self.regular_phase(seg_start, j)
+        } else {
+            self.phase_at(self.state.next.t, h)
+        };
         // The old `prev` is overwritten by the new `next`: no allocation per step.
         std::mem::swap(&mut self.state.prev, &mut self.state.next);
         let State { prev, next, .. } = &mut self.state;
-        step(&self.model, &mut self.work, prev, next, t_new, h, on)?;
+        step(&self.model, &mut self.work, prev, next, t_new, h, on, phase)?;
         self.state.step_in_segment = j;
         Ok(())
+    }
+
+    /// sin, cos of the front axle's phase πv·t/L at t = from + (1 − αf)·h, where a step of
+    /// size h from time `from` takes its contact geometry.
+    fn phase_at(&self, from: f64, h: f64) -> (f64, f64) {
+        let m = &self.model;
+        (PI / m.length * m.speed * (from + (1.0 - m.alpha_f) * h)).sin_cos()
+    }
+
+    /// [`Self::phase_at`] for regular step `j ≥ 1` of the segment starting at `seg_start`.
+    /// `sin_cos` is evaluated at j = 1 and every multiple of [`PHASE_BLOCK`]; the steps in
+    /// between rotate the previous step's phase by the step's advance (a sixth of the cost).
+    /// The result depends on (segment, j) only, never on the history, so a restored state
+    /// continues bit for bit.
+    fn regular_phase(&mut self, seg_start: f64, j: u64) -> (f64, f64) {
+        let h = self.model.step;
+        let seed = |sim: &Self, k: u64| sim.phase_at(seg_start + (k - 1) as f64 * h, h);
+        let segment = self.state.segment;
+        let (ds, dc) = self.model.step_phase;
+        let rotate = |(s, c): (f64, f64)| (s * dc + c * ds, c * dc - s * ds);
+        let first = if j < PHASE_BLOCK {
+            1
+        } else {
+            j - j % PHASE_BLOCK
+        };
+        let phase = match self.work.phase {
+            _ if j == first => seed(self, j),
+            Some((seg, k, s, c)) if seg == segment && k + 1 == j => rotate((s, c)),
+            _ => {
+                let mut p = seed(self, first);
+                for _ in first..j {
+                    p = rotate(p);
+                }
+                p
+            }
+        };
+        self.work.phase = Some((segment, j, phase.0, phase.1));
+        phase
     }
 
     /// Interpolates the state at the current time and evaluates the contact forces, the
@@ -698,6 +751,7 @@ fn step(
     t_new: f64,
     h: f64,
     on: [bool; 2],
+    (s_front, c_front): (f64, f64),
 ) -> Result<(), SimError> {
     let (am, af, gamma, beta) = (m.alpha_m, m.alpha_f, m.gamma, m.beta);
     let hh_beta = h * h * beta;
@@ -715,10 +769,9 @@ fn step(
         w.dinv_step = h;
     }
 
-    // Contact geometry at t_{n+1-αf}; the rear axle's phase is the front's minus πW/L,
-    // so one sin_cos serves both.
+    // Contact geometry at t_{n+1-αf} (the front axle's phase is given); the rear axle's
+    // phase is the front's minus πW/L.
     let k1 = PI / m.length;
-    let (s_front, c_front) = (k1 * m.speed * (from.t + (1.0 - af) * h)).sin_cos();
     let (s_w, c_w) = m.wheelbase_phase;
     // An axle off the beam starts its recurrence from (0, 0), which gives zero shapes.
     let first = |a: usize, s: f64, c: f64| if on[a] { (s, c) } else { (0.0, 0.0) };
@@ -817,10 +870,10 @@ fn step(
             cap[a][b] = identity + mu * g_dot_pb + nu * e_dot_pb;
         }
     }
-    let det = cap[0][0] * cap[1][1] - cap[0][1] * cap[1][0];
+    let inv_det = 1.0 / (cap[0][0] * cap[1][1] - cap[0][1] * cap[1][0]);
     let lambda = [
-        (rhs2[0] * cap[1][1] - rhs2[1] * cap[0][1]) / det,
-        (cap[0][0] * rhs2[1] - cap[1][0] * rhs2[0]) / det,
+        (rhs2[0] * cap[1][1] - rhs2[1] * cap[0][1]) * inv_det,
+        (cap[0][0] * rhs2[1] - cap[1][0] * rhs2[0]) * inv_det,
     ];
     if !(lambda[0].is_finite() && lambda[1].is_finite()) {
         return Err(SimError::NonFinite { time: from.t });
@@ -1010,6 +1063,42 @@ mod tests {
         let mut b = Simulation::new(p).unwrap();
         b.restore(&saved).unwrap();
         b.advance_to(0.3).unwrap();
+        assert_eq!(a.outputs(), b.outputs());
+    }
+
+    #[test]
+    fn the_rotated_phase_matches_sin_cos_and_does_not_depend_on_history() {
+        let p = Params::preset("train-bridge").unwrap();
+        let mut sim = Simulation::new(p).unwrap();
+        let h = sim.model.step;
+        let start = sim.model.boundaries[0];
+        let mut worst = 0.0f64;
+        for j in 1..=200 {
+            let (s, c) = sim.regular_phase(start, j);
+            let (se, ce) = sim.phase_at(start + (j - 1) as f64 * h, h);
+            worst = worst.max((s - se).abs()).max((c - ce).abs());
+        }
+        assert!(worst < 1e-14, "rotation drifted by {worst:e}");
+        // A cold cache (as after a restore) gives the same bits as the chain.
+        let chained = sim.regular_phase(start, 201);
+        sim.work.phase = None;
+        assert_eq!(sim.regular_phase(start, 201), chained);
+    }
+
+    #[test]
+    fn restored_state_continues_bit_for_bit_from_inside_a_phase_block() {
+        let p = Params::preset("train-bridge").unwrap();
+        let mut a = Simulation::new(p.clone()).unwrap();
+        let h = a.step_size();
+        a.advance_to(37.5 * h).unwrap();
+        let saved = a.state();
+        assert_ne!(saved.step_in_segment % PHASE_BLOCK, 0);
+        a.advance_to(0.5).unwrap();
+        // b has run elsewhere first, so its cache holds another step.
+        let mut b = Simulation::new(p).unwrap();
+        b.advance_to(0.9).unwrap();
+        b.restore(&saved).unwrap();
+        b.advance_to(0.5).unwrap();
         assert_eq!(a.outputs(), b.outputs());
     }
 }
