@@ -37,6 +37,16 @@ fn fryba_mid(force: f64, v: f64, tau: f64) -> f64 {
         .sum()
 }
 
+/// Value references of load[1].position, load[1].force, load[2].position, load[2].force.
+fn two_loads() -> [u32; 4] {
+    [
+        vr("load[1].position"),
+        vr("load[1].force"),
+        vr("load[2].position"),
+        vr("load[2].force"),
+    ]
+}
+
 fn setup(loads: i32, step: f64) -> Raw {
     let raw = Raw::new_model("bridge", B);
     unsafe {
@@ -84,12 +94,7 @@ fn two_constant_moving_forces_set_every_step_match_fryba() {
     let mut raw = setup(2, 2e-5);
     raw.init(None);
     let (force, v, gap) = (2.0e5, 55.6, 12.6);
-    let vrs = [
-        vr("load[1].position"),
-        vr("load[1].force"),
-        vr("load[2].position"),
-        vr("load[2].force"),
-    ];
+    let vrs = two_loads();
     let h = 1e-3;
     let steps = (105.0 / v / h) as usize;
     let (mut err, mut scale) = (0.0f64, 0.0f64);
@@ -138,12 +143,7 @@ fn held_positions_converge_to_fryba() {
 fn off_beam_loads_do_nothing_and_read_zero() {
     let mut raw = setup(2, 0.0);
     raw.init(None);
-    let vrs = [
-        vr("load[1].position"),
-        vr("load[1].force"),
-        vr("load[2].position"),
-        vr("load[2].force"),
-    ];
+    let vrs = two_loads();
     assert_eq!(raw.set_real(&vrs, &[-3.0, 1e6, 106.0, 1e6]), OK);
     assert_eq!(raw.do_step(0.0, 0.1), OK);
     let out = raw
@@ -285,14 +285,7 @@ fn vr_vehicle_mass() -> u32 {
 #[test]
 fn invalid_loads_count_is_refused_at_initialization() {
     let raw = setup(9, 0.0);
-    unsafe {
-        assert_eq!(
-            (raw.api.fmi2SetupExperiment)(raw.c, 0, 0.0, 0.0, 0, 0.0),
-            OK
-        );
-        assert_eq!((raw.api.fmi2EnterInitializationMode)(raw.c), OK);
-        assert_eq!((raw.api.fmi2ExitInitializationMode)(raw.c), ERROR);
-    }
+    assert_eq!(raw.exit_init_status(), ERROR);
     assert!(
         raw.last_message().contains("loads.count = 9"),
         "{}",
@@ -306,12 +299,7 @@ fn invalid_loads_count_is_refused_at_initialization() {
 fn state_round_trip() {
     let mut raw = setup(2, 0.0);
     raw.init(None);
-    let vrs = [
-        vr("load[1].position"),
-        vr("load[1].force"),
-        vr("load[2].position"),
-        vr("load[2].force"),
-    ];
+    let vrs = two_loads();
     let outs = [
         vr("w_mid"),
         vr("load[1].deflection"),

@@ -135,14 +135,7 @@ fn bad_calls_are_refused() {
     assert_eq!(raw.set_real(&[vr("Q1")], &[1.0]), ERROR);
     assert_eq!(raw.set_real(&[d1], &[f64::INFINITY]), ERROR);
     assert_eq!(raw.set_real(&[vr("vehicle.mass")], &[-1.0]), OK); // refused at init
-    unsafe {
-        assert_eq!(
-            (raw.api.fmi2SetupExperiment)(raw.c, 0, 0.0, 0.0, 0, 0.0),
-            OK
-        );
-        assert_eq!((raw.api.fmi2EnterInitializationMode)(raw.c), OK);
-        assert_eq!((raw.api.fmi2ExitInitializationMode)(raw.c), ERROR);
-    }
+    assert_eq!(raw.exit_init_status(), ERROR);
     assert!(
         raw.last_message().contains("vehicle.mass"),
         "{}",

@@ -252,19 +252,12 @@ fn out_of_range_values_are_rejected_with_the_name_by_the_fmu() {
             };
             // Setting succeeds with a warning in the log; initialization refuses.
             assert_eq!(s, Fmi2Status::Ok);
-            unsafe {
-                assert_eq!(
-                    (raw.api.fmi2SetupExperiment)(raw.c, 0, 0.0, 0.0, 0, 0.0),
-                    Fmi2Status::Ok
-                );
-                assert_eq!((raw.api.fmi2EnterInitializationMode)(raw.c), Fmi2Status::Ok);
-                assert_eq!(
-                    (raw.api.fmi2ExitInitializationMode)(raw.c),
-                    Fmi2Status::Error,
-                    "{} = {v}",
-                    id.name()
-                );
-            }
+            assert_eq!(
+                raw.exit_init_status(),
+                Fmi2Status::Error,
+                "{} = {v}",
+                id.name()
+            );
             let msg = raw.last_message();
             assert!(
                 msg.contains("fmi2ExitInitializationMode") && msg.contains(id.name()),

@@ -332,6 +332,22 @@ impl Raw {
         }
     }
 
+    /// fmi2SetupExperiment (t = 0, no stop time) and fmi2EnterInitializationMode, which must
+    /// succeed; returns the status of fmi2ExitInitializationMode (for refused parameters).
+    pub fn exit_init_status(&self) -> Fmi2Status {
+        unsafe {
+            assert_eq!(
+                (self.api.fmi2SetupExperiment)(self.c, 0, 0.0, 0.0, 0, 0.0),
+                Fmi2Status::Ok
+            );
+            assert_eq!(
+                (self.api.fmi2EnterInitializationMode)(self.c),
+                Fmi2Status::Ok
+            );
+            (self.api.fmi2ExitInitializationMode)(self.c)
+        }
+    }
+
     pub fn get_real(&self, vrs: &[u32]) -> Result<Vec<f64>, Fmi2Status> {
         let mut v = vec![0.0; vrs.len()];
         let s = unsafe { (self.api.fmi2GetReal)(self.c, vrs.as_ptr(), vrs.len(), v.as_mut_ptr()) };
