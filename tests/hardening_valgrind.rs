@@ -2,17 +2,22 @@
 //! errors and zero bytes definitely lost.
 //!
 //! The test re-runs this test binary under `valgrind --leak-check=full` with only the
-//! ignored `cycles_child` test, which loads the FMU's shared library and does the cycles
-//! (each: instantiate, set parameters, initialize, 3 steps, read outputs, save, serialize,
-//! deserialize, restore and free an FMU state, a refused call, terminate, reset, free).
+//! ignored `cycles_child` test, which loads the FMU's shared library and does the cycles.
+//! Cycle `i` instantiates model `ModelKind::ALL[i % 3]` (`VehicleBridge`, `Bridge`,
+//! `Vehicle2DOF`, chosen by the GUID); each: instantiate, set parameters (the halves: and
+//! inputs with order-1 input derivatives), initialize, 3 steps (the halves: inputs set at every
+//! step), read outputs (the halves: and order-1 output derivatives), save, serialize,
+//! deserialize, restore and free an FMU state, refused calls, terminate, reset, free.
 //! `VBI_VALGRIND_CYCLES` changes the count. Without valgrind the test is skipped, except
 //! under CI (`CI` set), where it fails: CI must install valgrind.
 
 mod common;
 
-use common::{output_vrs, vr, Fmi2FmuState, Fmi2Status, Raw};
+use common::{output_vrs, vr, Fmi2FmuState, Fmi2Status, ModelKind, Raw};
 use std::ffi::c_char;
 use std::process::Command;
+use vbi::fmi2::part::{PartCausality, PartVar};
+use vbi::physics::ParamId;
 
 fn cycles() -> usize {
     std::env::var("VBI_VALGRIND_CYCLES")
@@ -21,18 +26,120 @@ fn cycles() -> usize {
         .unwrap_or(1000)
 }
 
-fn one_cycle(i: usize) {
-    let mut raw = Raw::new(&format!("cycle-{i}"));
+/// The halves' inputs at time `t` of cycle `i`: `(vrs, values, derivatives)`; the derivatives
+/// are those of the values (order 1). (Value references by formula: the table is not built
+/// in every cycle, which would be most of the time under valgrind.)
+fn inputs(kind: ModelKind, i: usize, t: f64) -> (Vec<u32>, Vec<f64>, Vec<f64>) {
+    match kind {
+        ModelKind::Bridge => {
+            let v = 40.0 + (i % 10) as f64;
+            (
+                vec![
+                    PartVar::LoadPosition(0).vr(),
+                    PartVar::LoadForce(0).vr(),
+                    PartVar::LoadPosition(1).vr(),
+                    PartVar::LoadForce(1).vr(),
+                ],
+                vec![20.0 + v * t, 1.5e5, 8.0 + v * t, 1.2e5],
+                vec![v, 0.0, v, 0.0],
+            )
+        }
+        _ => {
+            let w = 2.0 * std::f64::consts::PI * (2 + i % 10) as f64;
+            let (s, c) = ((w * t).sin(), (w * t).cos());
+            (
+                vec![
+                    PartVar::RailDeflection(0).vr(),
+                    PartVar::RailVelocity(0).vr(),
+                    PartVar::RailDeflection(1).vr(),
+                    PartVar::RailVelocity(1).vr(),
+                ],
+                vec![1e-3 * s, 1e-3 * w * c, 5e-4 * s, 5e-4 * w * c],
+                vec![
+                    1e-3 * w * c,
+                    -1e-3 * w * w * s,
+                    5e-4 * w * c,
+                    -5e-4 * w * w * s,
+                ],
+            )
+        }
+    }
+}
+
+fn set_inputs(raw: &Raw, kind: ModelKind, i: usize, t: f64) {
+    let (vrs, values, rates) = inputs(kind, i, t);
+    assert_eq!(raw.set_real(&vrs, &values), Fmi2Status::Ok);
     assert_eq!(
-        raw.set_real(&[vr("vehicle.speed")], &[40.0 + (i % 10) as f64]),
+        raw.set_input_derivatives(&vrs, &vec![1; vrs.len()], &rates),
         Fmi2Status::Ok
     );
+}
+
+fn one_cycle(i: usize) {
+    let kind = ModelKind::ALL[i % 3];
+    let part = kind != ModelKind::VehicleBridge;
+    let mut raw = Raw::new_model(&format!("cycle-{i}"), kind);
+    if part {
+        if kind == ModelKind::Bridge {
+            let s = unsafe {
+                (raw.api.fmi2SetInteger)(
+                    raw.c,
+                    [PartVar::LoadsCount.vr()].as_ptr(),
+                    1,
+                    [2].as_ptr(),
+                )
+            };
+            assert_eq!(s, Fmi2Status::Ok);
+        } else {
+            assert_eq!(
+                raw.set_real(
+                    &[PartVar::Param(ParamId::VehicleSpeed).vr()],
+                    &[40.0 + (i % 10) as f64]
+                ),
+                Fmi2Status::Ok
+            );
+        }
+        set_inputs(&raw, kind, i, 0.0);
+    } else {
+        assert_eq!(
+            raw.set_real(&[vr("vehicle.speed")], &[40.0 + (i % 10) as f64]),
+            Fmi2Status::Ok
+        );
+    }
     raw.init(Some(1.0));
     for k in 0..3 {
+        if part && k > 0 {
+            set_inputs(&raw, kind, i, k as f64 * 0.01);
+        }
         assert_eq!(raw.do_step(k as f64 * 0.01, 0.01), Fmi2Status::Ok);
     }
-    let outs = raw.outputs();
-    assert!(outs.iter().all(|x| x.is_finite()));
+    let outs: Vec<u32> = if part {
+        PartVar::all(kind)
+            .into_iter()
+            .filter(|v| v.causality() == PartCausality::Output)
+            .map(|v| v.vr())
+            .collect()
+    } else {
+        output_vrs()
+    };
+    let values = raw.get_real(&outs).expect("fmi2GetReal outputs");
+    assert!(values.iter().all(|x| x.is_finite()));
+    if part {
+        // Order-1 output derivatives (Bridge's a_mid has none: a refused call).
+        let a_mid = (kind == ModelKind::Bridge).then(|| PartVar::AMid.vr());
+        let d: Vec<u32> = outs.iter().copied().filter(|&v| Some(v) != a_mid).collect();
+        let der = raw.output_derivatives(&d, &vec![1; d.len()]).unwrap();
+        assert!(der.iter().all(|x| x.is_finite()));
+        if let Some(a) = a_mid {
+            assert_eq!(raw.output_derivatives(&[a], &[1]), Err(Fmi2Status::Error));
+        }
+        // Order 2 is refused (logs and allocates a message).
+        let (vrs, _, rates) = inputs(kind, i, 0.03);
+        assert_eq!(
+            raw.set_input_derivatives(&vrs[..1], &[2], &rates[..1]),
+            Fmi2Status::Error
+        );
+    }
     unsafe {
         let api = raw.api;
         let mut st: Fmi2FmuState = std::ptr::null_mut();
@@ -55,26 +162,38 @@ fn one_cycle(i: usize) {
         assert_eq!((api.fmi2SetFMUstate)(raw.c, st2), Fmi2Status::Ok);
         assert_eq!((api.fmi2FreeFMUstate)(raw.c, &mut st), Fmi2Status::Ok);
         assert_eq!((api.fmi2FreeFMUstate)(raw.c, &mut st2), Fmi2Status::Ok);
+        // The restored state steps on like the saved one.
+        if part {
+            set_inputs(&raw, kind, i, 0.03);
+        }
+        assert_eq!(raw.do_step(0.03, 0.01), Fmi2Status::Ok);
         // A refused call (logs and allocates a message).
         assert_eq!(raw.do_step(5.0, 0.01), Fmi2Status::Error);
         assert_eq!((api.fmi2Terminate)(raw.c), Fmi2Status::Ok);
         assert_eq!((api.fmi2Reset)(raw.c), Fmi2Status::Ok);
     }
-    let _ = output_vrs();
     // Drop frees the instance.
 }
 
 #[test]
 #[ignore = "run by valgrind_memcheck_of_instantiate_simulate_free_cycles"]
 fn cycles_child() {
+    let mut per_kind = [0usize; 3];
     for i in 0..cycles() {
         one_cycle(i);
+        per_kind[i % 3] += 1;
     }
-    println!("cycles_child: {} cycles done", cycles());
+    println!(
+        "cycles_child: {} cycles done (VehicleBridge {}, Bridge {}, Vehicle2DOF {})",
+        cycles(),
+        per_kind[0],
+        per_kind[1],
+        per_kind[2]
+    );
 }
 
-/// Loads and unloads the library (as FMPy does for every run) with one instance per load,
-/// `VBI_VALGRIND_CYCLES / 100` times (a debug .so is slow to load under valgrind).
+/// Loads and unloads the library (as FMPy does for every run) with one instance of each of
+/// the three models per load, `VBI_VALGRIND_CYCLES / 100` times (a debug .so is slow to load under valgrind).
 /// Regression: the variable table cached in a static leaked 4 KiB per load.
 #[test]
 #[ignore = "run by valgrind_memcheck_of_load_unload_cycles"]
@@ -99,24 +218,26 @@ fn load_unload_child() {
         step_finished: None,
         component_environment: &*log as *const Log as *mut std::ffi::c_void,
     };
-    let guid = common::guid();
+    let guids: Vec<_> = ModelKind::ALL.into_iter().map(common::guid_of).collect();
     let n = (cycles() / 100).max(1);
     for _ in 0..n {
         unsafe {
             let lib = libloading::Library::new(&so).unwrap();
             let inst: libloading::Symbol<Instantiate> = lib.get(b"fmi2Instantiate\0").unwrap();
             let free: libloading::Symbol<Free> = lib.get(b"fmi2FreeInstance\0").unwrap();
-            let c = inst(
-                c"load".as_ptr(),
-                1,
-                guid.as_ptr(),
-                std::ptr::null(),
-                &cb,
-                0,
-                0,
-            );
-            assert!(!c.is_null());
-            free(c);
+            for guid in &guids {
+                let c = inst(
+                    c"load".as_ptr(),
+                    1,
+                    guid.as_ptr(),
+                    std::ptr::null(),
+                    &cb,
+                    0,
+                    0,
+                );
+                assert!(!c.is_null());
+                free(c);
+            }
         }
     }
     println!("load_unload_child: {n} cycles done");
@@ -164,10 +285,14 @@ fn memcheck(child: &str) {
                 || l.contains("All heap blocks")
         })
         .collect();
+    let done: Vec<&str> = stdout
+        .lines()
+        .filter(|l| l.contains("cycles done"))
+        .collect();
     println!(
-        "valgrind {child}, {} cycles in {:.0} s:\n{}",
-        cycles(),
+        "valgrind {child} in {:.0} s: {}\n{}",
         t0.elapsed().as_secs_f64(),
+        done.join(" "),
         summary.join("\n")
     );
     assert!(
