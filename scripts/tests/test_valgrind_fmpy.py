@@ -1,12 +1,14 @@
-"""1000 FMPy FMU2Slave cycles under valgrind memcheck: no error and no definitely lost block
-whose allocation stack passes through the FMU's shared library.
+"""1000 FMPy FMU2Slave cycles under valgrind memcheck, taking VehicleBridge.fmu, Bridge.fmu and
+Vehicle2DOF.fmu in turn (334 + 333 + 333, in one valgrind process): no error and no definitely
+lost block whose allocation stack passes through the FMUs' shared library.
 
 Python itself reports "possibly lost" and a few definitely lost blocks of its own, so the
-valgrind output is parsed and only records with a frame in VehicleBridge.so (or a ``vbi::``
-symbol, or unknown code right below the allocator: the unloaded library) count. This found
+valgrind output is parsed and only records with a frame in VehicleBridge.so, Bridge.so or
+Vehicle2DOF.so (the same library under the three FMUs' names), or a ``vbi::`` symbol, or unknown
+code right below the allocator (the unloaded library) count. This found
 a 4 KiB leak per load of the library (the cached variable table), fixed in
 src/fmi2/variables.rs (``guid``). ``PYTHONMALLOC=malloc`` makes Python's allocations visible to valgrind.
-``VBI_VALGRIND_CYCLES`` changes the number of cycles. Skipped without valgrind unless ``CI``
+``VBI_VALGRIND_CYCLES`` changes the total number of cycles. Skipped without valgrind unless ``CI``
 is set (CI must install valgrind).
 """
 
@@ -17,12 +19,16 @@ import re
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
 
+from conftest import _cargo
+
 SCRIPT = Path(__file__).resolve().parent.parent / "valgrind" / "fmpy_cycles.py"
-OURS = re.compile(r"VehicleBridge|vbi::")
+OURS = re.compile(r"\b(?:VehicleBridge|Bridge|Vehicle2DOF)\.so\b|vbi::")
+MODELS = ("VehicleBridge", "Bridge", "Vehicle2DOF")
 
 
 # The library is unloaded before valgrind's leak check (FMPy dlcloses it in freeInstance),
@@ -58,7 +64,34 @@ def records(log: str) -> list[str]:
     return blocks
 
 
-def test_fmpy_cycles_under_valgrind(fmu_path, tmp_path):
+def test_ours_matches_the_frames_of_the_three_fmus():
+    """The filter counts a record with a frame in any of the three FMUs' libraries."""
+    for name in MODELS:
+        frame = f"   by 0x4A1B2C3: fmi2DoStep (in /tmp/tmpx/binaries/linux64/{name}.so)"
+        assert ours(f"16 bytes in 1 blocks are definitely lost in loss record 1 of 9\n{frame}")
+    assert ours("   by 0x4A1B2C3: vbi::fmi2::part::Part::build (part.rs:812)")
+    python = ("16 bytes in 1 blocks are definitely lost in loss record 2 of 9\n"
+              "   at 0x483B7F3: malloc (vg_replace_malloc.c:309)\n"
+              "   by 0x5A0E1D2: PyObject_Malloc (obmalloc.c:1)\n"
+              "   by 0x5A0E1D9: _ctypes_callproc (in /usr/lib/python3/_ctypes.so)")
+    assert not ours(python)
+    unloaded = ("8 bytes in 1 blocks are definitely lost in loss record 3 of 9\n"
+                "   at 0x483B7F3: malloc (vg_replace_malloc.c:309)\n"
+                "   by 0x6F1A2B3: ???")
+    assert ours(unloaded)
+
+
+@pytest.fixture(scope="session")
+def all_fmus(fmu_path):
+    """VehicleBridge.fmu and, next to it (fmu-build writes all three), Bridge.fmu and Vehicle2DOF.fmu."""
+    paths = [fmu_path.parent / f"{name}.fmu" for name in MODELS]
+    if not all(p.exists() for p in paths):
+        _cargo("run", "--release", "-p", "fmu-build")
+    assert all(p.exists() for p in paths), paths
+    return paths
+
+
+def test_fmpy_cycles_under_valgrind(all_fmus, tmp_path):
     if not shutil.which("valgrind"):
         if os.environ.get("CI"):
             pytest.fail("valgrind is not installed (apt-get install valgrind)")
@@ -66,18 +99,26 @@ def test_fmpy_cycles_under_valgrind(fmu_path, tmp_path):
     cycles = int(os.environ.get("VBI_VALGRIND_CYCLES", "1000"))
     log = tmp_path / "valgrind.log"
     env = dict(os.environ, PYTHONMALLOC="malloc")
+    t0 = time.monotonic()
     out = subprocess.run(
         ["valgrind", "--tool=memcheck", "--leak-check=full", "--show-leak-kinds=definite",
          "--errors-for-leak-kinds=definite", "--num-callers=40", f"--log-file={log}",
-         sys.executable, str(SCRIPT), str(fmu_path), str(cycles)],
+         sys.executable, str(SCRIPT), *map(str, all_fmus), str(cycles)],
         capture_output=True, text=True, env=env, timeout=3000)
+    seconds = time.monotonic() - t0
     text = log.read_text()
     assert out.returncode == 0 and f"{cycles} cycles done" in out.stdout, out.stdout + out.stderr
+    # Each FMU ran its share of the cycles.
+    for k, name in enumerate(MODELS):
+        share = len(range(k, cycles, len(MODELS)))
+        assert f"fmpy_cycles: {name}: {share} cycles" in out.stdout, out.stdout
     blocks = records(text)
     lost = [b for b in blocks if "definitely lost" in b and "loss record" in b and ours(b)]
     errors = [b for b in blocks if re.match(r"(Invalid|Conditional|Use of uninit|Mismatched|Syscall param|Source and destination)", b) and ours(b)]
     summary = [l for l in text.splitlines() if "ERROR SUMMARY" in l or "definitely lost:" in l]
-    print(f"{cycles} FMPy cycles; valgrind totals (Python included): {summary}")
+    per_model = [l for l in out.stdout.splitlines() if l.startswith("fmpy_cycles: ")]
+    print(f"{cycles} FMPy cycles in {seconds:.0f} s ({'; '.join(per_model)}); "
+          f"valgrind totals (Python included): {summary}")
     print(f"errors in our library: {len(errors)}, definitely lost records from our library: {len(lost)}")
     assert not errors, "\n\n".join(errors[:5])
     assert not lost, "\n\n".join(lost[:5])

@@ -1,48 +1,124 @@
-"""Instantiate / simulate / free cycles of the FMU through FMPy's FMU2Slave, for valgrind.
+"""Instantiate / simulate / free cycles of FMUs through FMPy's FMU2Slave, for valgrind.
 
-    valgrind --leak-check=full --errors-for-leak-kinds=definite python fmpy_cycles.py FMU [N]
+    valgrind --leak-check=full --errors-for-leak-kinds=definite python fmpy_cycles.py FMU [FMU ...] [N]
 
-The FMU is extracted once; each cycle loads the library, instantiates, initializes, does a few steps, reads the
-outputs, saves/serializes/restores an FMU state, terminates and frees the instance.
+N cycles in total (default 1000), taking the FMUs in turn (cycle i runs FMU i mod k). Each FMU is
+extracted once; each cycle loads the library, instantiates, sets a parameter (and, for an FMU with
+inputs — Bridge.fmu, Vehicle2DOF.fmu — the inputs with their order-1 derivatives, in
+initialization mode and before every step), initializes, does a few steps, reads the outputs (and
+their order-1 derivatives where the FMU provides them), saves/serializes/restores an FMU state,
+terminates and frees the instance. Prints one line per FMU with its number of cycles, then
+"fmpy_cycles: N cycles done".
 """
 
 from __future__ import annotations
 
+import math
 import sys
+from dataclasses import dataclass, field
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 
-def main(fmu: str, cycles: int) -> None:
+@dataclass
+class Prepared:
+    path: str
+    md: object
+    unzipdir: str
+    outputs: list[int]
+    derivative_outputs: list[int]
+    inputs: dict[str, int]
+    params: dict[str, int]
+    cycles: int = field(default=0)
+
+
+def prepare(fmu: str) -> Prepared:
     md = read_model_description(fmu)
-    unzipdir = extract(fmu)
-    outputs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
-    speed = next(v.valueReference for v in md.modelVariables if v.name == "vehicle.speed")
+    by_causality = lambda c: {v.name: v.valueReference for v in md.modelVariables if v.causality == c}  # noqa: E731
+    outputs = by_causality("output")
+    # Bridge's a_mid has no derivative (fmi2Error); every other output of the halves has one.
+    derivative_outputs = [vr for name, vr in outputs.items() if name != "a_mid"] \
+        if (md.coSimulation.maxOutputDerivativeOrder or 0) >= 1 else []
+    return Prepared(fmu, md, extract(fmu), list(outputs.values()), derivative_outputs,
+                    by_causality("input"), by_causality("parameter"))
+
+
+def inputs_at(p: Prepared, i: int, t: float) -> tuple[list[int], list[float], list[float]]:
+    """The FMU's inputs at time t of cycle i: value references, values, derivatives."""
+    vrs, values, rates = [], [], []
+    if "load[1].position" in p.inputs:  # Bridge: two loads moving at 40 + i % 10 m/s
+        v = 40.0 + i % 10
+        for name, x, dx in (("load[1].position", 20.0 + v * t, v), ("load[1].force", 1.5e5, 0.0),
+                            ("load[2].position", 8.0 + v * t, v), ("load[2].force", 1.2e5, 0.0)):
+            vrs.append(p.inputs[name])
+            values.append(x)
+            rates.append(dx)
+    elif "rail[1].deflection" in p.inputs:  # Vehicle2DOF: oscillating rails
+        w = 2 * math.pi * (2 + i % 10)
+        s, c = math.sin(w * t), math.cos(w * t)
+        for a, amp in ((1, 1e-3), (2, 5e-4)):
+            vrs += [p.inputs[f"rail[{a}].deflection"], p.inputs[f"rail[{a}].velocity"]]
+            values += [amp * s, amp * w * c]
+            rates += [amp * w * c, -amp * w * w * s]
+    return vrs, values, rates
+
+
+def set_inputs(slave: FMU2Slave, p: Prepared, i: int, t: float) -> None:
+    vrs, values, rates = inputs_at(p, i, t)
+    if vrs:
+        slave.setReal(vrs, values)
+        slave.setRealInputDerivatives(vrs, [1] * len(vrs), rates)
+
+
+def cycle(p: Prepared, i: int) -> None:
+    # FMPy's freeInstance also unloads the library, so each cycle loads it anew
+    # (dlopen/dlclose of the cdylib, as FMPy's simulate_fmu does per run).
+    slave = FMU2Slave(guid=p.md.guid, unzipDirectory=p.unzipdir,
+                      modelIdentifier=p.md.coSimulation.modelIdentifier, instanceName="valgrind")
+    slave.instantiate()
+    if "vehicle.speed" in p.params:
+        slave.setReal([p.params["vehicle.speed"]], [40.0 + i % 10])
+    if "loads.count" in p.params:
+        slave.setInteger([p.params["loads.count"]], [2])
+    slave.setupExperiment(startTime=0.0, stopTime=1.0)
+    slave.enterInitializationMode()
+    set_inputs(slave, p, i, 0.0)
+    slave.exitInitializationMode()
+    for k in range(3):
+        if k > 0:
+            set_inputs(slave, p, i, k * 0.01)
+        slave.doStep(currentCommunicationPoint=k * 0.01, communicationStepSize=0.01)
+    values = slave.getReal(p.outputs)
+    assert all(math.isfinite(v) for v in values), values
+    if p.derivative_outputs:
+        ders = slave.getRealOutputDerivatives(p.derivative_outputs, [1] * len(p.derivative_outputs))
+        assert all(math.isfinite(v) for v in ders), ders
+    state = slave.getFMUstate()
+    blob = slave.serializeFMUstate(state)
+    state2 = slave.deSerializeFMUstate(blob)
+    slave.setFMUstate(state2)
+    slave.freeFMUstate(state)
+    slave.freeFMUstate(state2)
+    set_inputs(slave, p, i, 0.03)
+    slave.doStep(currentCommunicationPoint=0.03, communicationStepSize=0.01)
+    slave.terminate()
+    slave.freeInstance()
+    p.cycles += 1
+
+
+def main(fmus: list[str], cycles: int) -> None:
+    prepared = [prepare(f) for f in fmus]
     for i in range(cycles):
-        # FMPy's freeInstance also unloads the library, so each cycle loads it anew
-        # (dlopen/dlclose of the cdylib 1000 times, as FMPy's simulate_fmu does per run).
-        slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
-                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName="valgrind")
-        slave.instantiate()
-        slave.setReal([speed], [40.0 + i % 10])
-        slave.setupExperiment(startTime=0.0, stopTime=1.0)
-        slave.enterInitializationMode()
-        slave.exitInitializationMode()
-        for k in range(3):
-            slave.doStep(currentCommunicationPoint=k * 0.01, communicationStepSize=0.01)
-        values = slave.getReal(outputs)
-        assert all(v == v for v in values)
-        state = slave.getFMUstate()
-        blob = slave.serializeFMUstate(state)
-        state2 = slave.deSerializeFMUstate(blob)
-        slave.setFMUstate(state2)
-        slave.freeFMUstate(state)
-        slave.freeFMUstate(state2)
-        slave.terminate()
-        slave.freeInstance()
+        cycle(prepared[i % len(prepared)], i)
+    for p in prepared:
+        print(f"fmpy_cycles: {p.md.coSimulation.modelIdentifier}: {p.cycles} cycles")
     print(f"fmpy_cycles: {cycles} cycles done")
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 1000)
+    args = sys.argv[1:]
+    n = int(args.pop()) if args and args[-1].isdigit() else 1000
+    if not args:
+        sys.exit(__doc__)
+    main(args, n)
