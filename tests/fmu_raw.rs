@@ -144,13 +144,7 @@ fn instantiate_refuses_bad_arguments() {
         );
         // Null name or GUID with a logger: null, logged.
         let log = Box::new(common::Log::default());
-        let cb = Fmi2CallbackFunctions {
-            logger: Some(common::recording_logger()),
-            allocate_memory: None,
-            free_memory: None,
-            step_finished: None,
-            component_environment: &*log as *const common::Log as *mut _,
-        };
+        let cb = common::recording_callbacks(&log);
         assert!((a.fmi2Instantiate)(null(), 1, g.as_ptr(), null(), &cb, 0, 0).is_null());
         assert!((a.fmi2Instantiate)(name.as_ptr(), 1, null(), null(), &cb, 0, 0).is_null());
         let msgs = log.0.lock().unwrap().clone();

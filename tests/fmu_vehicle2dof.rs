@@ -15,17 +15,7 @@ fn vr(name: &str) -> u32 {
 }
 
 fn outputs(raw: &Raw) -> Vec<f64> {
-    let names = [
-        "Q1",
-        "Q2",
-        "x_rear",
-        "x_front",
-        "u",
-        "theta",
-        "u_rate",
-        "theta_rate",
-    ];
-    raw.get_real(&names.map(vr)).unwrap()
+    raw.get_real(&common::VEHICLE_OUTPUTS.map(vr)).unwrap()
 }
 
 /// On a rigid rail (inputs 0) the vehicle stays in static equilibrium: Q1 = Q2 = Mg/2 and

@@ -38,8 +38,8 @@
 mod common;
 
 use common::{api, guid_of, output_vrs, Api, Fmi2CallbackFunctions, Fmi2Component};
-use common::{recording_logger, Fmi2FmuState, Fmi2Status, Log, ModelKind};
-use std::ffi::{c_char, c_int, c_void, CString};
+use common::{Fmi2FmuState, Fmi2Status, Log, ModelKind};
+use std::ffi::{c_char, c_int, CString};
 use std::ptr::{null, null_mut};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, Once, OnceLock};
@@ -428,13 +428,7 @@ struct Reference {
 fn reference_run(kind: ModelKind) -> Reference {
     let api = setup_env();
     let log = Box::new(Log::default());
-    let cb = Fmi2CallbackFunctions {
-        logger: Some(recording_logger()),
-        allocate_memory: None,
-        free_memory: None,
-        step_finished: None,
-        component_environment: &*log as *const Log as *mut c_void,
-    };
+    let cb = common::recording_callbacks(&log);
     let g = &model(kind).guid;
     let c = unsafe { (api.fmi2Instantiate)(c"ref".as_ptr(), 1, g.as_ptr(), null(), &cb, 0, 0) };
     assert!(!c.is_null());
@@ -489,14 +483,7 @@ impl Driver {
     fn new(seed: u64, kind: ModelKind, verbose: bool) -> Driver {
         let api = setup_env();
         let log = Box::new(Log::default());
-        let env = &*log as *const Log as *mut c_void;
-        let callbacks = Box::new(Fmi2CallbackFunctions {
-            logger: Some(recording_logger()),
-            allocate_memory: None,
-            free_memory: None,
-            step_finished: None,
-            component_environment: env,
-        });
+        let callbacks = Box::new(common::recording_callbacks(&log));
         let no_logger = Box::new(Fmi2CallbackFunctions {
             logger: None,
             ..*callbacks

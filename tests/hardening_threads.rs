@@ -132,16 +132,7 @@ impl Run {
                     ),
                     Fmi2Status::Ok
                 );
-                &[
-                    "Q1",
-                    "Q2",
-                    "x_rear",
-                    "x_front",
-                    "u",
-                    "theta",
-                    "u_rate",
-                    "theta_rate",
-                ]
+                &common::VEHICLE_OUTPUTS
             }
         };
         assert_eq!(raw.do_step(t, H), Fmi2Status::Ok);

@@ -198,7 +198,7 @@ fn cycles_child() {
 #[test]
 #[ignore = "run by valgrind_memcheck_of_load_unload_cycles"]
 fn load_unload_child() {
-    use common::{recording_logger, Fmi2CallbackFunctions, Fmi2Component, Log};
+    use common::{Fmi2CallbackFunctions, Fmi2Component, Log};
     type Instantiate = unsafe extern "C" fn(
         *const c_char,
         i32,
@@ -211,13 +211,7 @@ fn load_unload_child() {
     type Free = unsafe extern "C" fn(Fmi2Component);
     let so = common::packed().so.clone();
     let log = Box::new(Log::default());
-    let cb = Fmi2CallbackFunctions {
-        logger: Some(recording_logger()),
-        allocate_memory: None,
-        free_memory: None,
-        step_finished: None,
-        component_environment: &*log as *const Log as *mut std::ffi::c_void,
-    };
+    let cb = common::recording_callbacks(&log);
     let guids: Vec<_> = ModelKind::ALL.into_iter().map(common::guid_of).collect();
     let n = (cycles() / 100).max(1);
     for _ in 0..n {

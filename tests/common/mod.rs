@@ -228,6 +228,29 @@ pub fn recording_logger() -> Fmi2CallbackLogger {
     unsafe { std::mem::transmute::<Fixed, Fmi2CallbackLogger>(record as Fixed) }
 }
 
+/// Callbacks with the recording logger writing into `log` (which must outlive them).
+pub fn recording_callbacks(log: &Log) -> Fmi2CallbackFunctions {
+    Fmi2CallbackFunctions {
+        logger: Some(recording_logger()),
+        allocate_memory: None,
+        free_memory: None,
+        step_finished: None,
+        component_environment: log as *const Log as *mut c_void,
+    }
+}
+
+/// The outputs of Vehicle2DOF, in value-reference order.
+pub const VEHICLE_OUTPUTS: [&str; 8] = [
+    "Q1",
+    "Q2",
+    "x_rear",
+    "x_front",
+    "u",
+    "theta",
+    "u_rate",
+    "theta_rate",
+];
+
 /// The model's GUID.
 pub fn guid() -> CString {
     CString::new(vbi::fmi2::guid().unwrap()).unwrap()
@@ -274,13 +297,7 @@ impl Raw {
     ) -> Result<Raw, Vec<Entry>> {
         let api = api();
         let log = Box::new(Log::default());
-        let callbacks = Box::new(Fmi2CallbackFunctions {
-            logger: Some(recording_logger()),
-            allocate_memory: None,
-            free_memory: None,
-            step_finished: None,
-            component_environment: &*log as *const Log as *mut c_void,
-        });
+        let callbacks = Box::new(recording_callbacks(&log));
         let name = CString::new(name).unwrap();
         let c = unsafe {
             (api.fmi2Instantiate)(
