@@ -3,7 +3,7 @@
 //! fmi-schema 0.8 has no `ModelDescription::validate()`; what it offers is a strict typed
 //! parse (`hard_xml`, `FmiModelDescription::deserialize`): unknown or malformed attributes of
 //! the known elements and wrong value types are errors. This test parses the committed XML
-//! with it and cross-checks the parsed model against the variable table; the XSD validation
+//! with it (all three models) and cross-checks the parsed model against the variable table; the XSD validation
 //! (xmllint), `fmpy validate` and `fmutool -check` are in scripts/tests/test_validators.py.
 
 use fmi::schema::fmi2::Fmi2ModelDescription;
@@ -28,4 +28,22 @@ fn the_fmi_crate_parses_the_model_description_and_agrees_with_the_table() {
     }
     assert_eq!(md.num_states(), 0);
     assert_eq!(md.guid, vbi::fmi2::guid().unwrap());
+}
+
+#[test]
+fn the_fmi_crate_parses_the_halves_and_they_agree_with_their_tables() {
+    use vbi::fmi2::ModelKind;
+    for kind in [ModelKind::Bridge, ModelKind::Vehicle2DOF] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(kind.committed_path());
+        let xml = std::fs::read_to_string(path).unwrap();
+        let md = Fmi2ModelDescription::deserialize(&xml).expect("fmi-schema parse");
+        assert_eq!(md.model_name(), kind.identifier());
+        let table = vbi::fmi2::part::part_table(kind).unwrap();
+        assert_eq!(md.num_variables(), table.len(), "{kind:?}");
+        for v in &table {
+            let sv = md.model_variable_by_name(&v.name).expect(&v.name);
+            assert_eq!(sv.value_reference, v.vr, "{}", v.name);
+        }
+        assert_eq!(md.guid, kind.guid().unwrap());
+    }
 }

@@ -1,4 +1,5 @@
-"""Independent validators of the FMU: all must report no problem.
+"""Independent validators of the three FMUs (VehicleBridge, Bridge, Vehicle2DOF): all must
+report no problem.
 
 - ``fmpy validate`` (FMPy's own checks of the model description);
 - ``fmutool -input X.fmu -check`` (fmu-manipulation-toolbox): it exits 0 even when it finds
@@ -26,15 +27,25 @@ from fmpy.validation import validate_fmu
 from conftest import REPO_ROOT
 
 XSD = Path(fmpy.__file__).resolve().parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
-COMMITTED_XML = REPO_ROOT / "modelDescription" / "VehicleBridge.xml"
+MODELS = ("VehicleBridge", "Bridge", "Vehicle2DOF")
 
 
-def test_fmpy_validate(fmu_path):
-    problems = validate_fmu(str(fmu_path))
+@pytest.fixture(params=MODELS)
+def model(request, fmu_path):
+    """(FMU path, committed model description) of each model; fmu-build writes all three."""
+    name = request.param
+    path = fmu_path.parent / f"{name}.fmu"
+    assert path.exists(), path
+    return path, REPO_ROOT / "modelDescription" / f"{name}.xml"
+
+
+def test_fmpy_validate(model):
+    problems = validate_fmu(str(model[0]))
     assert not problems, problems
 
 
-def test_fmu_manipulation_toolbox_check(fmu_path):
+def test_fmu_manipulation_toolbox_check(model):
+    fmu_path = model[0]
     exe = shutil.which("fmutool")
     assert exe, "fmutool missing: pip install -r scripts/requirements.txt"
     out = subprocess.run([exe, "-input", str(fmu_path), "-check"], capture_output=True, text=True)
@@ -48,12 +59,13 @@ def test_fmu_manipulation_toolbox_check(fmu_path):
 
 
 @pytest.mark.parametrize("source", ["committed", "packed"])
-def test_xmllint_against_the_fmi2_xsd(fmu_path, tmp_path, source):
+def test_xmllint_against_the_fmi2_xsd(model, tmp_path, source):
+    fmu_path, committed = model
     exe = shutil.which("xmllint")
     assert exe, "xmllint missing: apt-get install libxml2-utils"
     assert XSD.exists(), XSD
     if source == "committed":
-        xml = COMMITTED_XML
+        xml = committed
     else:
         xml = tmp_path / "modelDescription.xml"
         with zipfile.ZipFile(fmu_path) as z:
