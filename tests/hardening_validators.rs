@@ -2,9 +2,10 @@
 //!
 //! fmi-schema 0.8 has no `ModelDescription::validate()`; what it offers is a strict typed
 //! parse (`hard_xml`, `FmiModelDescription::deserialize`): unknown or malformed attributes of
-//! the known elements and wrong value types are errors. This test parses the committed XML
-//! with it (all three models) and cross-checks the parsed model against the variable table; the XSD validation
-//! (xmllint), `fmpy validate` and `fmutool -check` are in scripts/tests/test_validators.py.
+//! the known elements and wrong value types are errors. These tests parse the committed XML of
+//! all three models with it and cross-check each parsed model against its variable table; the
+//! XSD validation (xmllint), `fmpy validate` and `fmutool -check` are in
+//! scripts/tests/test_validators.py.
 
 use fmi::schema::fmi2::Fmi2ModelDescription;
 use fmi::schema::traits::FmiModelDescription;
