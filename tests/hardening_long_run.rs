@@ -12,6 +12,9 @@
 //!   (E* = the largest |E − E_exit| scale, here the energy after the crossing, ~1e6 rounding
 //!   errors of 1e-16 each accumulate at most to ~1e-10 in a random walk). With the default
 //!   ρ∞ = 0.5 the scheme is dissipative: E must not grow.
+//! - The halves, the same way: Bridge.fmu (a load crosses, then free vibration; the modal
+//!   energy from the FMU state) and Vehicle2DOF.fmu (a rail step, then rigid rails; the energy
+//!   from the outputs).
 
 mod common;
 
@@ -138,4 +141,157 @@ fn a_million_steps_conserving() {
 #[test]
 fn a_million_steps_dissipative_default() {
     check(0.5);
+}
+
+// ----- the halves: Bridge.fmu and Vehicle2DOF.fmu -----
+
+use common::{vr_of, ModelKind};
+
+/// Runs `steps()` communication steps of `kind` (undamped, ρ∞ = `rho`) with `inputs(raw, t)`
+/// called before each, checks the time contract, and returns `energy(raw)` sampled every 1000
+/// steps once `t > settle` (after the excitation).
+fn part_run(
+    kind: ModelKind,
+    rho: f64,
+    settle: f64,
+    params: &[(&str, f64)],
+    inputs: impl Fn(&Raw, f64),
+    energy: impl Fn(&Raw) -> f64,
+) -> Vec<f64> {
+    let mut raw = Raw::new_model("long", kind);
+    let (names, values): (Vec<u32>, Vec<f64>) = params
+        .iter()
+        .chain(&[("solver.rhoInfinity", rho)])
+        .map(|&(n, x)| (vr_of(kind, n), x))
+        .unzip();
+    assert_eq!(raw.set_real(&names, &values), Fmi2Status::Ok);
+    let n = steps();
+    let stop = START + n as f64 * H;
+    raw.init(Some(stop));
+    let mut energies = Vec::new();
+    for i in 0..n {
+        let t = START + i as f64 * H;
+        inputs(&raw, t);
+        let s = raw.do_step(t, H);
+        assert_eq!(s, Fmi2Status::Ok, "step {i}: {}", raw.last_message());
+        if (i + 1) % 1000 == 0 && t > settle {
+            energies.push(energy(&raw));
+        }
+    }
+    let mut t = f64::NAN;
+    assert_eq!(
+        unsafe { (raw.api.fmi2GetRealStatus)(raw.c, 2, &mut t) },
+        Fmi2Status::Ok
+    );
+    assert_eq!(t, stop, "final time {t} differs from start + n·h = {stop}");
+    assert_eq!(raw.do_step(t, H), Fmi2Status::Error);
+    energies
+}
+
+/// Largest relative change and largest relative growth of the energy from its first sample.
+fn changes(kind: ModelKind, rho: f64, energies: &[f64]) -> (f64, f64) {
+    let e0 = energies[0];
+    let rel: Vec<f64> = energies.iter().map(|e| (e - e0) / e0.abs()).collect();
+    let drift = rel
+        .iter()
+        .fold(0.0f64, |m, &d| if d.abs() > m.abs() { d } else { m });
+    let growth = rel.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    println!(
+        "{kind:?}, rhoInfinity = {rho}: {} DoSteps; free-vibration energy {e0:.6e} J, largest relative change {drift:.3e}, largest growth {growth:.3e}",
+        steps()
+    );
+    (drift, growth)
+}
+
+/// Bridge: one undamped 100 kN load crossing at 55.6 m/s (position set each step, with its
+/// derivative; load 2 stays off the beam), then 10⁶ steps in total of free vibration; the modal energy
+/// Σ ½ m_b (q̇ₙ² + ωₙ² qₙ²) from the FMU state.
+fn bridge(rho: f64) -> (f64, f64) {
+    let p = Params::preset("train-bridge").unwrap();
+    let (l, v) = (p.beam.length, 55.6);
+    let omega = vbi::physics::modes::natural_frequencies(
+        p.beam.modes as usize,
+        l,
+        p.beam.ei,
+        p.mass_per_length(),
+    );
+    let modal_mass = 0.5 * p.mass_per_length() * l;
+    let pos = vr_of(ModelKind::Bridge, "load[1].position");
+    let force = vr_of(ModelKind::Bridge, "load[1].force");
+    let energies = part_run(
+        ModelKind::Bridge,
+        rho,
+        l / v + 0.01,
+        &[("beam.dampingRatio", 0.0)],
+        |raw, t| {
+            if t <= l / v + 0.01 {
+                assert_eq!(raw.set_real(&[pos, force], &[v * t, 1e5]), Fmi2Status::Ok);
+                assert_eq!(
+                    raw.set_input_derivatives(&[pos], &[1], &[v]),
+                    Fmi2Status::Ok
+                );
+            }
+        },
+        |raw| {
+            let snap =
+                vbi::fmi2::part::deserialize_model(ModelKind::Bridge, &raw.serialized_state())
+                    .unwrap();
+            let beam = snap.part.unwrap().beam.unwrap();
+            beam.q
+                .iter()
+                .zip(&beam.q_rate)
+                .zip(&omega)
+                .map(|((q, r), w)| 0.5 * modal_mass * (r * r + w * w * q * q))
+                .sum()
+        },
+    );
+    changes(ModelKind::Bridge, rho, &energies)
+}
+
+/// Vehicle2DOF: undamped, a 1 mm rail step under the front axle for 50 ms, then rigid rails;
+/// energy ½Mu̇² + ½Jθ̇² + k(u − u₀)² + k(W/2)²θ² from the outputs.
+fn vehicle(rho: f64) -> (f64, f64) {
+    let p = Params::preset("train-bridge").unwrap();
+    let veh = p.vehicle;
+    let u0 = veh.mass * p.gravity / (2.0 * veh.stiffness);
+    let half = 0.5 * veh.wheelbase;
+    let rail = vr_of(ModelKind::Vehicle2DOF, "rail[2].deflection");
+    let outs = ["u", "theta", "u_rate", "theta_rate"].map(|n| vr_of(ModelKind::Vehicle2DOF, n));
+    let energies = part_run(
+        ModelKind::Vehicle2DOF,
+        rho,
+        0.06,
+        &[("vehicle.damping", 0.0)],
+        |raw, t| {
+            if t == START || (t - 0.05).abs() < 0.5 * H {
+                let d = if t < 0.05 { 1e-3 } else { 0.0 };
+                assert_eq!(raw.set_real(&[rail], &[d]), Fmi2Status::Ok);
+            }
+        },
+        |raw| {
+            let o = raw.get_real(&outs).unwrap();
+            let (u, th, ur, thr) = (o[0], o[1], o[2], o[3]);
+            0.5 * veh.mass * ur * ur
+                + 0.5 * veh.inertia * thr * thr
+                + veh.stiffness * (u - u0) * (u - u0)
+                + veh.stiffness * half * half * th * th
+        },
+    );
+    changes(ModelKind::Vehicle2DOF, rho, &energies)
+}
+
+#[test]
+fn a_million_bridge_steps() {
+    let (drift, _) = bridge(1.0);
+    assert!(drift.abs() < 1e-9, "energy drift {drift:e}");
+    let (_, growth) = bridge(0.5);
+    assert!(growth < 1e-12, "energy grew by {growth:e}");
+}
+
+#[test]
+fn a_million_vehicle_steps() {
+    let (drift, _) = vehicle(1.0);
+    assert!(drift.abs() < 1e-9, "energy drift {drift:e}");
+    let (_, growth) = vehicle(0.5);
+    assert!(growth < 1e-12, "energy grew by {growth:e}");
 }
