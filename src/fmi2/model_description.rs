@@ -5,10 +5,10 @@
 
 use super::instance::LogCategory;
 use super::variables::{
-    format_value, guid, kind_name, variables, Causality, Variable, DEFAULT_STEP_SIZE,
-    MODEL_IDENTIFIER,
+    format_value, guid, kind_name, variables, Causality, ScalarVariableXml, Variable,
+    DEFAULT_STEP_SIZE, MODEL_IDENTIFIER,
 };
-use crate::physics::{ParamKind, ParamValue};
+use crate::physics::ParamKind;
 
 /// Path of the committed model description, relative to the workspace root.
 pub const COMMITTED_PATH: &str = "modelDescription/VehicleBridge.xml";
@@ -156,21 +156,6 @@ pub(crate) fn header_xml(h: &Header) -> Result<String, String> {
     Ok(x)
 }
 
-/// The attributes of one `<ScalarVariable>`, whichever model's table it comes from.
-pub(crate) struct ScalarVariableXml<'a> {
-    pub name: &'a str,
-    pub vr: u32,
-    pub description: &'a str,
-    pub causality: &'a str,
-    pub variability: &'a str,
-    pub initial: Option<&'a str>,
-    pub kind: ParamKind,
-    pub unit: &'a str,
-    pub min: Option<ParamValue>,
-    pub max: Option<ParamValue>,
-    pub start: Option<ParamValue>,
-}
-
 /// One `<ScalarVariable>` element, numbered `index` (1-based) in a comment.
 pub(crate) fn scalar_variable_xml(index: usize, v: &ScalarVariableXml) -> String {
     let mut s = format!(
@@ -199,22 +184,7 @@ pub(crate) fn scalar_variable_xml(index: usize, v: &ScalarVariableXml) -> String
 }
 
 fn variable_xml(index: usize, v: &Variable) -> String {
-    scalar_variable_xml(
-        index,
-        &ScalarVariableXml {
-            name: v.name,
-            vr: v.vr,
-            description: v.description,
-            causality: v.causality.name(),
-            variability: v.variability.name(),
-            initial: v.initial,
-            kind: v.kind,
-            unit: v.unit,
-            min: v.min,
-            max: v.max,
-            start: v.start,
-        },
-    )
+    scalar_variable_xml(index, &v.attrs())
 }
 
 /// The complete `modelDescription.xml`.

@@ -33,11 +33,11 @@
 //! accelerations for `u_rate`, `theta_rate`.
 
 use super::instance::{CallResult, Failure, Instance, Logger, Mode};
-use super::model_description::{
-    escape, header_xml, scalar_variable_xml, units_used, Header, ScalarVariableXml,
-};
+use super::model_description::{escape, header_xml, scalar_variable_xml, units_used, Header};
 use super::state::{decode, encode, frame, unframe, Snapshot};
-use super::variables::{fnv1a128, format_guid, format_value, kind_name, param_bounds};
+use super::variables::{
+    canonical_text, fnv1a128, format_guid, format_value, kind_name, param_bounds, ScalarVariableXml,
+};
 use crate::physics::beam::{BeamState, LoadInput, LoadedBeam, MAX_LOADS};
 use crate::physics::modes::shapes_and_slopes;
 use crate::physics::vehicle::{RailInput, Vehicle, VehicleState};
@@ -486,27 +486,28 @@ pub fn part_table(kind: ModelKind) -> Result<Vec<PartVariable>, String> {
         .collect())
 }
 
+impl PartVariable {
+    /// Its attributes, as the model description and the GUID's canonical text take them.
+    fn attrs(&self) -> ScalarVariableXml<'_> {
+        ScalarVariableXml {
+            name: &self.name,
+            vr: self.vr,
+            description: &self.description,
+            causality: self.causality.name(),
+            variability: self.variability,
+            initial: self.initial,
+            kind: self.kind,
+            unit: self.unit,
+            min: self.min,
+            max: self.max,
+            start: self.start,
+        }
+    }
+}
+
 /// A canonical text of the table; the GUID is its hash.
 pub fn table_text(kind: ModelKind, table: &[PartVariable]) -> String {
-    let opt = |v: Option<ParamValue>| v.map(format_value).unwrap_or_default();
-    let mut text = format!("{};fmi2;CoSimulation\n", kind.identifier());
-    for v in table {
-        text.push_str(&format!(
-            "{};{};{};{};{};{};{};{};{};{};{}\n",
-            v.name,
-            v.vr,
-            kind_name(v.kind),
-            v.causality.name(),
-            v.variability,
-            v.initial.unwrap_or(""),
-            opt(v.start),
-            v.unit,
-            opt(v.min),
-            opt(v.max),
-            v.description
-        ));
-    }
-    text
+    canonical_text(kind.identifier(), table.iter().map(PartVariable::attrs))
 }
 
 fn model_text(kind: ModelKind) -> &'static str {
@@ -531,22 +532,7 @@ fn part_model_description_xml(kind: ModelKind) -> Result<String, String> {
     })?;
     x.push_str("  <ModelVariables>\n");
     for (i, v) in table.iter().enumerate() {
-        x.push_str(&scalar_variable_xml(
-            i + 1,
-            &ScalarVariableXml {
-                name: &v.name,
-                vr: v.vr,
-                description: &v.description,
-                causality: v.causality.name(),
-                variability: v.variability,
-                initial: v.initial,
-                kind: v.kind,
-                unit: v.unit,
-                min: v.min,
-                max: v.max,
-                start: v.start,
-            },
-        ));
+        x.push_str(&scalar_variable_xml(i + 1, &v.attrs()));
     }
     x.push_str("  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n");
     let index = |pred: &dyn Fn(&PartVariable) -> bool| -> Vec<usize> {

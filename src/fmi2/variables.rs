@@ -259,18 +259,55 @@ pub fn format_value(v: ParamValue) -> String {
     }
 }
 
-/// A canonical text of the table, one line per variable; the GUID is its hash.
-pub fn table_text(table: &[Variable]) -> String {
+/// The attributes of one `<ScalarVariable>`, whichever model's table it comes from.
+pub(crate) struct ScalarVariableXml<'a> {
+    pub name: &'a str,
+    pub vr: u32,
+    pub description: &'a str,
+    pub causality: &'a str,
+    pub variability: &'a str,
+    pub initial: Option<&'a str>,
+    pub kind: ParamKind,
+    pub unit: &'a str,
+    pub min: Option<ParamValue>,
+    pub max: Option<ParamValue>,
+    pub start: Option<ParamValue>,
+}
+
+impl Variable {
+    /// Its attributes, as the model description and the GUID's canonical text take them.
+    pub(crate) fn attrs(&self) -> ScalarVariableXml<'_> {
+        ScalarVariableXml {
+            name: self.name,
+            vr: self.vr,
+            description: self.description,
+            causality: self.causality.name(),
+            variability: self.variability.name(),
+            initial: self.initial,
+            kind: self.kind,
+            unit: self.unit,
+            min: self.min,
+            max: self.max,
+            start: self.start,
+        }
+    }
+}
+
+/// The canonical text of a model's table, one line per variable; its GUID is its hash.
+pub(crate) fn canonical_text<'a>(
+    identifier: &str,
+    rows: impl Iterator<Item = ScalarVariableXml<'a>>,
+) -> String {
     let opt = |v: Option<ParamValue>| v.map(format_value).unwrap_or_default();
-    let mut text = format!("{MODEL_IDENTIFIER};fmi2;CoSimulation\n");
-    for v in table {
+    let mut text = format!("{identifier};fmi2;CoSimulation\n");
+    for v in rows {
         text.push_str(&format!(
             "{};{};{};{};{};{};{};{};{};{};{}\n",
             v.name,
             v.vr,
             kind_name(v.kind),
-            v.causality.name(),
-            v.variability.name(),
+            v.causality,
+            v.variability,
             v.initial.unwrap_or(""),
             opt(v.start),
             v.unit,
@@ -280,6 +317,11 @@ pub fn table_text(table: &[Variable]) -> String {
         ));
     }
     text
+}
+
+/// A canonical text of the table, one line per variable; the GUID is its hash.
+pub fn table_text(table: &[Variable]) -> String {
+    canonical_text(MODEL_IDENTIFIER, table.iter().map(Variable::attrs))
 }
 
 /// FNV-1a, 64 bit.
