@@ -619,7 +619,7 @@ impl Simulation {
 
     /// [`Self::phase_at`] for regular step `j ≥ 1` of the segment starting at `seg_start`.
     /// `sin_cos` is evaluated at j = 1 and every multiple of [`PHASE_BLOCK`]; the steps in
-    /// between rotate the previous step's phase by the step's advance (a sixth of the cost).
+    /// between rotate the previous step's phase by the step's advance (four products).
     /// The result depends on (segment, j) only, never on the history, so a restored state
     /// continues bit for bit.
     fn regular_phase(&mut self, seg_start: f64, j: u64) -> (f64, f64) {
