@@ -716,37 +716,10 @@ impl Part {
     /// Whether the inputs and the physics state (accelerations included) are finite: what
     /// [`check_part_snapshot`] requires of a state to restore.
     fn is_finite(&self) -> bool {
-        let inputs = self.loads.iter().all(|l| {
-            [l.position, l.position_rate, l.force, l.force_rate]
-                .iter()
-                .all(|v| v.is_finite())
-        }) && self.rails.iter().all(|r| {
-            [r.deflection, r.deflection_rate, r.velocity, r.velocity_rate]
-                .iter()
-                .all(|v| v.is_finite())
-        });
-        inputs
+        inputs_finite(&self.loads, &self.rails)
             && match &self.physics {
-                Some(PartPhysics::Beam(b)) => {
-                    let s = b.state();
-                    s.q.iter()
-                        .chain(&s.q_rate)
-                        .chain(&s.q_acc)
-                        .all(|v| v.is_finite())
-                        && s.loads.iter().all(|l| {
-                            [l.position, l.position_rate, l.force, l.force_rate]
-                                .iter()
-                                .all(|v| v.is_finite())
-                        })
-                }
-                Some(PartPhysics::Vehicle(v)) => {
-                    let s = v.state();
-                    s.body
-                        .iter()
-                        .chain(&s.body_rate)
-                        .chain(&s.body_acc)
-                        .all(|x| x.is_finite())
-                }
+                Some(PartPhysics::Beam(b)) => b.is_finite(),
+                Some(PartPhysics::Vehicle(v)) => v.is_finite(),
                 None => true,
             }
     }
@@ -900,6 +873,11 @@ pub fn deserialize_model(kind: ModelKind, bytes: &[u8]) -> CallResult<Snapshot> 
     Ok(snap)
 }
 
+/// Whether every load and rail input is finite.
+fn inputs_finite(loads: &[LoadInput], rails: &[RailInput]) -> bool {
+    loads.iter().all(LoadInput::is_finite) && rails.iter().all(RailInput::is_finite)
+}
+
 /// Checks that a part snapshot fits together.
 pub fn check_part_snapshot(snap: &Snapshot, kind: ModelKind) -> CallResult {
     let p = snap
@@ -955,35 +933,15 @@ pub fn check_part_snapshot(snap: &Snapshot, kind: ModelKind) -> CallResult {
             "the FMU state is inconsistent: wrong number of loads",
         ));
     }
-    let inputs_finite = p.loads.iter().all(|l| {
-        [l.position, l.position_rate, l.force, l.force_rate]
-            .iter()
-            .all(|v| v.is_finite())
-    }) && p.rails.iter().all(|r| {
-        [r.deflection, r.deflection_rate, r.velocity, r.velocity_rate]
-            .iter()
-            .all(|v| v.is_finite())
-    });
     let (t, finite) = match (&p.beam, &p.vehicle) {
         (Some(b), _) => (
             Some(b.t),
-            b.q.iter()
-                .chain(&b.q_rate)
-                .chain(&b.q_acc)
-                .all(|v| v.is_finite())
-                && b.loads.len() as i64 == p.loads_count,
+            b.coordinates_finite() && b.loads.len() as i64 == p.loads_count,
         ),
-        (_, Some(v)) => (
-            Some(v.t),
-            v.body
-                .iter()
-                .chain(&v.body_rate)
-                .chain(&v.body_acc)
-                .all(|x| x.is_finite()),
-        ),
+        (_, Some(v)) => (Some(v.t), v.body_finite()),
         _ => (None, true),
     };
-    if !(finite && inputs_finite) {
+    if !(finite && inputs_finite(&p.loads, &p.rails)) {
         return Err(Failure::error(
             "the FMU state holds non-finite or inconsistent physics values",
         ));

@@ -37,6 +37,31 @@ pub struct LoadInput {
     pub force_rate: f64,
 }
 
+impl LoadInput {
+    /// Whether all four values are finite.
+    pub fn is_finite(&self) -> bool {
+        [
+            self.position,
+            self.position_rate,
+            self.force,
+            self.force_rate,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
+    }
+}
+
+impl BeamState {
+    /// Whether the modal coordinates, rates and accelerations are finite.
+    pub fn coordinates_finite(&self) -> bool {
+        self.q
+            .iter()
+            .chain(&self.q_rate)
+            .chain(&self.q_acc)
+            .all(|v| v.is_finite())
+    }
+}
+
 /// The beam's response under one load.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LoadResponse {
@@ -170,6 +195,11 @@ impl LoadedBeam {
         for ((a, f1), f0) in self.state.q_acc.iter_mut().zip(&after).zip(&before) {
             *a += (f1 - f0) / self.modal_mass;
         }
+    }
+
+    /// Whether the state and the loads' inputs are finite (without copying the state).
+    pub fn is_finite(&self) -> bool {
+        self.state.coordinates_finite() && self.state.loads.iter().all(LoadInput::is_finite)
     }
 
     /// A copy of the state.

@@ -53,6 +53,20 @@ pub struct RailInput {
     pub velocity_rate: f64,
 }
 
+impl RailInput {
+    /// Whether all four values are finite.
+    pub fn is_finite(&self) -> bool {
+        [
+            self.deflection,
+            self.deflection_rate,
+            self.velocity,
+            self.velocity_rate,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
+    }
+}
+
 /// Everything that evolves in time.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct VehicleState {
@@ -64,6 +78,17 @@ pub struct VehicleState {
     pub body_acc: [f64; 2],
     /// Inputs (rear, front), valid at `t`.
     pub rails: [RailInput; 2],
+}
+
+impl VehicleState {
+    /// Whether the body's displacements, rates and accelerations are finite.
+    pub fn body_finite(&self) -> bool {
+        self.body
+            .iter()
+            .chain(&self.body_rate)
+            .chain(&self.body_acc)
+            .all(|x| x.is_finite())
+    }
 }
 
 /// Outputs of the vehicle alone.
@@ -152,6 +177,11 @@ impl Vehicle {
         let (fu1, ft1) = self.forcing(0.0);
         self.state.body_acc[0] += (fu1 - fu0) / self.mass;
         self.state.body_acc[1] += (ft1 - ft0) / self.inertia;
+    }
+
+    /// Whether the body's state is finite (without copying the state).
+    pub fn is_finite(&self) -> bool {
+        self.state.body_finite()
     }
 
     /// A copy of the state.
