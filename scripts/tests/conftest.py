@@ -26,6 +26,12 @@ FMU = simulate_fmu.DEFAULT_FMU
 PRESETS = ("thesis-appendix", "train-bridge", "hyperloop-tube")
 
 
+def venv_tool(name: str) -> Path:
+    """A console script that ``make venv`` installed (``scripts/requirements.txt``): it sits next
+    to the interpreter running the tests, whatever the caller's PATH holds."""
+    return Path(sys.executable).parent / name
+
+
 def _cargo(*args: str) -> None:
     subprocess.run(["cargo", *args], cwd=REPO_ROOT, check=True)
 

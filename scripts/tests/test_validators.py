@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import shutil
 import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -24,7 +25,7 @@ import fmpy
 import pytest
 from fmpy.validation import validate_fmu
 
-from conftest import REPO_ROOT
+from conftest import REPO_ROOT, venv_tool
 
 XSD = Path(fmpy.__file__).resolve().parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
 MODELS = ("VehicleBridge", "Bridge", "Vehicle2DOF")
@@ -46,9 +47,11 @@ def test_fmpy_validate(model):
 
 def test_fmu_manipulation_toolbox_check(model):
     fmu_path = model[0]
-    exe = shutil.which("fmutool")
-    assert exe, "fmutool missing: pip install -r scripts/requirements.txt"
-    out = subprocess.run([exe, "-input", str(fmu_path), "-check"], capture_output=True, text=True)
+    # From the test interpreter's own environment, never from PATH (a copy installed by hand
+    # elsewhere would hide a missing requirement).
+    exe = venv_tool("fmutool")
+    assert exe.is_file(), f"{exe} missing: {sys.executable} -m pip install -r scripts/requirements.txt"
+    out = subprocess.run([str(exe), "-input", str(fmu_path), "-check"], capture_output=True, text=True)
     text = out.stdout + out.stderr
     print(text)
     assert out.returncode == 0, text
