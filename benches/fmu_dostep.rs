@@ -10,6 +10,7 @@ use std::ffi::CString;
 use std::hint::black_box;
 use vbi::fmi2::api::*;
 use vbi::fmi2::types::{Fmi2CallbackFunctions, Fmi2Status};
+use vbi::fmi2Instantiate;
 
 fn dostep(c: &mut Criterion) {
     let mut group = c.benchmark_group("fmi2DoStep");

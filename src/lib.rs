@@ -2,11 +2,18 @@
 //!
 //! - [`physics`]: the safe, FMI-agnostic model: parameters, modal beam, 2-DOF vehicle and the
 //!   coupled generalized-α stepper.
-//! - [`fmi2`]: the FMI 2.0 Co-Simulation C API, the only module with `unsafe`.
+//! - [`models`]: the FMUs of the shared library (`VehicleBridge`, `Bridge`, `Vehicle2DOF`),
+//!   one file each, and their registry.
+//! - [`fmi2`]: the FMI 2.0 Co-Simulation C API, generic over the models, the only module with
+//!   `unsafe`.
 
 #![deny(unsafe_op_in_unsafe_fn)]
 
 pub mod analysis;
 pub mod fmi2;
+pub mod models;
 pub mod physics;
 pub mod plot;
+
+// The binary's FMUs: `fmi2Instantiate` picks one of the registry by its GUID.
+export_fmi2_instantiate!(crate::models::REGISTRY);

@@ -279,7 +279,7 @@ fn bad_calls_are_refused() {
 
 fn vr_vehicle_mass() -> u32 {
     // vehicle.mass exists in VehicleBridge (value reference 0) but not in Bridge.
-    vbi::fmi2::variables::VarId::Param(vbi::physics::ParamId::VehicleMass).vr()
+    vbi::models::vehicle_bridge::VarId::Param(vbi::physics::ParamId::VehicleMass).vr()
 }
 
 #[test]

@@ -72,7 +72,7 @@ fn model_description_parses_and_matches_the_contract() {
     let md = import.model_description();
     assert_eq!(md.fmi_version, "2.0");
     assert_eq!(md.model_name, "VehicleBridge");
-    assert_eq!(md.guid, vbi::fmi2::guid().unwrap());
+    assert_eq!(md.guid, common::ModelKind::VehicleBridge.guid().unwrap());
     assert_eq!(md.variable_naming_convention.as_deref(), Some("structured"));
     let cs = md.co_simulation.as_ref().expect("CoSimulation element");
     assert_eq!(cs.model_identifier, "VehicleBridge");

@@ -1,13 +1,68 @@
-//! The committed model description is exactly what the variable table generates.
+//! The committed model descriptions are exactly what the variable tables generate, for every
+//! model of the registry; the FMI layer names no model.
+
+mod common;
 
 use vbi::fmi2::model_description::{model_description_xml, REGENERATE_COMMAND};
-use vbi::fmi2::COMMITTED_PATH;
+use vbi::models::REGISTRY;
 
 #[test]
-fn committed_model_description_equals_generated() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(COMMITTED_PATH);
-    let committed = std::fs::read_to_string(&path).unwrap_or_default();
-    let generated = model_description_xml().expect("generate the model description");
+fn committed_model_descriptions_equal_generated() {
+    for model in &REGISTRY {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(model.committed_path());
+        let committed = std::fs::read_to_string(&path).unwrap_or_default();
+        let generated = model_description_xml(model).expect("generate the model description");
+        check_equal(&path, &committed, &generated);
+    }
+}
+
+/// The tests' per-model knowledge ([`common::ModelKind`]) covers every model of the registry,
+/// in registry order: a model added to the registry without it fails here.
+#[test]
+fn model_kinds_cover_the_registry() {
+    let kinds: Vec<&str> = common::ModelKind::ALL
+        .iter()
+        .map(|k| k.identifier())
+        .collect();
+    let registry: Vec<&str> = REGISTRY.iter().map(|m| m.identifier).collect();
+    assert_eq!(kinds, registry);
+}
+
+/// No file of the FMI layer names a model of the registry, or reaches into `crate::models`
+/// outside a line marked as a test-only exception: the layer is generic over the trait.
+#[test]
+fn the_fmi_layer_names_no_model() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/fmi2");
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        for (n, line) in text.lines().enumerate() {
+            if line.contains("layer-check: allow (test only)") {
+                continue;
+            }
+            let words: Vec<&str> = line
+                .split(|c: char| !(c.is_alphanumeric() || c == '_'))
+                .collect();
+            for model in &REGISTRY {
+                if words.contains(&model.identifier) {
+                    found.push(format!(
+                        "{}:{}: {}",
+                        path.display(),
+                        n + 1,
+                        model.identifier
+                    ));
+                }
+            }
+            if line.contains("models::") {
+                found.push(format!("{}:{}: models::", path.display(), n + 1));
+            }
+        }
+    }
+    assert!(found.is_empty(), "the FMI layer names models: {found:#?}");
+}
+
+fn check_equal(path: &std::path::Path, committed: &str, generated: &str) {
     if committed != generated {
         let line = committed
             .lines()
@@ -25,7 +80,9 @@ fn committed_model_description_equals_generated() {
 
 #[test]
 fn contract_attributes() {
-    let x = model_description_xml().unwrap();
+    let x = common::ModelKind::VehicleBridge
+        .model_description_xml()
+        .unwrap();
     for needle in [
         "fmiVersion=\"2.0\"",
         "modelName=\"VehicleBridge\"",
@@ -44,7 +101,10 @@ fn contract_attributes() {
         "<Category name=\"logStatusError\"",
         "<Category name=\"logStatusWarning\"",
         "<Category name=\"logAll\"",
-        &format!("guid=\"{}\"", vbi::fmi2::guid().unwrap()),
+        &format!(
+            "guid=\"{}\"",
+            common::ModelKind::VehicleBridge.guid().unwrap()
+        ),
     ] {
         assert!(x.contains(needle), "missing {needle}");
     }

@@ -44,12 +44,16 @@ use std::ptr::{null, null_mut};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, Once, OnceLock};
 use std::time::{Duration, Instant};
-use vbi::fmi2::instance::{Mode, MAX_WORK_ENV};
-use vbi::fmi2::part::{self, PartCausality, PartVar};
-use vbi::fmi2::state;
+use vbi::fmi2::instance::MAX_WORK_ENV;
+use vbi::fmi2::machine::Mode;
+use vbi::fmi2::model::Causality;
+use vbi::fmi2::state::{self, SavedState};
+use vbi::models::bridge::{BridgeState, Var as BridgeVar};
+use vbi::models::vehicle2dof::{Var as VehicleVar, Vehicle2DofState};
+use vbi::models::vehicle_bridge::VehicleBridgeState;
 use vbi::physics::beam::{BeamState, LoadInput};
 use vbi::physics::vehicle::{RailInput, VehicleState};
-use vbi::physics::{ParamId, ParamKind};
+use vbi::physics::{ParamId, ParamKind, Params};
 
 /// Work limit per call for this test binary (internal steps × (modes + 2)): every call returns
 /// within a fraction of a second even in a debug build, yet ordinary steps are accepted.
@@ -143,30 +147,16 @@ struct Model {
 
 impl Model {
     fn build(kind: ModelKind) -> Model {
-        let (params, inputs, outputs) = if kind == ModelKind::VehicleBridge {
-            let params = ParamId::ALL
-                .iter()
-                .enumerate()
-                .map(|(i, &p)| (i as u32, p.kind(), Some(p)))
-                .collect();
-            (params, Vec::new(), output_vrs())
-        } else {
-            let (mut params, mut inputs, mut outputs) = (Vec::new(), Vec::new(), Vec::new());
-            for v in part::part_table(kind).unwrap() {
-                match v.causality {
-                    PartCausality::Parameter => {
-                        let p = match v.var {
-                            PartVar::Param(p) => Some(p),
-                            _ => None,
-                        };
-                        params.push((v.vr, v.kind, p));
-                    }
-                    PartCausality::Input => inputs.push(v.vr),
-                    PartCausality::Output => outputs.push(v.vr),
+        let (mut params, mut inputs, mut outputs) = (Vec::new(), Vec::new(), Vec::new());
+        for v in kind.table() {
+            match v.causality {
+                Causality::Parameter | Causality::CalculatedParameter => {
+                    params.push((v.vr, v.kind, ParamId::from_name(&v.name).ok()))
                 }
+                Causality::Input => inputs.push(v.vr),
+                Causality::Output => outputs.push(v.vr),
             }
-            (params, inputs, outputs)
-        };
+        }
         let known: Vec<u32> = params
             .iter()
             .map(|p| p.0)
@@ -210,6 +200,20 @@ impl Model {
     fn is_part(&self) -> bool {
         self.kind != ModelKind::VehicleBridge
     }
+}
+
+/// The parameters inside a decoded state of any of the models.
+fn params_mut(snap: &mut SavedState) -> Option<&mut Params> {
+    let m = &mut snap.model;
+    if m.is::<VehicleBridgeState>() {
+        return m
+            .downcast_mut::<VehicleBridgeState>()
+            .map(|s| &mut s.params);
+    }
+    if m.is::<BridgeState>() {
+        return m.downcast_mut::<BridgeState>().map(|s| &mut s.params);
+    }
+    m.downcast_mut::<Vehicle2DofState>().map(|s| &mut s.params)
 }
 
 fn models() -> &'static [Model] {
@@ -270,14 +274,17 @@ fn run_inputs(kind: ModelKind, t: f64) -> (Vec<u32>, Vec<f64>, Vec<u32>, Vec<f64
             let x1 = 10.0 + RUN_SPEED * t;
             (
                 vec![
-                    PartVar::LoadPosition(0).vr(),
-                    PartVar::LoadForce(0).vr(),
-                    PartVar::LoadPosition(1).vr(),
-                    PartVar::LoadForce(1).vr(),
+                    BridgeVar::LoadPosition(0).vr(),
+                    BridgeVar::LoadForce(0).vr(),
+                    BridgeVar::LoadPosition(1).vr(),
+                    BridgeVar::LoadForce(1).vr(),
                 ],
                 // Load 2 enters the span at t ≈ 0.047 s, within the run.
                 vec![x1, RUN_FORCES[0], x1 - RUN_GAP, RUN_FORCES[1]],
-                vec![PartVar::LoadPosition(0).vr(), PartVar::LoadPosition(1).vr()],
+                vec![
+                    BridgeVar::LoadPosition(0).vr(),
+                    BridgeVar::LoadPosition(1).vr(),
+                ],
                 vec![RUN_SPEED, RUN_SPEED],
             )
         }
@@ -287,14 +294,14 @@ fn run_inputs(kind: ModelKind, t: f64) -> (Vec<u32>, Vec<f64>, Vec<u32>, Vec<f64
             let (r2, r2_dot) = (5e-4 * (w * t + 1.0).sin(), 5e-4 * w * (w * t + 1.0).cos());
             (
                 vec![
-                    PartVar::RailDeflection(0).vr(),
-                    PartVar::RailVelocity(0).vr(),
-                    PartVar::RailDeflection(1).vr(),
+                    VehicleVar::RailDeflection(0).vr(),
+                    VehicleVar::RailVelocity(0).vr(),
+                    VehicleVar::RailDeflection(1).vr(),
                 ],
                 vec![r1, r1_dot, r2],
                 vec![
-                    PartVar::RailDeflection(0).vr(),
-                    PartVar::RailDeflection(1).vr(),
+                    VehicleVar::RailDeflection(0).vr(),
+                    VehicleVar::RailDeflection(1).vr(),
                 ],
                 vec![r1_dot, r2_dot],
             )
@@ -342,7 +349,7 @@ fn normal_run(api: &Api, c: Fmi2Component, kind: ModelKind) -> Result<Vec<u64>, 
             return Err(format!("EnterInitializationMode {s:?}"));
         }
         if kind == ModelKind::Bridge {
-            let vrc = [PartVar::LoadsCount.vr()];
+            let vrc = [BridgeVar::LoadsCount.vr()];
             let s = (api.fmi2SetInteger)(c, vrc.as_ptr(), 1, [3 as c_int].as_ptr());
             if s != Fmi2Status::Ok {
                 return Err(format!("SetInteger loads.count {s:?}"));
@@ -359,7 +366,7 @@ fn normal_run(api: &Api, c: Fmi2Component, kind: ModelKind) -> Result<Vec<u64>, 
             .outputs
             .iter()
             .copied()
-            .filter(|&v| !(kind == ModelKind::Bridge && v == PartVar::AMid.vr()))
+            .filter(|&v| !(kind == ModelKind::Bridge && v == BridgeVar::AMid.vr()))
             .collect();
         let mut out = Vec::new();
         for i in 0..RUN_STEPS {
@@ -1592,14 +1599,14 @@ impl Driver {
     /// Decodes with the library's own code, changes one field, re-encodes with a valid header
     /// and checksum: the FMU must still refuse inconsistent states or run them correctly.
     fn structured_mutation(&mut self, b: Vec<u8>) -> (Vec<u8>, String, bool) {
-        let Ok(mut snap) = part::deserialize_model(self.kind(), &b) else {
+        let Ok(mut snap) = SavedState::deserialize(self.kind().model_type(), &b) else {
             return (b, "valid (undecodable)".into(), true);
         };
         let what;
         let r = self.rng.pick(EDGE_REALS);
         match self.rng.below(10) {
             0 => {
-                snap.mode = self.rng.pick(&[
+                snap.header.mode = self.rng.pick(&[
                     Mode::Instantiated,
                     Mode::InitializationMode,
                     Mode::StepComplete,
@@ -1610,15 +1617,15 @@ impl Driver {
                     Mode::Error,
                     Mode::Fatal,
                 ]);
-                what = format!("mode {:?}", snap.mode);
+                what = format!("mode {:?}", snap.header.mode);
             }
             1 => {
-                snap.time = r;
+                snap.header.time = r;
                 what = format!("time {r}");
             }
             2 => {
-                snap.stop_time = if self.rng.chance(0.5) { None } else { Some(r) };
-                what = format!("stop {:?}", snap.stop_time);
+                snap.header.stop_time = if self.rng.chance(0.5) { None } else { Some(r) };
+                what = format!("stop {:?}", snap.header.stop_time);
             }
             3 => {
                 // Mostly a parameter of this model.
@@ -1639,25 +1646,35 @@ impl Driver {
                     }
                     ParamKind::Boolean => vbi::physics::ParamValue::Boolean(self.rng.chance(0.5)),
                 };
-                let _ = snap.params.set(p, v);
+                if let Some(params) = params_mut(&mut snap) {
+                    let _ = params.set(p, v);
+                }
                 what = format!("{} = {v}", p.name());
             }
-            4 if self.model.is_part() => {
-                what = self.part_mutation(&mut snap);
-            }
+            4 if self.model.is_part() => match self.part_mutation(&mut snap) {
+                Ok(w) => what = w,
+                Err(reframed) => return reframed,
+            },
             4 => {
-                snap.sim = None;
+                if let Some(s) = snap.model.downcast_mut::<VehicleBridgeState>() {
+                    s.sim = None;
+                }
                 what = "no simulation".into();
             }
             5 => {
-                snap.start_time = r;
+                snap.header.start_time = r;
                 what = format!("start {r}");
             }
-            _ if self.model.is_part() => {
-                what = self.part_mutation(&mut snap);
-            }
+            _ if self.model.is_part() => match self.part_mutation(&mut snap) {
+                Ok(w) => what = w,
+                Err(reframed) => return reframed,
+            },
             _ => {
-                let Some(sim) = snap.sim.as_mut() else {
+                let Some(sim) = snap
+                    .model
+                    .downcast_mut::<VehicleBridgeState>()
+                    .and_then(|s| s.sim.as_mut())
+                else {
                     return (b, "valid (no sim)".into(), true);
                 };
                 match self.rng.below(7) {
@@ -1693,51 +1710,123 @@ impl Driver {
                 }
             }
         }
-        match state::serialize(&snap) {
+        match snap.serialize() {
             Ok(bytes) => (bytes, format!("re-encoded with {what}"), false),
             Err(_) => (b, "valid".into(), true),
         }
     }
 
-    /// One change to the part of a Bridge or Vehicle2DOF snapshot.
-    fn part_mutation(&mut self, snap: &mut state::Snapshot) -> String {
+    /// One change to the state of a Bridge or Vehicle2DOF; `Err` carries the state re-framed
+    /// under another model's GUID (valid header and checksum, foreign payload).
+    fn part_mutation(&mut self, snap: &mut SavedState) -> Result<String, (Vec<u8>, String, bool)> {
         let r = self.rng.pick(EDGE_REALS);
         let other = self.other_kind();
-        let Some(p) = snap.part.as_mut() else {
-            return "no part (unchanged)".into();
-        };
-        let vehicle_state = |rails| VehicleState {
-            t: 0.0,
-            body: [0.0; 2],
-            body_rate: [0.0; 2],
-            body_acc: [0.0; 2],
-            rails,
-        };
-        match self.rng.below(14) {
-            0 => {
-                p.loads_count = self.rng.pick(&[0, 1, 2, 3, 8, 9, -1, i64::MAX, i64::MIN]);
-                format!("loads_count {}", p.loads_count)
-            }
-            1 if self.rng.chance(0.5) => {
-                p.loads.push(LoadInput::default());
-                "one load input too many".into()
-            }
-            1 => {
-                p.loads.pop();
-                "one load input too few".into()
-            }
-            2 if !p.loads.is_empty() => {
-                let i = self.rng.below(p.loads.len());
-                let l = &mut p.loads[i];
-                match self.rng.below(4) {
-                    0 => l.position = r,
-                    1 => l.position_rate = r,
-                    2 => l.force = r,
-                    _ => l.force_rate = r,
+        let time = snap.header.time;
+        let m = self.rng.below(14);
+        if m == 4 || m == 5 {
+            let Ok(bytes) = snap.serialize() else {
+                return Ok("unserializable (unchanged)".into());
+            };
+            let framed = state::frame(other.guid().unwrap(), &bytes[state::HEADER_LEN..]).unwrap();
+            return Err((framed, format!("re-framed as a state of {other:?}"), false));
+        }
+        if let Some(p) = snap.model.downcast_mut::<BridgeState>() {
+            return Ok(match m {
+                0 => {
+                    p.loads_count = self.rng.pick(&[0, 1, 2, 3, 8, 9, -1, i64::MAX, i64::MIN]);
+                    format!("loads_count {}", p.loads_count)
                 }
-                format!("load input {i} field = {r}")
-            }
-            3 => {
+                1 if self.rng.chance(0.5) => {
+                    p.loads.push(LoadInput::default());
+                    "one load input too many".into()
+                }
+                1 => {
+                    p.loads.pop();
+                    "one load input too few".into()
+                }
+                2 | 3 if !p.loads.is_empty() => {
+                    let i = self.rng.below(p.loads.len());
+                    let l = &mut p.loads[i];
+                    match self.rng.below(4) {
+                        0 => l.position = r,
+                        1 => l.position_rate = r,
+                        2 => l.force = r,
+                        _ => l.force_rate = r,
+                    }
+                    format!("load input {i} field = {r}")
+                }
+                6 | 10 => match p.beam.as_mut() {
+                    Some(b) if !b.q.is_empty() => {
+                        let i = self.rng.below(b.q.len());
+                        match self.rng.below(3) {
+                            0 => b.q[i] = r,
+                            1 => b.q_rate[i] = r,
+                            _ => b.q_acc[i] = r,
+                        }
+                        format!("beam mode {i} = {r}")
+                    }
+                    _ => "no beam (unchanged)".into(),
+                },
+                7 => match p.beam.as_mut() {
+                    Some(b) => {
+                        if self.rng.chance(0.5) {
+                            b.q.push(0.0);
+                            b.q_rate.push(0.0);
+                            b.q_acc.push(0.0);
+                            "one beam mode too many".into()
+                        } else {
+                            b.q_acc.pop();
+                            "one modal acceleration too few".into()
+                        }
+                    }
+                    None => "no beam (unchanged)".into(),
+                },
+                8 => match p.beam.as_mut() {
+                    Some(b) => {
+                        if self.rng.chance(0.5) {
+                            b.loads.push(LoadInput::default());
+                            "one beam load too many".into()
+                        } else {
+                            b.loads.pop();
+                            "one beam load too few".into()
+                        }
+                    }
+                    None => "no beam (unchanged)".into(),
+                },
+                9 => {
+                    if let Some(b) = p.beam.as_mut() {
+                        b.t = r;
+                    }
+                    format!("physics time {r}")
+                }
+                11 => {
+                    // A beam of another shape than the parameters say.
+                    p.beam = Some(BeamState {
+                        t: time,
+                        q: vec![0.0; 5],
+                        q_rate: vec![0.0; 5],
+                        q_acc: vec![0.0; 5],
+                        loads: vec![LoadInput::default(); 2],
+                    });
+                    "a beam of 5 modes and 2 loads".into()
+                }
+                12 => {
+                    p.beam = None;
+                    "no physics".into()
+                }
+                _ => {
+                    for l in p.loads.iter_mut() {
+                        l.position = r;
+                    }
+                    format!("every load at {r}")
+                }
+            });
+        }
+        let Some(p) = snap.model.downcast_mut::<Vehicle2DofState>() else {
+            return Ok("not a Bridge or Vehicle2DOF state (unchanged)".into());
+        };
+        Ok(match m {
+            0..=3 | 6 | 7 => {
                 let a = self.rng.below(2);
                 let x = &mut p.rails[a];
                 match self.rng.below(4) {
@@ -1748,62 +1837,13 @@ impl Driver {
                 }
                 format!("rail input {a} field = {r}")
             }
-            4 => {
-                p.kind = other;
-                format!("kind {other:?}")
-            }
-            5 => {
-                snap.part = None;
-                "part removed (a VehicleBridge state)".into()
-            }
-            6 => match p.beam.as_mut() {
-                Some(b) if !b.q.is_empty() => {
-                    let i = self.rng.below(b.q.len());
-                    match self.rng.below(3) {
-                        0 => b.q[i] = r,
-                        1 => b.q_rate[i] = r,
-                        _ => b.q_acc[i] = r,
-                    }
-                    format!("beam mode {i} = {r}")
-                }
-                _ => "no beam (unchanged)".into(),
-            },
-            7 => match p.beam.as_mut() {
-                Some(b) => {
-                    if self.rng.chance(0.5) {
-                        b.q.push(0.0);
-                        b.q_rate.push(0.0);
-                        b.q_acc.push(0.0);
-                        "one beam mode too many".into()
-                    } else {
-                        b.q_acc.pop();
-                        "one modal acceleration too few".into()
-                    }
-                }
-                None => "no beam (unchanged)".into(),
-            },
-            8 => match p.beam.as_mut() {
-                Some(b) => {
-                    if self.rng.chance(0.5) {
-                        b.loads.push(LoadInput::default());
-                        "one beam load too many".into()
-                    } else {
-                        b.loads.pop();
-                        "one beam load too few".into()
-                    }
-                }
-                None => "no beam (unchanged)".into(),
-            },
             9 => {
-                if let Some(b) = p.beam.as_mut() {
-                    b.t = r;
-                }
                 if let Some(v) = p.vehicle.as_mut() {
                     v.t = r;
                 }
                 format!("physics time {r}")
             }
-            10 => match p.vehicle.as_mut() {
+            8 | 10 => match p.vehicle.as_mut() {
                 Some(v) => {
                     let i = self.rng.below(2);
                     match self.rng.below(4) {
@@ -1817,22 +1857,16 @@ impl Driver {
                 None => "no vehicle (unchanged)".into(),
             },
             11 => {
-                // Foreign physics: a vehicle in a Bridge state, a beam in a Vehicle2DOF state.
-                if p.beam.is_some() || self.rng.chance(0.5) {
-                    p.vehicle = Some(vehicle_state(p.rails));
-                } else {
-                    p.beam = Some(BeamState {
-                        t: snap.time,
-                        q: vec![0.0; 5],
-                        q_rate: vec![0.0; 5],
-                        q_acc: vec![0.0; 5],
-                        loads: vec![LoadInput::default(); 2],
-                    });
-                }
-                "foreign physics".into()
+                p.vehicle = Some(VehicleState {
+                    t: time,
+                    body: [0.0; 2],
+                    body_rate: [0.0; 2],
+                    body_acc: [0.0; 2],
+                    rails: p.rails,
+                });
+                "a vehicle at rest".into()
             }
             12 => {
-                p.beam = None;
                 p.vehicle = None;
                 "no physics".into()
             }
@@ -1843,7 +1877,7 @@ impl Driver {
                 }; 2];
                 format!("rails {r}")
             }
-        }
+        })
     }
 
     fn deserialize(&mut self, stats: &mut Stats, c: Fmi2Component) {
@@ -2202,19 +2236,29 @@ fn inconsistent_serialized_states_are_refused() {
         },
         Fmi2Status::Ok
     );
-    let good = state::deserialize(&bytes).unwrap();
-    let mut nan_q = good.clone();
-    nan_q.sim.as_mut().unwrap().next.q[0] = f64::NAN;
-    let mut other_time = good.clone();
-    other_time.time += 0.01;
-    let mut nan_stop = good.clone();
-    nan_stop.stop_time = Some(f64::NAN);
+    let decode = || SavedState::deserialize(ModelKind::VehicleBridge.model_type(), &bytes).unwrap();
+    let sim_of = |s: &mut SavedState| {
+        s.model
+            .downcast_mut::<VehicleBridgeState>()
+            .unwrap()
+            .sim
+            .as_mut()
+            .unwrap()
+            .next
+            .q[0] = f64::NAN
+    };
+    let mut nan_q = decode();
+    sim_of(&mut nan_q);
+    let mut other_time = decode();
+    other_time.header.time += 0.01;
+    let mut nan_stop = decode();
+    nan_stop.header.stop_time = Some(f64::NAN);
     for (what, snap) in [
         ("NaN q", nan_q),
         ("time mismatch", other_time),
         ("NaN stop", nan_stop),
     ] {
-        let b = state::serialize(&snap).unwrap();
+        let b = snap.serialize().unwrap();
         let mut out: Fmi2FmuState = null_mut();
         raw.clear_log();
         let s = unsafe {
@@ -2287,9 +2331,9 @@ fn a_part_state_with_invalid_parameters_is_refused_at_once() {
             let raw = initialized_part(kind);
             assert_eq!(raw.do_step(0.0, 0.01), S::Ok);
             let bytes = raw.serialized_state();
-            let mut snap = part::deserialize_model(kind, &bytes).unwrap();
-            snap.params.set(p, v).unwrap();
-            let bad = state::serialize(&snap).unwrap();
+            let mut snap = SavedState::deserialize(kind.model_type(), &bytes).unwrap();
+            params_mut(&mut snap).unwrap().set(p, v).unwrap();
+            let bad = snap.serialize().unwrap();
             raw.clear_log();
             let s = raw.restore_serialized(&bad);
             let msg = raw.last_message();
@@ -2392,8 +2436,10 @@ fn an_overflowing_step_fails_and_keeps_the_last_good_state() {
     assert_eq!(raw.do_step(0.0, 0.01), S::Error);
     assert!(raw.last_message().contains("fmi2DoStep"));
     // (fmi2GetRealStatus is not allowed in state error: the FMU state tells the time.)
-    let time = |raw: &Raw, kind| part::deserialize_model(kind, &raw.serialized_state()).unwrap();
-    assert_eq!(time(&raw, ModelKind::Vehicle2DOF).time, 0.0);
+    let time = |raw: &Raw, kind: ModelKind| {
+        SavedState::deserialize(kind.model_type(), &raw.serialized_state()).unwrap()
+    };
+    assert_eq!(time(&raw, ModelKind::Vehicle2DOF).header.time, 0.0);
     let outs: Vec<u32> = [
         "Q1",
         "Q2",
@@ -2432,7 +2478,15 @@ fn an_overflowing_step_fails_and_keeps_the_last_good_state() {
         "{msg}"
     );
     let snap = time(&raw, ModelKind::Bridge);
-    assert_eq!(snap.time, k as f64 * 0.05);
-    assert_eq!(snap.part.unwrap().beam.unwrap().t, k as f64 * 0.05);
+    assert_eq!(snap.header.time, k as f64 * 0.05);
+    let beam_t = snap
+        .model
+        .downcast_ref::<BridgeState>()
+        .unwrap()
+        .beam
+        .as_ref()
+        .unwrap()
+        .t;
+    assert_eq!(beam_t, k as f64 * 0.05);
     assert!(round_trips(&raw));
 }

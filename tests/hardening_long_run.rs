@@ -58,7 +58,7 @@ fn library_run(p: &Params) -> (Vec<f64>, Vec<f64>) {
         }
     }
     let o = sim.outputs();
-    let outs = vbi::fmi2::variables::OutputId::ALL
+    let outs = vbi::models::vehicle_bridge::OutputId::ALL
         .iter()
         .map(|id| id.value(&o))
         .collect();
@@ -233,10 +233,18 @@ fn bridge(rho: f64) -> (f64, f64) {
             }
         },
         |raw| {
-            let snap =
-                vbi::fmi2::part::deserialize_model(ModelKind::Bridge, &raw.serialized_state())
-                    .unwrap();
-            let beam = snap.part.unwrap().beam.unwrap();
+            let snap = vbi::fmi2::state::SavedState::deserialize(
+                ModelKind::Bridge.model_type(),
+                &raw.serialized_state(),
+            )
+            .unwrap();
+            let beam = snap
+                .model
+                .downcast_ref::<vbi::models::bridge::BridgeState>()
+                .unwrap()
+                .beam
+                .clone()
+                .unwrap();
             beam.q
                 .iter()
                 .zip(&beam.q_rate)

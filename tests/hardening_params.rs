@@ -270,9 +270,10 @@ fn out_of_range_values_are_rejected_with_the_name_by_the_fmu() {
 /// The model description's min/max attributes are exactly `ParamId::range`.
 #[test]
 fn model_description_ranges_match_the_parameter_table() {
-    let xml = vbi::fmi2::model_description_xml().unwrap();
+    let model = vbi::models::by_identifier("VehicleBridge").unwrap();
+    let xml = vbi::fmi2::model_description_xml(model).unwrap();
     let committed = std::fs::read_to_string(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(vbi::fmi2::COMMITTED_PATH),
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(model.committed_path()),
     )
     .unwrap();
     assert_eq!(xml, committed);

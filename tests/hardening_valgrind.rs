@@ -16,7 +16,8 @@ mod common;
 use common::{output_vrs, vr, Fmi2FmuState, Fmi2Status, ModelKind, Raw};
 use std::ffi::c_char;
 use std::process::Command;
-use vbi::fmi2::part::{PartCausality, PartVar};
+use vbi::models::bridge::Var as BridgeVar;
+use vbi::models::vehicle2dof::Var as VehicleVar;
 use vbi::physics::ParamId;
 
 fn cycles() -> usize {
@@ -35,10 +36,10 @@ fn inputs(kind: ModelKind, i: usize, t: f64) -> (Vec<u32>, Vec<f64>, Vec<f64>) {
             let v = 40.0 + (i % 10) as f64;
             (
                 vec![
-                    PartVar::LoadPosition(0).vr(),
-                    PartVar::LoadForce(0).vr(),
-                    PartVar::LoadPosition(1).vr(),
-                    PartVar::LoadForce(1).vr(),
+                    BridgeVar::LoadPosition(0).vr(),
+                    BridgeVar::LoadForce(0).vr(),
+                    BridgeVar::LoadPosition(1).vr(),
+                    BridgeVar::LoadForce(1).vr(),
                 ],
                 vec![20.0 + v * t, 1.5e5, 8.0 + v * t, 1.2e5],
                 vec![v, 0.0, v, 0.0],
@@ -49,10 +50,10 @@ fn inputs(kind: ModelKind, i: usize, t: f64) -> (Vec<u32>, Vec<f64>, Vec<f64>) {
             let (s, c) = ((w * t).sin(), (w * t).cos());
             (
                 vec![
-                    PartVar::RailDeflection(0).vr(),
-                    PartVar::RailVelocity(0).vr(),
-                    PartVar::RailDeflection(1).vr(),
-                    PartVar::RailVelocity(1).vr(),
+                    VehicleVar::RailDeflection(0).vr(),
+                    VehicleVar::RailVelocity(0).vr(),
+                    VehicleVar::RailDeflection(1).vr(),
+                    VehicleVar::RailVelocity(1).vr(),
                 ],
                 vec![1e-3 * s, 1e-3 * w * c, 5e-4 * s, 5e-4 * w * c],
                 vec![
@@ -84,7 +85,7 @@ fn one_cycle(i: usize) {
             let s = unsafe {
                 (raw.api.fmi2SetInteger)(
                     raw.c,
-                    [PartVar::LoadsCount.vr()].as_ptr(),
+                    [BridgeVar::LoadsCount.vr()].as_ptr(),
                     1,
                     [2].as_ptr(),
                 )
@@ -93,7 +94,7 @@ fn one_cycle(i: usize) {
         } else {
             assert_eq!(
                 raw.set_real(
-                    &[PartVar::Param(ParamId::VehicleSpeed).vr()],
+                    &[vbi::models::common::param_vr(ParamId::VehicleSpeed)],
                     &[40.0 + (i % 10) as f64]
                 ),
                 Fmi2Status::Ok
@@ -114,10 +115,10 @@ fn one_cycle(i: usize) {
         assert_eq!(raw.do_step(k as f64 * 0.01, 0.01), Fmi2Status::Ok);
     }
     let outs: Vec<u32> = if part {
-        PartVar::all(kind)
+        kind.table()
             .into_iter()
-            .filter(|v| v.causality() == PartCausality::Output)
-            .map(|v| v.vr())
+            .filter(|v| v.causality == vbi::fmi2::model::Causality::Output)
+            .map(|v| v.vr)
             .collect()
     } else {
         output_vrs()
@@ -126,7 +127,7 @@ fn one_cycle(i: usize) {
     assert!(values.iter().all(|x| x.is_finite()));
     if part {
         // Order-1 output derivatives (Bridge's a_mid has none: a refused call).
-        let a_mid = (kind == ModelKind::Bridge).then(|| PartVar::AMid.vr());
+        let a_mid = (kind == ModelKind::Bridge).then(|| BridgeVar::AMid.vr());
         let d: Vec<u32> = outs.iter().copied().filter(|&v| Some(v) != a_mid).collect();
         let der = raw.output_derivatives(&d, &vec![1; d.len()]).unwrap();
         assert!(der.iter().all(|x| x.is_finite()));

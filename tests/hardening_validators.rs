@@ -10,9 +10,14 @@
 use fmi::schema::fmi2::Fmi2ModelDescription;
 use fmi::schema::traits::FmiModelDescription;
 
+mod common;
+
+use common::ModelKind;
+
 #[test]
 fn the_fmi_crate_parses_the_model_description_and_agrees_with_the_table() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(vbi::fmi2::COMMITTED_PATH);
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(ModelKind::VehicleBridge.committed_path());
     let xml = std::fs::read_to_string(path).unwrap();
     let md = Fmi2ModelDescription::deserialize(&xml).expect("fmi-schema parse");
     assert_eq!(md.version_string(), "2.0");
@@ -21,25 +26,24 @@ fn the_fmi_crate_parses_the_model_description_and_agrees_with_the_table() {
         md.major_version().unwrap(),
         fmi::schema::MajorVersion::FMI2
     ));
-    let table = vbi::fmi2::variables::variables().unwrap();
+    let table = ModelKind::VehicleBridge.table();
     assert_eq!(md.num_variables(), table.len());
-    for v in table {
-        let sv = md.model_variable_by_name(v.name).expect(v.name);
+    for v in &table {
+        let sv = md.model_variable_by_name(&v.name).expect(&v.name);
         assert_eq!(sv.value_reference, v.vr, "{}", v.name);
     }
     assert_eq!(md.num_states(), 0);
-    assert_eq!(md.guid, vbi::fmi2::guid().unwrap());
+    assert_eq!(md.guid, ModelKind::VehicleBridge.guid().unwrap());
 }
 
 #[test]
-fn the_fmi_crate_parses_the_halves_and_they_agree_with_their_tables() {
-    use vbi::fmi2::ModelKind;
-    for kind in [ModelKind::Bridge, ModelKind::Vehicle2DOF] {
+fn the_fmi_crate_parses_every_model_and_agrees_with_its_table() {
+    for kind in ModelKind::ALL {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(kind.committed_path());
         let xml = std::fs::read_to_string(path).unwrap();
         let md = Fmi2ModelDescription::deserialize(&xml).expect("fmi-schema parse");
         assert_eq!(md.model_name(), kind.identifier());
-        let table = vbi::fmi2::part::part_table(kind).unwrap();
+        let table = kind.table();
         assert_eq!(md.num_variables(), table.len(), "{kind:?}");
         for v in &table {
             let sv = md.model_variable_by_name(&v.name).expect(&v.name);

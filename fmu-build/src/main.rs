@@ -1,5 +1,5 @@
-//! Builds `target/fmu/{VehicleBridge,Bridge,Vehicle2DOF}.fmu` or regenerates the committed model
-//! descriptions.
+//! Builds `target/fmu/<Model>.fmu` for every model of `vbi::models::REGISTRY`, or regenerates the
+//! committed model descriptions.
 //!
 //! ```text
 //! cargo run -p fmu-build                                 # build the release .so and pack the FMUs
@@ -8,14 +8,15 @@
 //! ```
 //!
 //! Each FMU holds `modelDescription.xml`, `binaries/linux64/<modelIdentifier>.so` and
-//! `documentation/index.html`, generated from the variable tables in `vbi::fmi2`. The three
+//! `documentation/index.html`, generated from the models' variable tables (`vbi::models`). All
 //! FMUs carry the same shared library; `fmi2Instantiate` picks the model by the GUID.
 
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, Stdio};
 
-use vbi::fmi2::ModelKind;
+use vbi::fmi2::{documentation_html, model_description_xml, ModelType};
+use vbi::models::REGISTRY;
 
 fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -67,10 +68,10 @@ fn build_cdylib() -> Result<PathBuf, String> {
     lib.ok_or_else(|| "cargo reported no vbi cdylib (.so) artifact".to_string())
 }
 
-fn pack(kind: ModelKind, so: &Path, fmu: &Path) -> Result<(), String> {
+fn pack(model: &ModelType, so: &Path, fmu: &Path) -> Result<(), String> {
     use zip::write::SimpleFileOptions;
-    let xml = kind.model_description_xml()?;
-    let html = kind.documentation_html()?;
+    let xml = model_description_xml(model)?;
+    let html = documentation_html(model)?;
     let binary = std::fs::read(so).map_err(|e| format!("{}: {e}", so.display()))?;
     if let Some(dir) = fmu.parent() {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -80,10 +81,7 @@ fn pack(kind: ModelKind, so: &Path, fmu: &Path) -> Result<(), String> {
     let opts = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
     let entries: [(String, &[u8]); 3] = [
         ("modelDescription.xml".to_string(), xml.as_bytes()),
-        (
-            format!("binaries/linux64/{}.so", kind.identifier()),
-            &binary,
-        ),
+        (format!("binaries/linux64/{}.so", model.identifier), &binary),
         ("documentation/index.html".to_string(), html.as_bytes()),
     ];
     for (name, data) in entries {
@@ -104,19 +102,19 @@ fn run() -> Result<(), String> {
         .as_slice()
     {
         ["--write-model-description"] => {
-            for kind in ModelKind::ALL {
-                let committed = workspace_root().join(kind.committed_path());
-                std::fs::write(&committed, kind.model_description_xml()?)
+            for model in &REGISTRY {
+                let committed = workspace_root().join(model.committed_path());
+                std::fs::write(&committed, model_description_xml(model)?)
                     .map_err(|e| format!("{}: {e}", committed.display()))?;
                 println!("wrote {}", committed.display());
             }
             Ok(())
         }
         ["--check-model-description"] => {
-            for kind in ModelKind::ALL {
-                let committed = workspace_root().join(kind.committed_path());
+            for model in &REGISTRY {
+                let committed = workspace_root().join(model.committed_path());
                 let on_disk = std::fs::read_to_string(&committed).unwrap_or_default();
-                if on_disk == kind.model_description_xml()? {
+                if on_disk == model_description_xml(model)? {
                     println!("{} is up to date", committed.display());
                 } else {
                     return Err(format!(
@@ -134,11 +132,9 @@ fn run() -> Result<(), String> {
                 .parent()
                 .and_then(Path::parent)
                 .ok_or("unexpected artifact path")?;
-            for kind in ModelKind::ALL {
-                let fmu = target
-                    .join("fmu")
-                    .join(format!("{}.fmu", kind.identifier()));
-                pack(kind, &so, &fmu)?;
+            for model in &REGISTRY {
+                let fmu = target.join("fmu").join(format!("{}.fmu", model.identifier));
+                pack(model, &so, &fmu)?;
                 println!("{}", fmu.display());
             }
             Ok(())

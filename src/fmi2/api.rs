@@ -17,11 +17,12 @@
 
 #![allow(non_snake_case)]
 
-use super::instance::{c_string, CallResult, Failure, Func, Instance, LogCategory, Logger};
-use super::part::{deserialize_model, ModelKind};
-use super::state::{self, FmuStateBox};
+use super::erased::{find_by_guid, ModelType};
+use super::instance::Instance;
+use super::logging::{c_string, LogCategory, Logger};
+use super::machine::{CallResult, Failure, Func};
+use super::state::{FmuStateBox, SavedState};
 use super::types::*;
-use super::variables::guid;
 use crate::physics::{ParamKind, ParamValue};
 use std::ffi::{c_char, c_int, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -197,15 +198,55 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
     }
 }
 
-/// Creates an instance; returns null (after logging the reason, if a logger was given) on any
-/// error: null callbacks or logger, a null or blank instance name, `fmi2ModelExchange`, a wrong
-/// GUID.
+/// Exports `fmi2Instantiate` over a registry of models (`&'static [ModelType]`): the only
+/// exported function that needs the registry, so the crate that wires the models to this
+/// layer invokes it once, e.g. `export_fmi2_instantiate!(crate::REGISTRY_PATH);` at the crate root.
+#[macro_export]
+macro_rules! export_fmi2_instantiate {
+    ($registry:expr) => {
+        /// Creates an instance of the model whose GUID is `fmuGUID`; returns null (after
+        /// logging the reason, if a logger was given) on any error: null callbacks or logger,
+        /// a null or blank instance name, `fmi2ModelExchange`, an unknown GUID.
+        ///
+        /// # Safety
+        /// See [`vbi::fmi2::api`]; `functions` must be null or point to a valid
+        /// `fmi2CallbackFunctions`.
+        #[no_mangle]
+        pub unsafe extern "C" fn fmi2Instantiate(
+            instance_name: $crate::fmi2::types::Fmi2String,
+            fmu_type: ::std::ffi::c_int,
+            fmu_guid: $crate::fmi2::types::Fmi2String,
+            fmu_resource_location: $crate::fmi2::types::Fmi2String,
+            functions: *const $crate::fmi2::types::Fmi2CallbackFunctions,
+            visible: $crate::fmi2::types::Fmi2Boolean,
+            logging_on: $crate::fmi2::types::Fmi2Boolean,
+        ) -> $crate::fmi2::types::Fmi2Component {
+            let registry: &'static [$crate::fmi2::ModelType] = &$registry;
+            // SAFETY: forwarded from the importer, under the same contract.
+            unsafe {
+                $crate::fmi2::api::instantiate(
+                    registry,
+                    instance_name,
+                    fmu_type,
+                    fmu_guid,
+                    fmu_resource_location,
+                    functions,
+                    visible,
+                    logging_on,
+                )
+            }
+        }
+    };
+}
+
+/// `fmi2Instantiate` over `registry`: the GUID picks the model.
 ///
 /// # Safety
 /// See the module documentation; `functions` must be null or point to a valid
 /// `fmi2CallbackFunctions`.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2Instantiate(
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn instantiate(
+    registry: &'static [ModelType],
     instanceName: Fmi2String,
     fmuType: c_int,
     fmuGUID: Fmi2String,
@@ -253,32 +294,27 @@ pub unsafe extern "C" fn fmi2Instantiate(
             }
             other => return fail(name, format!("fmuType {other} is not a valid fmi2Type")),
         }
-        let expected = match guid() {
-            Ok(g) => g,
-            Err(e) => return fail(name, e),
-        };
-        // One binary serves VehicleBridge, Bridge and Vehicle2DOF: the GUID picks the model.
         // SAFETY: the caller's contract for strings.
-        let kind = match unsafe { c_str(fmuGUID, "fmuGUID") } {
-            Ok(g) => match ModelKind::from_guid(g) {
-                Some(kind) => kind,
+        let model_type = match unsafe { c_str(fmuGUID, "fmuGUID") } {
+            Ok(g) => match find_by_guid(registry, g) {
+                Some(m) => m,
                 None => {
-                    let others: Vec<String> = ModelKind::ALL[1..]
+                    let known: Vec<String> = registry
                         .iter()
-                        .map(|k| format!("{} {}", k.identifier(), k.guid().unwrap_or("?")))
+                        .map(|m| format!("{} {}", m.identifier, m.guid().unwrap_or("?")))
                         .collect();
                     return fail(
                         name,
                         format!(
-                            "fmuGUID {g} does not match this FMU's GUID {expected} (nor those of the other models of this binary: {})",
-                            others.join(", ")
+                            "fmuGUID {g} does not match the GUID of any model of this binary ({})",
+                            known.join(", ")
                         ),
                     );
                 }
             },
             Err(f) => return fail(name, f.message),
         };
-        match Instance::new_model(kind, c_string(name), logger, loggingOn != FMI2_FALSE) {
+        match Instance::new(model_type, c_string(name), logger, loggingOn != FMI2_FALSE) {
             Ok(inst) => {
                 inst.log_event("instantiated");
                 Box::into_raw(Box::new(inst)) as Fmi2Component
@@ -582,12 +618,12 @@ unsafe fn state_box<'a>(s: Fmi2FmuState, what: &str) -> CallResult<&'a mut FmuSt
 ///
 /// # Safety
 /// `*slot` must be null or a live state of this FMU.
-unsafe fn store_state(slot: &mut Fmi2FmuState, snap: state::Snapshot) -> CallResult {
+unsafe fn store_state(slot: &mut Fmi2FmuState, snap: SavedState) -> CallResult {
     if slot.is_null() {
         *slot = Box::into_raw(Box::new(FmuStateBox::new(snap))) as Fmi2FmuState;
     } else {
         // SAFETY: forwarded contract.
-        unsafe { state_box(*slot, "*FMUstate") }?.snapshot = snap;
+        unsafe { state_box(*slot, "*FMUstate") }?.state = snap;
     }
     Ok(())
 }
@@ -621,8 +657,7 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: Fmi2Component, FMUstate: Fmi2FmuStat
     // SAFETY: the caller's contract (module documentation).
     unsafe {
         guard(c, Func::SetFmuState, |inst| {
-            let snap = state_box(FMUstate, "FMUstate")?.snapshot.clone();
-            inst.restore(&snap)?;
+            inst.restore(&state_box(FMUstate, "FMUstate")?.state)?;
             inst.log_event(&format!("FMU state restored at t = {}", inst.time));
             Ok(())
         })
@@ -669,7 +704,7 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
         guard(c, Func::SerializedFmuStateSize, |_| {
             let size = out(size, "size")?;
             let b = state_box(FMUstate, "FMUstate")?;
-            *size = state::serialize(&b.snapshot)?.len();
+            *size = b.state.serialize()?.len();
             Ok(())
         })
     }
@@ -691,7 +726,7 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     unsafe {
         guard(c, Func::SerializeFmuState, |_| {
             let b = state_box(FMUstate, "FMUstate")?;
-            let bytes = state::serialize(&b.snapshot)?;
+            let bytes = b.state.serialize()?;
             if size != bytes.len() {
                 return Err(Failure::error(format!(
                     "size = {size}, but the serialized state has {} bytes (see fmi2SerializedFMUstateSize)",
@@ -721,7 +756,7 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
         guard(c, Func::DeSerializeFmuState, |inst| {
             let slot = out(FMUstate, "FMUstate")?;
             let bytes = slice(serializedState as *const u8, size, "serializedState[]")?;
-            let snap = deserialize_model(inst.model(), bytes)?;
+            let snap = SavedState::deserialize(inst.model_type(), bytes)?;
             store_state(slot, snap)
         })
     }
@@ -759,8 +794,8 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     }
 }
 
-/// `VehicleBridge`: not supported (no inputs, `canInterpolateInputs="false"`): `fmi2Error`.
-/// `Bridge`, `Vehicle2DOF`: sets first derivatives of inputs (order 1 only).
+/// Models with `canInterpolateInputs="true"`: sets first derivatives of inputs (order 1 only);
+/// the others: not supported, `fmi2Error`.
 ///
 /// # Safety
 /// See the module documentation.
@@ -775,11 +810,6 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     // SAFETY: the caller's contract (module documentation).
     unsafe {
         guard(c, Func::SetRealInputDerivatives, |inst| {
-            if inst.model() == ModelKind::VehicleBridge {
-                return Err(Failure::error(
-                    "not supported: the FMU has no inputs (canInterpolateInputs=\"false\")",
-                ));
-            }
             let vrs = slice(vr, nvr, "vr[]")?;
             let orders = slice(order, nvr, "order[]")?;
             let values = slice(value, nvr, "value[]")?;
@@ -788,8 +818,8 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     }
 }
 
-/// `VehicleBridge`: not supported (`maxOutputDerivativeOrder="0"`): `fmi2Error`.
-/// `Bridge`, `Vehicle2DOF`: first derivatives of outputs (order 1 only).
+/// Derivatives of outputs up to the model's `maxOutputDerivativeOrder`; with 0: not supported,
+/// `fmi2Error`.
 ///
 /// # Safety
 /// See the module documentation.
@@ -804,11 +834,6 @@ pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
     // SAFETY: the caller's contract (module documentation).
     unsafe {
         guard(c, Func::GetRealOutputDerivatives, |inst| {
-            if inst.model() == ModelKind::VehicleBridge {
-                return Err(Failure::error(
-                    "not supported: the FMU provides no output derivatives (maxOutputDerivativeOrder=\"0\")",
-                ));
-            }
             let vrs = slice(vr, nvr, "vr[]")?;
             let orders = slice(order, nvr, "order[]")?;
             let values = slice_mut(value, nvr, "value[]")?;
@@ -1004,7 +1029,9 @@ mod tests {
             func,
             env: &*log as *const _ as *mut c_void,
         };
-        let inst = Instance::new(c_string("panicky"), logger, false).unwrap();
+        // Any model will do: the panic is raised by the test's body, not by the model.
+        let any_model = &crate::models::REGISTRY[0]; // layer-check: allow (test only)
+        let inst = Instance::new(any_model, c_string("panicky"), logger, false).unwrap();
         let c = Box::into_raw(Box::new(inst)) as Fmi2Component;
         unsafe {
             let s = guard(c, Func::SetupExperiment, |_| panic!("deliberate"));

@@ -52,6 +52,15 @@ impl LoadInput {
 }
 
 impl BeamState {
+    /// Makes `self` a copy of `other`, reusing the allocations of `self`.
+    pub fn copy_from(&mut self, other: &BeamState) {
+        self.t = other.t;
+        self.q.clone_from(&other.q);
+        self.q_rate.clone_from(&other.q_rate);
+        self.q_acc.clone_from(&other.q_acc);
+        self.loads.clone_from(&other.loads);
+    }
+
     /// Whether the modal coordinates, rates and accelerations are finite.
     pub fn coordinates_finite(&self) -> bool {
         self.q
@@ -99,6 +108,9 @@ pub struct LoadedBeam {
     state: BeamState,
     phi: Vec<f64>,
     dphi: Vec<f64>,
+    /// Modal forces (two buffers, reused: no allocation per step or input change).
+    force: Vec<f64>,
+    force_before: Vec<f64>,
 }
 
 impl LoadedBeam {
@@ -153,6 +165,8 @@ impl LoadedBeam {
             },
             phi: vec![0.0; n],
             dphi: vec![0.0; n],
+            force: vec![0.0; n],
+            force_before: vec![0.0; n],
         })
     }
 
@@ -186,15 +200,17 @@ impl LoadedBeam {
     /// consistent ones instead would discard generalized-α's algorithmic acceleration at every
     /// communication point, an error that accumulates as 1/H.
     pub fn set_load(&mut self, i: usize, input: LoadInput) {
-        let n = self.phi.len();
-        let mut before = vec![0.0; n];
+        let (mut before, mut after) = (
+            std::mem::take(&mut self.force_before),
+            std::mem::take(&mut self.force),
+        );
         self.modal_force(0.0, &mut before);
         self.state.loads[i] = input;
-        let mut after = vec![0.0; n];
         self.modal_force(0.0, &mut after);
         for ((a, f1), f0) in self.state.q_acc.iter_mut().zip(&after).zip(&before) {
             *a += (f1 - f0) / self.modal_mass;
         }
+        (self.force_before, self.force) = (before, after);
     }
 
     /// Whether the state and the loads' inputs are finite (without copying the state).
@@ -205,6 +221,17 @@ impl LoadedBeam {
     /// A copy of the state.
     pub fn state(&self) -> BeamState {
         self.state.clone()
+    }
+
+    /// Copies the state into `dst`, reusing its buffers (no allocation once `dst` has the
+    /// beam's sizes): the rollback copy a caller keeps across a step.
+    pub fn save_into(&self, dst: &mut BeamState) {
+        dst.copy_from(&self.state);
+    }
+
+    /// Returns to a state saved by [`LoadedBeam::save_into`] of this same beam.
+    pub fn restore_saved(&mut self, saved: &BeamState) {
+        self.state.copy_from(saved);
     }
 
     /// Restores a state of a beam with the same parameters.
@@ -247,22 +274,33 @@ impl LoadedBeam {
         if !(h.is_finite() && h > 0.0) {
             return Err(SimError::BadTime { target: h });
         }
-        // Pieces end where a load crosses x = 0 or x = L.
-        let mut cuts = vec![0.0, h];
+        // Pieces end where a load crosses x = 0 or x = L (a fixed array: no allocation).
+        let mut cut_buf = [0.0; 2 + 2 * MAX_LOADS];
+        cut_buf[1] = h;
+        let mut len = 2;
         for load in &self.state.loads {
             if load.position_rate != 0.0 {
                 for edge in [0.0, self.length] {
                     let dt = (edge - load.position) / load.position_rate;
                     if dt > 0.0 && dt < h {
-                        cuts.push(dt);
+                        cut_buf[len] = dt;
+                        len += 1;
                     }
                 }
             }
         }
+        let cuts = &mut cut_buf[..len];
         cuts.sort_by(f64::total_cmp);
-        cuts.dedup();
+        let mut unique = 1;
+        for k in 1..cuts.len() {
+            if cuts[k] != cuts[unique - 1] {
+                cuts[unique] = cuts[k];
+                unique += 1;
+            }
+        }
+        let cuts = &cuts[..unique];
         let n = self.phi.len();
-        let mut force = vec![0.0; n];
+        let mut force = std::mem::take(&mut self.force);
         let mut elapsed = 0.0;
         for piece in cuts.windows(2) {
             let length = piece[1] - piece[0];
@@ -294,6 +332,7 @@ impl LoadedBeam {
                 elapsed = end;
             }
         }
+        self.force = force;
         let s = &mut self.state;
         s.t += elapsed;
         for load in &mut s.loads {

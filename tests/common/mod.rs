@@ -70,7 +70,7 @@ pub fn packed() -> &'static Packed {
         let _ = std::fs::remove_dir_all(&dir);
         let bin_dir = dir.join("unpacked/binaries/linux64");
         std::fs::create_dir_all(&bin_dir).unwrap();
-        let xml = vbi::fmi2::model_description_xml().unwrap();
+        let xml = ModelKind::VehicleBridge.model_description_xml().unwrap();
         std::fs::write(dir.join("unpacked/modelDescription.xml"), &xml).unwrap();
         let so_copy = bin_dir.join("VehicleBridge.so");
         std::fs::copy(&so, &so_copy).unwrap();
@@ -253,24 +253,19 @@ pub const VEHICLE_OUTPUTS: [&str; 8] = [
 
 /// The model's GUID.
 pub fn guid() -> CString {
-    CString::new(vbi::fmi2::guid().unwrap()).unwrap()
+    CString::new(ModelKind::VehicleBridge.guid().unwrap()).unwrap()
 }
 
 /// Value reference of a variable, from the table.
 pub fn vr(name: &str) -> u32 {
-    vbi::fmi2::variables::variables()
-        .unwrap()
-        .iter()
-        .find(|v| v.name == name)
-        .unwrap_or_else(|| panic!("no variable {name}"))
-        .vr
+    vr_of(ModelKind::VehicleBridge, name)
 }
 
 /// Value references of every output, in table order.
 pub fn output_vrs() -> Vec<u32> {
-    vbi::fmi2::variables::OutputId::ALL
+    vbi::models::vehicle_bridge::OutputId::ALL
         .iter()
-        .map(|&o| vbi::fmi2::variables::VarId::Output(o).vr())
+        .map(|&o| vbi::models::vehicle_bridge::VarId::Output(o).vr())
         .collect()
 }
 
@@ -412,7 +407,59 @@ impl Drop for Raw {
 
 // ----- Bridge and Vehicle2DOF (the same shared library, chosen by the GUID) -----
 
-pub use vbi::fmi2::ModelKind;
+/// The models of the registry by name, for tests that know what each one does.
+/// [`ModelKind::ALL`] must list every entry of `vbi::models::REGISTRY` (checked by
+/// `model_kinds_cover_the_registry` in tests/fmu_model_description.rs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ModelKind {
+    VehicleBridge,
+    Bridge,
+    Vehicle2DOF,
+}
+
+impl ModelKind {
+    /// Every model, in registry order.
+    pub const ALL: [ModelKind; 3] = [
+        ModelKind::VehicleBridge,
+        ModelKind::Bridge,
+        ModelKind::Vehicle2DOF,
+    ];
+
+    /// `modelIdentifier`.
+    pub fn identifier(self) -> &'static str {
+        match self {
+            ModelKind::VehicleBridge => "VehicleBridge",
+            ModelKind::Bridge => "Bridge",
+            ModelKind::Vehicle2DOF => "Vehicle2DOF",
+        }
+    }
+
+    /// The registry entry.
+    pub fn model_type(self) -> &'static vbi::fmi2::ModelType {
+        vbi::models::by_identifier(self.identifier())
+            .unwrap_or_else(|| panic!("{} is not in the registry", self.identifier()))
+    }
+
+    /// The instantiation token.
+    pub fn guid(self) -> Result<&'static str, String> {
+        self.model_type().guid()
+    }
+
+    /// The variable table.
+    pub fn table(self) -> Vec<vbi::fmi2::model::Variable> {
+        (self.model_type().variables)().unwrap()
+    }
+
+    /// `modelDescription.xml`.
+    pub fn model_description_xml(self) -> Result<String, String> {
+        vbi::fmi2::model_description_xml(self.model_type())
+    }
+
+    /// The committed model description, relative to the workspace root.
+    pub fn committed_path(self) -> String {
+        self.model_type().committed_path()
+    }
+}
 
 /// The GUID of `kind`.
 pub fn guid_of(kind: ModelKind) -> CString {
@@ -421,8 +468,7 @@ pub fn guid_of(kind: ModelKind) -> CString {
 
 /// Value reference of a variable of `kind` (Bridge or Vehicle2DOF), from its table.
 pub fn vr_of(kind: ModelKind, name: &str) -> u32 {
-    vbi::fmi2::part::part_table(kind)
-        .unwrap()
+    kind.table()
         .iter()
         .find(|v| v.name == name)
         .unwrap_or_else(|| panic!("no variable {name} in {kind:?}"))

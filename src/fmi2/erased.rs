@@ -1,0 +1,219 @@
+//! [`ModelType`]: one FMU of the binary, built from any [`Model`] and stored in a registry.
+//!
+//! The layer holds models as `Box<dyn DynModel>` (object safe, implemented for every
+//! [`Model`]) and their FMU states as `Box<dyn Any>`; a [`ModelType`] carries the model's
+//! static side (variables, model description, documentation, state encoding) as plain
+//! function pointers, so that a registry is a `static` array of them.
+
+use super::model::{Budget, DefaultExperiment, Model, PhysicsExpected, StepError, Variable};
+use super::variables::{canonical_text, fnv1a128, format_guid, GUID_LEN};
+use crate::physics::ParamValue;
+use std::any::Any;
+use std::sync::OnceLock;
+
+/// The instance side of a [`Model`], object safe.
+pub trait DynModel: Send {
+    fn set_start_time(&mut self, start: f64);
+    fn get_real(&mut self, vrs: &[u32], out: &mut [f64], budget: &Budget) -> Result<(), String>;
+    fn get_integer(&mut self, vrs: &[u32], out: &mut [i64]) -> Result<(), String>;
+    fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Result<(), String>;
+    fn set(
+        &mut self,
+        vrs: &[u32],
+        values: &[ParamValue],
+        warnings: &mut Vec<String>,
+    ) -> Result<(), String>;
+    fn exit_initialization(&mut self, budget: &Budget) -> Result<(), String>;
+    fn step_to(&mut self, from: f64, to: f64, budget: &Budget) -> Result<(), StepError>;
+    fn set_input_derivatives(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), String>;
+    fn get_output_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        out: &mut [f64],
+    ) -> Result<(), String>;
+    fn save(&self) -> Box<dyn Any + Send>;
+    /// Restores a state of this model type (checked by [`ModelType::check_state`]).
+    fn restore(&mut self, state: &(dyn Any + Send)) -> Result<(), String>;
+}
+
+impl<M: Model> DynModel for M {
+    fn set_start_time(&mut self, start: f64) {
+        Model::set_start_time(self, start)
+    }
+    fn get_real(&mut self, vrs: &[u32], out: &mut [f64], budget: &Budget) -> Result<(), String> {
+        Model::get_real(self, vrs, out, budget)
+    }
+    fn get_integer(&mut self, vrs: &[u32], out: &mut [i64]) -> Result<(), String> {
+        Model::get_integer(self, vrs, out)
+    }
+    fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Result<(), String> {
+        Model::get_boolean(self, vrs, out)
+    }
+    fn set(
+        &mut self,
+        vrs: &[u32],
+        values: &[ParamValue],
+        warnings: &mut Vec<String>,
+    ) -> Result<(), String> {
+        Model::set(self, vrs, values, warnings)
+    }
+    fn exit_initialization(&mut self, budget: &Budget) -> Result<(), String> {
+        Model::exit_initialization(self, budget)
+    }
+    fn step_to(&mut self, from: f64, to: f64, budget: &Budget) -> Result<(), StepError> {
+        Model::step_to(self, from, to, budget)
+    }
+    fn set_input_derivatives(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), String> {
+        Model::set_input_derivatives(self, vrs, values)
+    }
+    fn get_output_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        out: &mut [f64],
+    ) -> Result<(), String> {
+        Model::get_output_derivatives(self, vrs, orders, out)
+    }
+    fn save(&self) -> Box<dyn Any + Send> {
+        Box::new(Model::save(self))
+    }
+    fn restore(&mut self, state: &(dyn Any + Send)) -> Result<(), String> {
+        let state = state
+            .downcast_ref::<M::State>()
+            .ok_or_else(|| format!("the FMU state does not belong to {}", M::IDENTIFIER))?;
+        Model::restore(self, state)
+    }
+}
+
+/// A decoded model state and the number of bytes it took.
+pub type Decoded = (Box<dyn Any + Send>, usize);
+
+/// One FMU of the binary: a [`Model`]'s static side behind function pointers.
+pub struct ModelType {
+    /// `modelIdentifier`.
+    pub identifier: &'static str,
+    pub description: &'static str,
+    pub source: &'static str,
+    pub can_interpolate_inputs: bool,
+    pub max_output_derivative_order: u32,
+    pub start_time: &'static str,
+    pub variables: fn() -> Result<Vec<Variable>, String>,
+    pub default_experiment: fn() -> Result<DefaultExperiment, String>,
+    pub documentation: fn() -> Result<String, String>,
+    new: fn() -> Result<Box<dyn DynModel>, String>,
+    encode: fn(&(dyn Any + Send)) -> Result<Vec<u8>, String>,
+    decode: fn(&[u8]) -> Result<Decoded, String>,
+    check: fn(&(dyn Any + Send), PhysicsExpected, f64) -> Result<(), String>,
+    /// The instantiation token, cached in a fixed-size array: a process-lifetime heap
+    /// allocation inside the shared library would never be freed, so an importer that loads
+    /// and unloads the FMU for each run (FMPy does) would leak it on every load.
+    guid: OnceLock<Result<[u8; GUID_LEN], String>>,
+}
+
+fn new_model<M: Model>() -> Result<Box<dyn DynModel>, String> {
+    Ok(Box::new(M::new()?))
+}
+
+fn encode_state<M: Model>(state: &(dyn Any + Send)) -> Result<Vec<u8>, String> {
+    let state = state
+        .downcast_ref::<M::State>()
+        .ok_or_else(|| format!("the FMU state does not belong to {}", M::IDENTIFIER))?;
+    postcard::to_allocvec(state).map_err(|e| e.to_string())
+}
+
+/// Decodes the model's state from the front of `bytes`; returns it and the bytes used.
+fn decode_state<M: Model>(bytes: &[u8]) -> Result<Decoded, String> {
+    let (state, rest): (M::State, &[u8]) =
+        postcard::take_from_bytes(bytes).map_err(|e| e.to_string())?;
+    Ok((Box::new(state), bytes.len() - rest.len()))
+}
+
+fn check_state<M: Model>(
+    state: &(dyn Any + Send),
+    expected: PhysicsExpected,
+    time: f64,
+) -> Result<(), String> {
+    let state = state
+        .downcast_ref::<M::State>()
+        .ok_or_else(|| format!("the FMU state does not belong to {}", M::IDENTIFIER))?;
+    M::check_state(state, expected, time)
+}
+
+impl ModelType {
+    /// The entry of model `M`.
+    pub const fn of<M: Model>() -> ModelType {
+        ModelType {
+            identifier: M::IDENTIFIER,
+            description: M::DESCRIPTION,
+            source: M::SOURCE,
+            can_interpolate_inputs: M::CAN_INTERPOLATE_INPUTS,
+            max_output_derivative_order: M::MAX_OUTPUT_DERIVATIVE_ORDER,
+            start_time: M::START_TIME,
+            variables: M::variables,
+            default_experiment: M::default_experiment,
+            documentation: M::documentation,
+            new: new_model::<M>,
+            encode: encode_state::<M>,
+            decode: decode_state::<M>,
+            check: check_state::<M>,
+            guid: OnceLock::new(),
+        }
+    }
+
+    /// A new model with its start values.
+    pub fn new_model(&self) -> Result<Box<dyn DynModel>, String> {
+        (self.new)()
+    }
+
+    /// The `postcard` encoding of a state of this model.
+    pub fn encode_state(&self, state: &(dyn Any + Send)) -> Result<Vec<u8>, String> {
+        (self.encode)(state)
+    }
+
+    /// Decodes a state of this model from the front of `bytes`: the state and the bytes used.
+    pub fn decode_state(&self, bytes: &[u8]) -> Result<Decoded, String> {
+        (self.decode)(bytes)
+    }
+
+    /// [`Model::check_state`].
+    pub fn check_state(
+        &self,
+        state: &(dyn Any + Send),
+        expected: PhysicsExpected,
+        time: f64,
+    ) -> Result<(), String> {
+        (self.check)(state, expected, time)
+    }
+
+    /// The canonical text of the variable table; the GUID is its hash.
+    pub fn table_text(&self) -> Result<String, String> {
+        Ok(canonical_text(self.identifier, &(self.variables)()?))
+    }
+
+    /// The instantiation token: FNV-1a 128 of [`ModelType::table_text`], formatted as a GUID.
+    /// The table is built, hashed and dropped (not cached) for the reason given at `guid`.
+    pub fn guid(&self) -> Result<&str, String> {
+        let cached = self.guid.get_or_init(|| {
+            let g = format_guid(fnv1a128(self.table_text()?.as_bytes()));
+            <[u8; GUID_LEN]>::try_from(g.as_bytes())
+                .map_err(|_| format!("internal error: GUID {g} is not {GUID_LEN} bytes long"))
+        });
+        match cached {
+            Ok(bytes) => std::str::from_utf8(bytes).map_err(|e| e.to_string()),
+            Err(e) => Err(e.clone()),
+        }
+    }
+
+    /// The committed model description, relative to the workspace root.
+    pub fn committed_path(&self) -> String {
+        format!("modelDescription/{}.xml", self.identifier)
+    }
+}
+
+/// The model of `registry` with instantiation token `guid`.
+pub fn find_by_guid<'a>(registry: &'a [ModelType], guid: &str) -> Option<&'a ModelType> {
+    registry
+        .iter()
+        .find(|m| m.guid().is_ok_and(|own| own == guid))
+}

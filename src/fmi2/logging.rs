@@ -1,0 +1,79 @@
+//! Logging through the importer's callback: categories, and messages handed over as one
+//! string through `"%s"` (FMPy's logger proxy runs the format through printf).
+
+use super::types::{Fmi2CallbackLogger, Fmi2ComponentEnvironment, Fmi2Status};
+use std::ffi::CString;
+
+/// Log categories declared in the model description.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LogCategory {
+    StatusError,
+    StatusWarning,
+    Events,
+    All,
+}
+
+impl LogCategory {
+    pub const ALL: [LogCategory; 4] = [
+        LogCategory::StatusError,
+        LogCategory::StatusWarning,
+        LogCategory::Events,
+        LogCategory::All,
+    ];
+    pub fn name(self) -> &'static str {
+        match self {
+            LogCategory::StatusError => "logStatusError",
+            LogCategory::StatusWarning => "logStatusWarning",
+            LogCategory::Events => "logEvents",
+            LogCategory::All => "logAll",
+        }
+    }
+    pub fn description(self) -> &'static str {
+        match self {
+            LogCategory::StatusError => "Calls that return fmi2Discard, fmi2Error or fmi2Fatal, with the reason (always logged)",
+            LogCategory::StatusWarning => "Calls that succeed with a remark, e.g. a parameter set out of its range",
+            LogCategory::Events => "Life-cycle events: instantiation, initialization, termination, reset, FMU state save/restore",
+            LogCategory::All => "Every message of every category",
+        }
+    }
+    pub(crate) fn index(self) -> usize {
+        self as usize
+    }
+    /// Looks a category up by name.
+    pub fn from_name(name: &str) -> Option<LogCategory> {
+        LogCategory::ALL.iter().copied().find(|c| c.name() == name)
+    }
+}
+
+/// The importer's logger and environment pointer.
+#[derive(Clone, Copy)]
+pub struct Logger {
+    pub func: Fmi2CallbackLogger,
+    pub env: Fmi2ComponentEnvironment,
+}
+
+/// Makes a C string from any text: interior NULs become spaces.
+pub fn c_string(text: &str) -> CString {
+    CString::new(text.replace('\0', " ")).unwrap_or_default()
+}
+
+impl Logger {
+    /// Calls `logger(env, instanceName, status, category, "%s", message)`.
+    pub fn log(&self, instance: &CString, status: Fmi2Status, category: LogCategory, msg: &str) {
+        let msg = c_string(msg);
+        let category = c_string(category.name());
+        // SAFETY: the logger is the importer's function from fmi2Instantiate; every pointer
+        // argument is a valid NUL-terminated string that outlives the call, and the format
+        // "%s" consumes exactly the one string argument passed.
+        unsafe {
+            (self.func)(
+                self.env,
+                instance.as_ptr(),
+                status,
+                category.as_ptr(),
+                c"%s".as_ptr(),
+                msg.as_ptr(),
+            )
+        }
+    }
+}
