@@ -40,9 +40,37 @@ Examples::
 
 The CSV has ``vbi simulate``'s columns where the two FMUs provide them
 (time,Q1,Q2,w_mid,u,theta,u_rate,theta_rate,a_mid,M_mid,x_rear,x_front), then the bridge's
-load deflections and velocities. The error against VehicleBridge.fmu (same parameters, same
-communication points) is printed: relative errors of peak w_mid and peak Q (max over both
-axles), and the maximum absolute error of the w_mid, Q1, Q2 histories.
+load deflections and velocities.
+
+Reference (``--reference``). Printed, at the same communication points: the relative
+differences of peak w_mid and peak Q (max over both axles) and the maximum absolute
+differences of the w_mid, Q1, Q2, u, theta histories (keys ``peak_w_mid_rel_err``,
+``max_abs_err_w_mid``, ...: the names are kept, what they measure depends on the reference):
+
+- ``fmu`` (default): the *difference from VehicleBridge.fmu* (same parameters). VehicleBridge
+  integrates on its own internal step h (``solver.step`` if > 0, else the automatic rule) and
+  interpolates between its grid points whatever H is, while Bridge.fmu and Vehicle2DOF.fmu
+  take sub-steps of at most their internal steps but never longer than H. So this is mostly
+  the coupling error while H >= h (all three integrate with steps of about h); for H < h the
+  halves integrate more finely than VehicleBridge and the difference grows towards
+  VehicleBridge's own time-discretization error. Hyperloop-tube, Gauss-Seidel +
+  extrapolation, h = 8.6e-5 s, max |w_mid difference| / peak w_mid: 5.4e-6, 5.2e-5, 7.7e-5
+  at H = 1e-3, 1e-4, 1e-5, while VehicleBridge.fmu itself is 7.8e-5 from vbi at a 1e-6 s
+  step. A warning on stderr says when H < h.
+- ``fine``: the *error against a fine fixed-step solution*: ``target/release/vbi simulate``
+  with the same parameters, ``--set solver.step=H_REF`` and ``--output-interval H``. H_REF
+  is ``--reference-step``, by default the largest step <= min(H_min, h)/10 that divides
+  H_min (H_min the smallest communication step run; h as above), so one reference step
+  serves a whole order study. This error contains the halves' own time discretization too
+  (their sub-steps of about h for H >= h) and shrinks as H does: same case, 7.2e-5, 2.6e-5,
+  1.0e-6 at H = 1e-3, 1e-4, 1e-5 (H_REF = 1e-6 s).
+
+Examples of the two references::
+
+    python scripts/cosimulate.py --preset hyperloop-tube --extrapolate --step 1e-4 \\
+        --reference fine
+    python scripts/cosimulate.py --preset hyperloop-tube --order-study 1e-3,1e-4,1e-5 \\
+        --reference fine --study-out out/cosim_order_fine
 """
 
 from __future__ import annotations
@@ -50,7 +78,9 @@ from __future__ import annotations
 import argparse
 import math
 import shutil
+import subprocess
 import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping
@@ -61,17 +91,23 @@ SCRIPTS = Path(__file__).resolve().parent
 sys.path.insert(0, str(SCRIPTS))
 
 import simulate_fmu  # noqa: E402
+import sweep_fmu  # noqa: E402
 
 REPO_ROOT = simulate_fmu.REPO_ROOT
 FMU_DIR = REPO_ROOT / "target" / "fmu"
 BRIDGE_FMU = FMU_DIR / "Bridge.fmu"
 VEHICLE_FMU = FMU_DIR / "Vehicle2DOF.fmu"
 REFERENCE_FMU = FMU_DIR / "VehicleBridge.fmu"
+VBI = REPO_ROOT / "target" / "release" / "vbi"
 
 VEHICLE_COLUMNS = ("Q1", "Q2", "u", "theta", "u_rate", "theta_rate", "x_rear", "x_front")
 BRIDGE_COLUMNS = ("w_mid", "a_mid", "M_mid")
 LOAD_COLUMNS = ("load[1].deflection", "load[1].velocity", "load[2].deflection", "load[2].velocity")
 SCHEMES = ("jacobi", "gauss-seidel")
+#: ``fmu``: VehicleBridge.fmu at its own internal step; ``fine``: vbi at a fine fixed step.
+REFERENCES = ("fmu", "fine")
+#: The default reference step is min(H_min, internal step) / FINE_FACTOR (or just below).
+FINE_FACTOR = 10
 
 
 class Slave:
@@ -141,13 +177,69 @@ def parameter_values(preset: str | Path | None, sets: Iterable[str]) -> dict[str
     return values
 
 
-def default_stop_time(values: Mapping[str, Any]) -> float:
+def full_values(values: Mapping[str, Any]) -> dict[str, Any]:
+    """Every parameter of VehicleBridge.fmu: its start values (typed), then ``values``."""
     from fmpy import read_model_description
 
     md = read_model_description(str(REFERENCE_FMU))
-    merged = {v.name: v.start for v in md.modelVariables if v.start is not None}
-    merged.update(values)
-    return simulate_fmu.default_end_time(merged)
+    out: dict[str, Any] = {}
+    for v in md.modelVariables:
+        if v.causality != "parameter" or v.start is None:
+            continue
+        if v.type == "Boolean":
+            out[v.name] = str(v.start).lower() in ("true", "1")
+        elif v.type == "Integer":
+            out[v.name] = int(v.start)
+        else:
+            out[v.name] = float(v.start)
+    out.update(values)
+    return out
+
+
+def default_stop_time(values: Mapping[str, Any]) -> float:
+    return simulate_fmu.default_end_time(full_values(values))
+
+
+def internal_step(values: Mapping[str, Any]) -> float:
+    """VehicleBridge's internal step h [s]: ``solver.step`` if > 0, else the automatic rule
+    (``sweep_fmu.automatic_step``, the Python mirror of src/physics/simulation.rs). Bridge.fmu's
+    and Vehicle2DOF.fmu's own automatic steps are never shorter (their rules drop the travel
+    and quarter-wave limits), so below h all three FMUs step at H or finer."""
+    full = full_values(values)
+    if float(full.get("solver.step", 0.0)) > 0.0:
+        return float(full["solver.step"])
+    return sweep_fmu.automatic_step(full)
+
+
+def reference_step(values: Mapping[str, Any], steps: Iterable[float],
+                   step: float | None = None) -> float:
+    """The fine reference's fixed step: ``step`` if given, else the largest step
+    <= min(H_min, h)/FINE_FACTOR that divides H_min (so the reference's grid holds every
+    communication point of H_min, and of any multiple of it)."""
+    if step is not None:
+        if not step > 0:
+            raise ValueError(f"reference step must be > 0, got {step}")
+        return float(step)
+    h_min = min(steps)
+    target = min(h_min, internal_step(values)) / FINE_FACTOR
+    return h_min / math.ceil(h_min / target * (1.0 - 1e-9))
+
+
+def step_warning(values: Mapping[str, Any], step: float, reference: str) -> str | None:
+    """The warning for a communication step below the internal step, or None."""
+    h = internal_step(values)
+    if not step < h * (1.0 - 1e-9):
+        return None
+    text = (f"warning: communication step H = {step:g} s is below the FMUs' internal step "
+            f"h = {h:.6g} s; Bridge.fmu and Vehicle2DOF.fmu then integrate with steps of H, "
+            f"but VehicleBridge.fmu stays on its grid of h and interpolates")
+    if reference == "fmu":
+        text += (", so the difference from VehicleBridge.fmu measures VehicleBridge's own "
+                 "time-discretization error, not the co-simulation's error "
+                 "(use --reference fine, or --set solver.step=S with S <= H for all FMUs)")
+    else:
+        text += ("; the fine reference (vbi at a fixed step) is not affected")
+    return text
 
 
 @dataclass
@@ -260,10 +352,69 @@ def cosimulate(values: Mapping[str, Any], step: float, stop_time: float,
 
 
 def reference(values: Mapping[str, Any], step: float, stop_time: float) -> Result:
-    """VehicleBridge.fmu at the same communication points."""
+    """VehicleBridge.fmu at the same communication points (its own internal step)."""
     res = simulate_fmu.simulate(REFERENCE_FMU, start_values=dict(values), step=step,
                                 stop_time=stop_time)
     return Result({c: np.asarray(res[c], dtype=float) for c in res.dtype.names})
+
+
+def _set_text(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    return repr(float(value))
+
+
+def fine_reference(values: Mapping[str, Any], step: float, stop_time: float,
+                   fine_step: float, vbi: Path = VBI) -> Result:
+    """``vbi simulate`` with the same parameters at the fixed internal step ``fine_step``
+    (``--set solver.step``), sampled at the communication points k*step
+    (``--output-interval step``; between its grid points vbi interpolates)."""
+    vbi = Path(vbi)
+    if not vbi.exists():
+        raise ValueError(f"{vbi} missing; run: cargo build --release --bin vbi")
+    n = int(round(stop_time / step))
+    full = full_values(values)
+    full["solver.step"] = float(fine_step)
+    with tempfile.TemporaryDirectory(prefix="vbi-cosim-ref-") as tmp:
+        out = Path(tmp) / "reference.csv"
+        cmd = [str(vbi), "simulate", "--t-end", repr(float(stop_time)),
+               "--output-interval", repr(float(step)), "--out", str(out)]
+        for name, value in full.items():
+            cmd += ["--set", f"{name}={_set_text(value)}"]
+        run = subprocess.run(cmd, capture_output=True, text=True)
+        if run.returncode != 0:
+            raise ValueError(f"vbi simulate failed: {run.stderr.strip()}")
+        with open(out) as f:
+            names = f.readline().strip().split(",")
+        data = np.atleast_2d(np.loadtxt(out, delimiter=",", skiprows=1))
+    cols = {c: data[:, i] for i, c in enumerate(names)}
+    # vbi writes the time with 10 significant digits: check, then use the exact k*step.
+    t = np.arange(n + 1) * step
+    if len(cols["time"]) != n + 1 or not np.allclose(cols["time"], t, rtol=1e-8, atol=1e-12):
+        raise ValueError(f"vbi's output times are not the {n + 1} points k*{step}")
+    cols["time"] = t
+    return Result(cols)
+
+
+def make_reference(kind: str, values: Mapping[str, Any], step: float, stop_time: float,
+                   fine_step: float | None = None) -> Result:
+    """``fmu``: VehicleBridge.fmu; ``fine``: vbi at ``fine_step``."""
+    if kind == "fmu":
+        return reference(values, step, stop_time)
+    if kind == "fine":
+        if fine_step is None:
+            fine_step = reference_step(values, [step])
+        return fine_reference(values, step, stop_time, fine_step)
+    raise ValueError(f"unknown reference {kind!r} (known: {', '.join(REFERENCES)})")
+
+
+def reference_label(kind: str, values: Mapping[str, Any], fine_step: float | None) -> str:
+    if kind == "fmu":
+        return (f"difference from VehicleBridge.fmu (at its internal step "
+                f"{internal_step(values):.6g} s)")
+    return f"error against vbi simulate at the fixed step {fine_step:.6g} s"
 
 
 def errors(co: Result, ref: Result) -> dict[str, float]:
@@ -305,15 +456,23 @@ def observed_orders(steps: list[float], errs: list[float]) -> list[float]:
 
 def order_study(values: Mapping[str, Any], steps: list[float], stop_time: float,
                 schemes: Iterable[str], extrapolate_options: Iterable[bool],
-                out_prefix: Path | None) -> list[dict[str, Any]]:
-    """Error against VehicleBridge for each step, scheme and extrapolation; CSV + PNG."""
+                out_prefix: Path | None, reference_kind: str = "fmu",
+                fine_step: float | None = None) -> list[dict[str, Any]]:
+    """Difference from the reference (``fmu``: VehicleBridge.fmu; ``fine``: vbi at one fixed
+    step for all H, ``reference_step``) for each step, scheme and extrapolation; CSV + PNG.
+    The keys keep the ``*_err`` names whatever the reference; the ``reference`` and
+    ``reference_step`` columns (0 for ``fmu``: its internal step) say which it was."""
     rows = []
-    refs = {h: reference(values, h, stop_time) for h in steps}
+    if reference_kind == "fine":
+        fine_step = reference_step(values, steps, fine_step)
+    refs = {h: make_reference(reference_kind, values, h, stop_time, fine_step) for h in steps}
+    ref_step = fine_step if reference_kind == "fine" else 0.0
     for scheme in schemes:
         for extrapolate in extrapolate_options:
             for h in steps:
                 e = errors(cosimulate(values, h, stop_time, scheme, extrapolate), refs[h])
-                rows.append({"scheme": scheme, "extrapolate": extrapolate, "step": h, **e})
+                rows.append({"scheme": scheme, "extrapolate": extrapolate, "step": h,
+                             "reference": reference_kind, "reference_step": ref_step, **e})
     # Observed orders of the w_mid history error.
     for scheme in schemes:
         for extrapolate in extrapolate_options:
@@ -331,20 +490,22 @@ def order_study(values: Mapping[str, Any], steps: list[float], stop_time: float,
             f.write(",".join(keys) + "\n")
             for r in rows:
                 f.write(",".join(str(r.get(k, "")) for k in keys) + "\n")
-        plot_study(rows, out_prefix.with_suffix(".png"))
+        plot_study(rows, out_prefix.with_suffix(".png"),
+                   reference_label(reference_kind, values, fine_step))
     return rows
 
 
-def plot_study(rows: list[dict[str, Any]], path: Path) -> None:
+def plot_study(rows: list[dict[str, Any]], path: Path,
+               title: str = "difference from VehicleBridge.fmu") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    for ax, key, label in ((axes[0], "max_abs_err_w_mid_rel", "max |w_mid error| / peak w_mid"),
+    for ax, key, label in ((axes[0], "max_abs_err_w_mid_rel", "max |\u0394w_mid| / peak w_mid"),
                            (axes[1], "max_abs_err_Q_rel_dynamic",
-                            "max |Q error| / max |Q - Mg/2|")):
+                            "max |\u0394Q| / max |Q - Mg/2|")):
         combos = sorted({(r["scheme"], r["extrapolate"]) for r in rows})
         for scheme, ex in combos:
             sel = [r for r in rows if r["scheme"] == scheme and r["extrapolate"] == ex]
@@ -358,7 +519,7 @@ def plot_study(rows: list[dict[str, Any]], path: Path) -> None:
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.suptitle("Bridge.fmu + Vehicle2DOF.fmu co-simulation vs VehicleBridge.fmu")
+    fig.suptitle(f"Bridge.fmu + Vehicle2DOF.fmu co-simulation: {title}", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -377,10 +538,18 @@ def main(argv: list[str] | None = None) -> int:
                     help="stop time [s] (default: vbi's default end time)")
     ap.add_argument("--out", help="CSV file of the co-simulation")
     ap.add_argument("--no-reference", action="store_true",
-                    help="do not run VehicleBridge.fmu for the error report")
+                    help="do not run a reference for the difference report")
+    ap.add_argument("--reference", choices=REFERENCES, default="fmu",
+                    help="fmu: difference from VehicleBridge.fmu at its own internal step; "
+                         "fine: error against `vbi simulate` at a fine fixed step "
+                         "(default: %(default)s)")
+    ap.add_argument("--reference-step", type=float, metavar="S",
+                    help="fixed step of the fine reference [s] (default: the largest step "
+                         "<= min(H_min, internal step)/10 that divides the smallest "
+                         "communication step H_min)")
     ap.add_argument("--order-study", metavar="H1,H2,...",
-                    help="comma-separated communication steps: error vs step for both schemes, "
-                         "with and without extrapolation")
+                    help="comma-separated communication steps: difference from the reference "
+                         "vs step for both schemes, with and without extrapolation")
     ap.add_argument("--study-out", default="out/cosim_order",
                     help="prefix of the order study's CSV and PNG (default: %(default)s)")
     args = ap.parse_args(argv)
@@ -391,7 +560,14 @@ def main(argv: list[str] | None = None) -> int:
             steps = sorted((float(s) for s in args.order_study.split(",")), reverse=True)
             # A stop time on every grid.
             stop = round(stop / steps[0]) * steps[0]
-            rows = order_study(values, steps, stop, SCHEMES, (False, True), Path(args.study_out))
+            for h in steps:
+                w = step_warning(values, h, args.reference)
+                if w:
+                    print(w, file=sys.stderr)
+            rows = order_study(values, steps, stop, SCHEMES, (False, True), Path(args.study_out),
+                               args.reference, args.reference_step)
+            fine = rows[0]["reference_step"] or None
+            print(f"# {reference_label(args.reference, values, fine)}")
             print("scheme,extrapolate,step,peak_w_mid_rel_err,peak_Q_rel_err,"
                   "max_abs_err_w_mid,order,max_abs_err_Q1,order")
             for r in rows:
@@ -403,11 +579,18 @@ def main(argv: list[str] | None = None) -> int:
                   f"{Path(args.study_out).with_suffix('.png')}", file=sys.stderr)
             return 0
         stop = round(stop / args.step) * args.step
+        w = step_warning(values, args.step, args.reference)
+        if w:
+            print(w, file=sys.stderr)
         res = cosimulate(values, args.step, stop, args.scheme, args.extrapolate)
         if args.out:
             print(f"wrote {write_csv(res, args.out)}", file=sys.stderr)
         if not args.no_reference:
-            e = errors(res, reference(values, args.step, stop))
+            fine = (reference_step(values, [args.step], args.reference_step)
+                    if args.reference == "fine" else None)
+            ref = make_reference(args.reference, values, args.step, stop, fine)
+            print(f"# {reference_label(args.reference, values, fine)}")
+            e = errors(res, ref)
             for k, v in e.items():
                 print(f"{k} = {v:.6e}")
     except ValueError as e:

@@ -1,43 +1,73 @@
 #!/usr/bin/env python3
 """Build ``target/fmu/VehicleBridgeCoupled.ssp``: Bridge.fmu and Vehicle2DOF.fmu connected (SSP 1.0).
 
-The SSP is a zip with ``SystemStructure.ssd`` and ``resources/Bridge.fmu``,
-``resources/Vehicle2DOF.fmu``. The system ``VehicleBridgeCoupled`` wires, as
-``scripts/cosimulate.py`` does::
+The SSP is a zip with ``SystemStructure.ssd``, ``resources/Bridge.fmu``,
+``resources/Vehicle2DOF.fmu`` and one parameter set per preset, ``resources/<preset>.ssv``
+(thesis-appendix, train-bridge, hyperloop-tube: every ``presets/*.toml``). The system
+``VehicleBridgeCoupled`` wires, as ``scripts/cosimulate.py`` does::
 
     Vehicle2DOF.x_rear, x_front  -> Bridge.load[1].position, load[2].position
     Vehicle2DOF.Q1, Q2           -> Bridge.load[1].force,    load[2].force
     Bridge.load[a].deflection    -> Vehicle2DOF.rail[a].deflection   (a = 1 rear, 2 front)
     Bridge.load[a].velocity      -> Vehicle2DOF.rail[a].velocity
 
-and binds the preset's parameters at system level (``ssd:ParameterBindings`` with an inline
-``ssv:ParameterSet``, names ``<Component>.<variable>``) plus a ``ssd:DefaultExperiment``.
+Formulation (also in the SSD: the system's ``description`` and the ``ssd:Annotations`` of type
+``org.vbi.formulation``). FMPy's SSP master (fmpy/ssp/simulation.py, 0.3.32) is a fixed-step
+Jacobi loop that sets the inputs, steps every component, then copies outputs to inputs (so
+inputs lag by one step), with every connector starting at 0, and it never calls
+``fmi2SetRealInputDerivatives``. Without the positions' derivative each load stands still
+within a step and ``Bridge.load[i].velocity`` is the partial derivative dw/dt, so this SSP
+run by such a master gives VehicleBridge with ``contact.totalDerivative=false``, to first
+order in the communication step -- NOT VehicleBridge's default (total derivative,
+``contact.totalDerivative=true``). ``scripts/cosimulate.py`` passes dx/dt and reproduces the
+default.
 
-Run it with FMPy (0.3.32)::
+Parameter sets. The SSD binds one of them at system level (``ssd:ParameterBinding
+source="resources/<preset>.ssv"``, names ``<Component>.<variable>``; ``--preset``, default
+train-bridge) and its ``ssd:DefaultExperiment`` is that preset's whole run: stop time
+(L + W)/v plus two periods of the first beam mode (``vbi simulate``'s default end time, and
+VehicleBridge.fmu's DefaultExperiment for train-bridge), with the step size in an
+``org.vbi.experiment`` annotation. The other presets ship unbound (SSP applies every binding,
+later ones overriding earlier ones, so alternatives cannot all be bindings); the
+``org.vbi.parameterSets`` annotation lists every set with its stop time and step size, and
+``parameter_sets()`` below reads it. The step size is at most 1e-3 s and gives at least 1000
+steps per crossing (rounded down to a power of ten).
 
-    from fmpy.ssp.ssd import read_ssd
+=================  ============================  =============  =========
+parameter set      resource                      stop time [s]  step [s]
+=================  ============================  =============  =========
+thesis-appendix    resources/thesis-appendix.ssv 12.657227      1e-3
+train-bridge       resources/train-bridge.ssv    3.518407       1e-3
+hyperloop-tube     resources/hyperloop-tube.ssv  0.511515       1e-4
+=================  ============================  =============  =========
+
+Run it with FMPy (0.3.32), which applies parameters only through ``parameter_set`` (it reads
+the SSD's binding but does not apply it) and does not read the DefaultExperiment::
+
+    from fmpy.ssp.ssd import read_ssd, read_ssv
     from fmpy.ssp.simulation import simulate_ssp
-    ssd = read_ssd("target/fmu/VehicleBridgeCoupled.ssp")
-    params = ssd.system.parameterBindings[0].parameterValues[0]
-    result = simulate_ssp("target/fmu/VehicleBridgeCoupled.ssp", stop_time=0.5,
-                          step_size=1e-4, parameter_set=params)
+    ssp = "target/fmu/VehicleBridgeCoupled.ssp"
+    # the bound set (train-bridge), over the whole crossing plus free vibration:
+    params = read_ssd(ssp).system.parameterBindings[0].parameterValues[0]
+    result = simulate_ssp(ssp, stop_time=3.518407, step_size=1e-3, parameter_set=params)
+    # another preset: select its .ssv
+    params = read_ssv(ssp, resource="resources/hyperloop-tube.ssv")
+    result = simulate_ssp(ssp, stop_time=0.511515, step_size=1e-4, parameter_set=params)
 
-What FMPy's SSP master does (fmpy/ssp/simulation.py): a fixed-step Jacobi loop that sets the
-inputs, steps every component, then copies outputs to inputs (so inputs lag by one step), with
-every connector starting at 0; it applies parameters only through its ``parameter_set``
-argument (the SSD's own bindings are read but not applied, hence the snippet above) and it
-never calls ``fmi2SetRealInputDerivatives``. Without the loads' position derivative,
-``Bridge.load[i].velocity`` is the partial derivative dw/dt, so this run reproduces
-``VehicleBridge`` with ``contact.totalDerivative=false`` (first order in the step), not the
-default; ``scripts/cosimulate.py`` is the master that reproduces the default.
+Compare with ``VehicleBridge.fmu`` run with ``contact.totalDerivative=false`` (peak w_mid
+within 3.4e-5, 7.9e-6, 1.8e-5 for train-bridge, hyperloop-tube, thesis-appendix at the steps
+above; against the default total derivative the peak w_mid differs by 4.5e-4 for train-bridge).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import zipfile
 from pathlib import Path
+from typing import Any
+from xml.etree import ElementTree
 from xml.sax.saxutils import quoteattr
 
 SCRIPTS = Path(__file__).resolve().parent
@@ -48,6 +78,26 @@ import simulate_fmu  # noqa: E402
 FMU_DIR = simulate_fmu.REPO_ROOT / "target" / "fmu"
 DEFAULT_OUT = FMU_DIR / "VehicleBridgeCoupled.ssp"
 SYSTEM = "VehicleBridgeCoupled"
+DEFAULT_PRESET = "train-bridge"
+#: Namespace of this tool's annotation content (org.vbi.* annotation types).
+VBI_NS = "urn:vbi:ssp-annotations:1"
+SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+#: What the SSP yields (the system's description attribute).
+DESCRIPTION = (
+    "Bridge.fmu and Vehicle2DOF.fmu connected. Run by a master that passes no input "
+    "derivatives (such as FMPy's SSP runner) it gives VehicleBridge.fmu with "
+    "contact.totalDerivative=false (partial-derivative rail velocity, loads held over each "
+    "step), first order in the communication step, not VehicleBridge's default; see the "
+    "org.vbi.formulation annotation.")
+FORMULATION = (
+    "Bridge.load[i].velocity is the total derivative dw(x_i(t),t)/dt only when the master passes "
+    "the position inputs' derivatives dx_i/dt (fmi2SetRealInputDerivatives, order 1; "
+    "scripts/cosimulate.py does). Without them (FMPy 0.3.32's fmpy.ssp.simulation: fixed-step "
+    "Jacobi, inputs lagging one step, no input derivatives) each load stands still within a "
+    "step and Bridge.load[i].velocity is the partial derivative dw/dt: this system then "
+    "reproduces VehicleBridge.fmu with contact.totalDerivative=false, to first order in the "
+    "communication step.")
 
 BRIDGE_CONNECTORS = [
     ("load[1].position", "input"), ("load[2].position", "input"),
@@ -74,11 +124,29 @@ CONNECTIONS = [
 ]
 
 
+def preset_names() -> list[str]:
+    """Every preset (``presets/*.toml``), sorted."""
+    return sorted(q.stem for q in simulate_fmu.PRESET_DIR.glob("*.toml"))
+
+
+def experiment(preset: str) -> tuple[float, float]:
+    """(stop time, step size) of the preset's whole run: stop = ``vbi simulate``'s default end
+    time (L + W)/v + 2 periods of the first beam mode, rounded to 6 decimals; step = the
+    largest power of ten <= min(1e-3, (L + W)/v / 1000)."""
+    values = simulate_fmu.preset_values(preset)
+    crossing = (float(values["beam.length"]) + float(values["vehicle.wheelbase"])) / float(
+        values["vehicle.speed"])
+    step = 10.0 ** math.floor(math.log10(min(1e-3, crossing / 1000.0)) + 1e-9)
+    return round(simulate_fmu.default_end_time(values), 6), float(f"{step:.0e}")
+
+
 def parameters(preset: str) -> list[tuple[str, str, object]]:
-    """(``Component.variable``, type, value) for the preset's values each FMU has."""
+    """(``Component.variable``, type, value) for the preset's values each FMU has, plus
+    ``Bridge.loads.count = 2`` (the vehicle's two axles)."""
     from fmpy import read_model_description
 
-    values = simulate_fmu.preset_values(preset)
+    values = dict(simulate_fmu.preset_values(preset))
+    values["loads.count"] = 2
     out = []
     for comp in ("Bridge", "Vehicle2DOF"):
         md = read_model_description(str(FMU_DIR / f"{comp}.fmu"))
@@ -89,32 +157,46 @@ def parameters(preset: str) -> list[tuple[str, str, object]]:
     return out
 
 
-def ssd_xml(preset: str, stop_time: float) -> str:
+def ssv_xml(preset: str) -> str:
+    """``resources/<preset>.ssv``: the preset's parameters as an SSV 1.0 parameter set."""
+    stop, step = experiment(preset)
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
-        '<ssd:SystemStructureDescription'
-        ' xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"'
-        ' xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"'
-        ' xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"'
-        f' version="1.0" name="{SYSTEM}" generationTool="vbi scripts/make_ssp.py">',
-        f'  <ssd:System name="{SYSTEM}" description='
-        + quoteattr("Bridge.fmu and Vehicle2DOF.fmu connected: reproduces VehicleBridge.fmu")
+        '<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"'
+        f' version="1.0" name={quoteattr(preset)} description='
+        + quoteattr(f"preset {preset} (presets/{preset}.toml); whole run: stop time {stop!r} s, "
+                    f"step size {step!r} s")
         + ">",
-        "    <ssd:ParameterBindings>",
-        "      <ssd:ParameterBinding>",
-        "        <ssd:ParameterValues>",
-        f'          <ssv:ParameterSet version="1.0" name={quoteattr(preset)}>',
-        "            <ssv:Parameters>",
+        "  <ssv:Parameters>",
     ]
     for name, kind, value in parameters(preset):
         text = str(value).lower() if isinstance(value, bool) else repr(value)
-        lines.append(f"              <ssv:Parameter name={quoteattr(name)}>"
+        lines.append(f"    <ssv:Parameter name={quoteattr(name)}>"
                      f"<ssv:{kind} value={quoteattr(text)}/></ssv:Parameter>")
-    lines += [
-        "            </ssv:Parameters>",
-        "          </ssv:ParameterSet>",
-        "        </ssd:ParameterValues>",
-        "      </ssd:ParameterBinding>",
+    lines += ["  </ssv:Parameters>", "</ssv:ParameterSet>", ""]
+    return "\n".join(lines)
+
+
+def ssd_xml(preset: str, stop_time: float | None = None) -> str:
+    """The SSD with ``preset`` bound (``resources/<preset>.ssv``) and its whole run as the
+    DefaultExperiment (``stop_time`` overrides the stop time)."""
+    presets = preset_names()
+    if preset not in presets:
+        raise ValueError(f"unknown preset {preset!r} (known: {', '.join(presets)})")
+    stop, step = experiment(preset)
+    if stop_time is not None:
+        stop = stop_time
+    lines = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        '<ssd:SystemStructureDescription'
+        f' xmlns:ssc="{SSC_NS}"'
+        f' xmlns:ssd="{SSD_NS}"'
+        ' xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"'
+        f' xmlns:vbi="{VBI_NS}"'
+        f' version="1.0" name="{SYSTEM}" generationTool="vbi scripts/make_ssp.py">',
+        f'  <ssd:System name="{SYSTEM}" description=' + quoteattr(DESCRIPTION) + ">",
+        "    <ssd:ParameterBindings>",
+        f'      <ssd:ParameterBinding source="resources/{preset}.ssv"/>',
         "    </ssd:ParameterBindings>",
         "    <ssd:Elements>",
     ]
@@ -134,37 +216,85 @@ def ssd_xml(preset: str, stop_time: float) -> str:
                      f" endElement=\"{ee}\" endConnector={quoteattr(ec)}/>")
     lines += [
         "    </ssd:Connections>",
+        "    <ssd:Annotations>",
+        '      <ssc:Annotation type="org.vbi.formulation">',
+        '        <vbi:Formulation withoutInputDerivatives="contact.totalDerivative=false"'
+        ' withPositionDerivatives="contact.totalDerivative=true" orderInStep="1"'
+        f" description={quoteattr(FORMULATION)}/>",
+        "      </ssc:Annotation>",
+        '      <ssc:Annotation type="org.vbi.parameterSets">',
+        f"        <vbi:ParameterSets bound={quoteattr(preset)}>",
+    ]
+    for name in presets:
+        s_stop, s_step = experiment(name)
+        lines.append(f"          <vbi:ParameterSet name={quoteattr(name)}"
+                     f' source="resources/{name}.ssv" stopTime="{s_stop!r}"'
+                     f' stepSize="{s_step!r}"/>')
+    lines += [
+        "        </vbi:ParameterSets>",
+        "      </ssc:Annotation>",
+        "    </ssd:Annotations>",
         "  </ssd:System>",
-        f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{stop_time!r}"/>',
+        f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{stop!r}">',
+        "    <ssd:Annotations>",
+        '      <ssc:Annotation type="org.vbi.experiment">',
+        f'        <vbi:Experiment parameterSet={quoteattr(preset)} stepSize="{step!r}"/>',
+        "      </ssc:Annotation>",
+        "    </ssd:Annotations>",
+        "  </ssd:DefaultExperiment>",
         "</ssd:SystemStructureDescription>",
         "",
     ]
     return "\n".join(lines)
 
 
-def make_ssp(out: Path = DEFAULT_OUT, preset: str = "train-bridge") -> Path:
-    values = simulate_fmu.preset_values(preset)
-    stop = round(simulate_fmu.default_end_time(values), 6)
+def make_ssp(out: Path = DEFAULT_OUT, preset: str = DEFAULT_PRESET) -> Path:
+    """Write the SSP with ``preset`` bound and every preset's ``resources/<preset>.ssv``."""
+    xml = ssd_xml(preset)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd", ssd_xml(preset, stop))
+        z.writestr("SystemStructure.ssd", xml)
+        for name in preset_names():
+            z.writestr(f"resources/{name}.ssv", ssv_xml(name))
         for comp in ("Bridge", "Vehicle2DOF"):
             z.write(FMU_DIR / f"{comp}.fmu", f"resources/{comp}.fmu")
     return out
 
 
+def parameter_sets(ssp: str | Path) -> dict[str, dict[str, Any]]:
+    """The SSP's parameter sets from its ``org.vbi.parameterSets`` annotation:
+    ``{name: {"source": "resources/<name>.ssv", "stop_time": s, "step_size": h,
+    "bound": bool}}`` (load one with ``fmpy.ssp.ssd.read_ssv(ssp, resource=source)``)."""
+    with zipfile.ZipFile(ssp) as z:
+        root = ElementTree.fromstring(z.read("SystemStructure.ssd"))
+    ns = {"ssd": SSD_NS, "ssc": SSC_NS, "vbi": VBI_NS}
+    sets = root.find("ssd:System/ssd:Annotations/ssc:Annotation[@type='org.vbi.parameterSets']"
+                     "/vbi:ParameterSets", ns)
+    if sets is None:
+        raise ValueError(f"{ssp}: no org.vbi.parameterSets annotation")
+    return {e.get("name"): {"source": e.get("source"), "stop_time": float(e.get("stopTime")),
+                            "step_size": float(e.get("stepSize")),
+                            "bound": e.get("name") == sets.get("bound")}
+            for e in sets.findall("vbi:ParameterSet", ns)}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--preset", default="train-bridge",
-                    help="preset whose parameters the SSD binds (default: %(default)s)")
+    ap.add_argument("--preset", default=DEFAULT_PRESET,
+                    help="preset the SSD binds and whose whole run is its DefaultExperiment; "
+                         "every preset ships as resources/<preset>.ssv (default: %(default)s)")
     ap.add_argument("--out", default=str(DEFAULT_OUT), help="SSP file (default: %(default)s)")
     args = ap.parse_args(argv)
     for comp in ("Bridge", "Vehicle2DOF"):
         if not (FMU_DIR / f"{comp}.fmu").exists():
             print(f"error: {FMU_DIR / comp}.fmu missing; run: make fmu", file=sys.stderr)
             return 2
-    print(make_ssp(Path(args.out), args.preset))
+    try:
+        print(make_ssp(Path(args.out), args.preset))
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     return 0
 
 

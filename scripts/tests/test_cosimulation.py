@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import REPO_ROOT, SCRIPTS, _cargo, read_csv
+from conftest import PRESETS, REPO_ROOT, SCRIPTS, _cargo, read_csv
 import cosimulate as cs
 import make_ssp
 
@@ -84,30 +84,145 @@ def test_cli_csv_and_order_study(split_fmus, tmp_path):
     assert lines[0].startswith("scheme,extrapolate,step") and len(lines) == 1 + 2 * 2 * 2
 
 
+def test_fine_reference_error_does_not_grow_as_the_step_shrinks(split_fmus, vbi_bin):
+    """hyperloop-tube, Gauss-Seidel + extrapolation, automatic internal steps: against
+    VehicleBridge.fmu (its own step h = 8.6e-5 s) the difference grows as H shrinks
+    (measured 5.4e-6 -> 5.2e-5 of peak w_mid from H = 1e-3 to 1e-4: the halves then integrate
+    more finely than VehicleBridge); against vbi at a fixed step h_ref = 1e-4/12 it shrinks
+    (measured 7.2e-5 -> 2.6e-5)."""
+    values = cs.parameter_values("hyperloop-tube", [])
+    steps = [1e-3, 1e-4]
+    stop = round(cs.default_stop_time(values) / steps[0]) * steps[0]
+    fine = cs.reference_step(values, steps)
+    assert fine == pytest.approx(1e-4 / 12) and fine <= cs.internal_step(values) / 10
+    fmu, ref = [], []
+    for h in steps:
+        co = cs.cosimulate(values, h, stop, "gauss-seidel", True)
+        fmu.append(cs.errors(co, cs.reference(values, h, stop)))
+        ref.append(cs.errors(co, cs.fine_reference(values, h, stop, fine)))
+    w = [e["max_abs_err_w_mid_rel"] for e in ref]
+    assert w[1] < w[0], w
+    assert ref[1]["peak_w_mid_rel_err"] < ref[0]["peak_w_mid_rel_err"], ref
+    assert ref[1]["max_abs_err_Q_rel_dynamic"] <= ref[0]["max_abs_err_Q_rel_dynamic"], ref
+    # What the issue measured with the fmu reference: the difference grows.
+    assert fmu[1]["max_abs_err_w_mid_rel"] > fmu[0]["max_abs_err_w_mid_rel"], fmu
+
+
+def test_internal_step_and_reference_step():
+    values = cs.parameter_values("hyperloop-tube", [])
+    assert cs.internal_step(values) == pytest.approx(8.609210937397667e-05, rel=1e-12)
+    assert cs.internal_step(cs.parameter_values("hyperloop-tube", ["solver.step=2.5e-5"])) \
+        == 2.5e-5
+    # Below the internal step: H/10; above: the largest divisor of H below h/10.
+    assert cs.reference_step(values, [1e-5]) == pytest.approx(1e-6)
+    assert cs.reference_step(values, [1e-3]) == pytest.approx(1e-3 / 117)
+    assert cs.reference_step(values, [1e-3], 2e-6) == 2e-6
+    assert cs.step_warning(values, 1e-4, "fmu") is None
+    assert "below the FMUs' internal step" in cs.step_warning(values, 5e-5, "fmu")
+
+
+def test_cli_reference_fine_and_warning(split_fmus, vbi_bin, tmp_path):
+    """--reference fine prints its label and the usual keys; H below the internal step
+    warns on stderr (with either reference), H above does not."""
+    base = [sys.executable, str(SCRIPTS / "cosimulate.py"), "--preset", "hyperloop-tube",
+            "--extrapolate", "--stop-time", "0.02"]
+    below = subprocess.run(base + ["--step", "5e-5", "--reference", "fine"],
+                           check=True, capture_output=True, text=True)
+    assert "error against vbi simulate at the fixed step 5e-06 s" in below.stdout
+    assert "peak_w_mid_rel_err" in below.stdout and "max_abs_err_w_mid" in below.stdout
+    assert "warning" in below.stderr and "internal step h = 8.60921e-05 s" in below.stderr
+    fmu = subprocess.run(base + ["--step", "5e-5"], check=True, capture_output=True, text=True)
+    assert "difference from VehicleBridge.fmu" in fmu.stdout
+    assert "warning" in fmu.stderr and "--reference fine" in fmu.stderr
+    above = subprocess.run(base + ["--step", "1e-4", "--reference", "fine"],
+                           check=True, capture_output=True, text=True)
+    assert "warning" not in above.stderr
+    prefix = tmp_path / "study"
+    study = subprocess.run(
+        [sys.executable, str(SCRIPTS / "cosimulate.py"), "--preset", "hyperloop-tube",
+         "--order-study", "2e-4,1e-4", "--stop-time", "0.02", "--reference", "fine",
+         "--reference-step", "1e-5", "--study-out", str(prefix)],
+        check=True, capture_output=True, text=True)
+    assert "warning" not in study.stderr
+    lines = prefix.with_suffix(".csv").read_text().splitlines()
+    header = lines[0].split(",")
+    assert header[:5] == ["scheme", "extrapolate", "step", "reference", "reference_step"]
+    assert all(line.split(",")[3:5] == ["fine", "1e-05"] for line in lines[1:])
+
+
 def test_partial_derivative_wiring(split_fmus):
     """contact.totalDerivative=false: the master wires load[i].velocityPartial."""
     e = run("hyperloop-tube", 1e-4, "gauss-seidel", True, ("contact.totalDerivative=false",))
     assert e["peak_w_mid_rel_err"] < 1e-3 and e["peak_Q_rel_err"] < 1e-3, e
 
 
-def test_ssp_runs_with_fmpy(split_fmus, tmp_path):
-    """The SSP validates against FMPy's SSP 1.0 schema and runs in fmpy.ssp.simulation;
-    FMPy's master passes no input derivatives, so it reproduces VehicleBridge with
-    contact.totalDerivative=false (first order in the step)."""
-    from fmpy.ssp.simulation import simulate_ssp
-    from fmpy.ssp.ssd import read_ssd
+@pytest.fixture(scope="module")
+def ssp(split_fmus, tmp_path_factory):
+    return make_ssp.make_ssp(tmp_path_factory.mktemp("ssp") / "VehicleBridgeCoupled.ssp")
 
-    ssp = make_ssp.make_ssp(tmp_path / "VehicleBridgeCoupled.ssp", "hyperloop-tube")
+
+def test_ssp_structure(ssp):
+    """The SSP validates against FMPy's SSP 1.0 schemas; it binds train-bridge, ships every
+    preset as an .ssv, states its formulation and runs the whole crossing by default."""
+    import zipfile
+    from xml.etree import ElementTree
+
+    from fmpy.ssp.ssd import read_ssd, read_ssv
+
     ssd = read_ssd(str(ssp), validate=True)
     assert {c.name for c in ssd.system.elements} == {"Bridge", "Vehicle2DOF"}
     assert len(ssd.system.connections) == 8
-    params = ssd.system.parameterBindings[0].parameterValues[0]
-    res = simulate_ssp(str(ssp), stop_time=0.5, step_size=1e-4, parameter_set=params)
-    values = cs.parameter_values("hyperloop-tube", ["contact.totalDerivative=false"])
-    ref = cs.reference(values, 1e-4, 0.5)
+    assert "contact.totalDerivative=false" in ssd.system.description
+    assert ssd.system.parameterBindings[0].parameterValues[0].name == "train-bridge"
+    sets = make_ssp.parameter_sets(ssp)
+    assert set(sets) == set(PRESETS) == set(make_ssp.preset_names())
+    assert [n for n, d in sets.items() if d["bound"]] == ["train-bridge"]
+    for name, d in sets.items():
+        assert read_ssv(str(ssp), resource=d["source"], validate=True).name == name
+        values = cs.parameter_values(name, [])
+        crossing = (values["beam.length"] + values["vehicle.wheelbase"]) / values["vehicle.speed"]
+        assert d["stop_time"] == pytest.approx(cs.default_stop_time(values), abs=1e-6)
+        assert d["stop_time"] > crossing and crossing / d["step_size"] >= 1000
+    root = ElementTree.fromstring(zipfile.ZipFile(ssp).read("SystemStructure.ssd"))
+    ns = {"ssd": make_ssp.SSD_NS, "ssc": make_ssp.SSC_NS, "vbi": make_ssp.VBI_NS}
+    f = root.find("ssd:System/ssd:Annotations/ssc:Annotation[@type='org.vbi.formulation']"
+                  "/vbi:Formulation", ns)
+    assert f.get("withoutInputDerivatives") == "contact.totalDerivative=false"
+    assert f.get("orderInStep") == "1"
+    stop = float(root.find("ssd:DefaultExperiment", ns).get("stopTime"))
+    assert stop == sets["train-bridge"]["stop_time"]
+    # train-bridge is VehicleBridge.fmu's default: the same DefaultExperiment stop time.
+    from fmpy import read_model_description
+    assert stop == pytest.approx(
+        float(read_model_description(str(cs.REFERENCE_FMU)).defaultExperiment.stopTime), abs=1e-5)
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_ssp_runs_with_fmpy(ssp, preset):
+    """Every shipped parameter set runs in fmpy.ssp.simulation over the whole run (crossing
+    plus free vibration, the set's stop time and step size); FMPy's master passes no input
+    derivatives, so it reproduces VehicleBridge with contact.totalDerivative=false (first
+    order in the step): peaks within 1e-3 (measured: at most 3.4e-5 for w_mid, 5.2e-5 for Q),
+    and w_mid closer to the partial than to the total-derivative formulation."""
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import read_ssv
+
+    d = make_ssp.parameter_sets(ssp)[preset]
+    params = read_ssv(str(ssp), resource=d["source"])
+    stop, h = d["stop_time"], d["step_size"]
+    res = simulate_ssp(str(ssp), stop_time=stop, step_size=h, parameter_set=params)
+    assert res["time"][-1] + h >= stop - 1e-9
+    grid_stop = round(stop / h) * h
+    partial = cs.reference(cs.parameter_values(preset, ["contact.totalDerivative=false"]),
+                           h, grid_stop)
+    total = cs.reference(cs.parameter_values(preset, ["contact.totalDerivative=true"]),
+                         h, grid_stop)
     for a, b in (("Bridge.w_mid", "w_mid"), ("Vehicle2DOF.Q1", "Q1"), ("Vehicle2DOF.Q2", "Q2")):
-        peak, peak_ref = np.abs(res[a]).max(), np.abs(ref[b]).max()
+        peak, peak_ref = np.abs(res[a]).max(), np.abs(partial[b]).max()
         assert abs(peak - peak_ref) < 1e-3 * peak_ref, (a, peak, peak_ref)
+    peak = np.abs(res["Bridge.w_mid"]).max()
+    assert (abs(peak - np.abs(partial["w_mid"]).max())
+            < abs(peak - np.abs(total["w_mid"]).max())), preset
 
 
 def test_make_ssp_cli_writes_target(split_fmus):
