@@ -31,7 +31,7 @@ def run(preset, step, scheme, extrapolate, sets=()):
 
 
 # Tolerances of the brief: peak w_mid and peak Q within 1 % at H = 1e-3 s and 0.1 % at
-# 1e-4 s (measured: at most 2e-5 and 5e-6, see the README table).
+# 1e-4 s (measured: at most 2e-5 and 5e-6, see docs/coupling.md).
 @pytest.mark.parametrize("extrapolate", [False, True], ids=["hold", "extrapolate"])
 @pytest.mark.parametrize("scheme", cs.SCHEMES)
 @pytest.mark.parametrize("step,tol", [(1e-3, 1e-2), (1e-4, 1e-3)])

@@ -523,7 +523,7 @@ impl Simulation {
     }
 
     /// Power fed into the system by whatever keeps v constant, −v·Σₐ Qₐ·∂w/∂x(xₐ) [W]; with
-    /// c = ζ = 0 and the total derivative, dE/dt equals it exactly (see the README).
+    /// c = ζ = 0 and the total derivative, dE/dt equals it exactly (docs/model.md).
     pub fn power_input(&self) -> f64 {
         self.evaluate(0.0).0.power_input
     }
