@@ -126,3 +126,30 @@ fn contract_attributes() {
         rest = &rest[i + 4 + end + 3..];
     }
 }
+
+/// Every model's documentation page names each of its variables, states what startTime
+/// means, and gives the sign conventions; the halves' pages carry the wiring table.
+#[test]
+fn documentation_pages_name_every_variable() {
+    for model in &REGISTRY {
+        let html = vbi::fmi2::documentation_html(model).unwrap();
+        for v in (model.variables)().unwrap() {
+            let name = format!("<code>{}</code>", v.name);
+            assert!(
+                html.contains(&name),
+                "{}: {} missing",
+                model.identifier,
+                v.name
+            );
+        }
+        let start = vbi::fmi2::model_description::escape(model.start_time);
+        assert!(html.contains(&start), "{}", model.identifier);
+        assert!(html.contains("Sign conventions"), "{}", model.identifier);
+        // No entity stacked into nonsense (e.g. four combining dots for a second derivative).
+        assert!(!html.contains("&#776;&#776;"), "{}", model.identifier);
+        if model.can_interpolate_inputs {
+            assert!(html.contains("Coupling Bridge and Vehicle2DOF"));
+            assert!(html.contains("Load 1 is the rear axle"));
+        }
+    }
+}
