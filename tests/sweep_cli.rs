@@ -1,5 +1,6 @@
 //! `vbi sweep` and `vbi plot`: a sweep row equals an individual `vbi simulate` run evaluated
-//! the same way, the low-speed DAF, resonance peaks near v = f1·d/i, and the figures.
+//! the same way, the low-speed DAF, resonance peaks near v = f1·d/i, and the figures; and the
+//! CLI's handling of what a user may type: run limits, streaming, arguments and input files.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -26,6 +27,35 @@ fn vbi(args: &[&str]) -> String {
         String::from_utf8_lossy(&out.stderr)
     );
     String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// Runs vbi expecting a failure; returns the exit code and stderr.
+fn vbi_fails(args: &[&str]) -> (i32, String) {
+    let out = Command::new(VBI).args(args).output().expect("run vbi");
+    assert!(!out.status.success(), "vbi {args:?} succeeded");
+    let code = out.status.code().unwrap_or(-1);
+    (code, String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+/// Runs vbi and returns its peak resident set size [KiB], from `wait4` on that child alone
+/// (`RUSAGE_CHILDREN` would mix in the children of the tests running alongside).
+#[allow(clippy::zombie_processes)] // reaped by wait4, which std's Child does not know of
+fn vbi_peak_rss_kib(args: &[&str]) -> i64 {
+    use std::os::unix::process::ExitStatusExt;
+    let child = Command::new(VBI)
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("run vbi");
+    let mut status = 0;
+    // SAFETY: zeroed rusage is a valid value; the pid is our own unreaped child.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
+    assert_eq!(pid, child.id() as libc::pid_t, "wait4 failed");
+    let status = std::process::ExitStatus::from_raw(status);
+    assert!(status.success(), "vbi {args:?}: {status}");
+    usage.ru_maxrss // KiB on Linux
 }
 
 fn close(a: f64, b: f64, rel: f64) -> bool {
@@ -239,4 +269,96 @@ fn figures_are_written() {
     let gif = dir.join("beam.gif");
     vbi(&["plot", "animate", "--frames", "8", "--out", &s(&gif)]);
     assert_image(&gif, b"GIF8");
+}
+
+/// `--t-end 1e7` for the Hyperloop needs ~1.2e11 internal steps: refused before anything
+/// runs or is written, in one line naming the numbers and what lowers them, with exit code 2.
+#[test]
+fn simulate_refuses_a_run_over_the_work_limit_at_once() {
+    let dir = scratch("work-limit");
+    let out = dir.join("x.csv");
+    let start = std::time::Instant::now();
+    let (code, err) = vbi_fails(&[
+        "simulate",
+        "--preset",
+        "hyperloop-tube",
+        "--t-end",
+        "1e7",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(start.elapsed().as_secs_f64() < 10.0);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    for needle in [
+        "internal steps",
+        "--max-work 1e11",
+        "--t-end",
+        "solver.step",
+        "beam.modes",
+        "output interval does not change",
+    ] {
+        assert!(err.contains(needle), "{needle:?} missing: {err}");
+    }
+    assert!(!out.exists());
+    // Too many rows (cheap steps, tiny output interval) is refused by the other limit.
+    let (code, err) = vbi_fails(&[
+        "simulate",
+        "--set",
+        "solver.step=1",
+        "--t-end",
+        "1e4",
+        "--output-interval",
+        "1e-3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--max-rows 4e6") && err.contains("--output-interval"),
+        "{err}"
+    );
+    // The limits can be raised and lowered.
+    let (code, err) = vbi_fails(&[
+        "simulate",
+        "--max-work",
+        "100",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--max-work 1e2"), "{err}");
+}
+
+/// Rows go to the file as they are computed: 100 times the end time (1e3 s and 1e5 s, one
+/// row per second, 1e3 and 1e5 rows) leaves the peak RSS unchanged. Collecting the rows
+/// first needs 112 bytes a row, +11 MB for the 1e5 s run.
+#[test]
+fn simulate_streams_rows_memory_does_not_grow_with_the_end_time() {
+    let dir = scratch("streaming");
+    let rss = |t_end: &str| {
+        let out = dir.join(format!("t{t_end}.csv"));
+        let kib = vbi_peak_rss_kib(&[
+            "simulate",
+            "--set",
+            "solver.step=0.1",
+            "--t-end",
+            t_end,
+            "--output-interval",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let text = std::fs::read_to_string(&out).unwrap();
+        let rows = text.lines().count() - 1;
+        let last = text.lines().last().unwrap().split(',').next().unwrap();
+        std::fs::remove_file(&out).ok();
+        (kib, rows, last.parse::<f64>().unwrap())
+    };
+    let (short, rows_short, end_short) = rss("1e3");
+    let (long, rows_long, end_long) = rss("1e5");
+    assert_eq!((rows_short, rows_long), (1001, 100_001));
+    assert_eq!((end_short, end_long), (1e3, 1e5));
+    eprintln!("peak RSS: t_end 1e3 s {short} KiB, t_end 1e5 s {long} KiB");
+    assert!(long - short < 2048, "{short} KiB -> {long} KiB");
 }

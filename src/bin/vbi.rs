@@ -9,7 +9,7 @@ use vbi::analysis::sweep::{
     read_csv, read_numeric_csv, run_sweep, write_csv, SpeedRange, DEFAULT_FREE_VIBRATION,
 };
 use vbi::physics::params::{ParamId, PRESET_NAMES};
-use vbi::physics::{simulate, Outputs, Params};
+use vbi::physics::{simulate_each, Outputs, Params, RunSize, Simulation};
 
 #[derive(Parser)]
 #[command(
@@ -57,9 +57,20 @@ impl ModelArgs {
 #[derive(Subcommand)]
 enum Command {
     /// Simulate one crossing and write a CSV time history.
+    ///
+    /// Rows are written as they are computed, so memory does not grow with the run. Runs
+    /// larger than two limits are refused before they start (exit code 2): the work, internal
+    /// steps × (beam.modes + 2), may not exceed --max-work, and the CSV may not exceed
+    /// --max-rows rows (about 270 bytes each). The internal steps are t_end / h, h being
+    /// solver.step or the automatic step; --output-interval changes only the rows.
     Simulate {
         #[command(flatten)]
         model: ModelArgs,
+        #[command(flatten)]
+        limit: WorkLimit,
+        /// Refuse runs that would write more CSV rows than this (4e6 rows are about 1 GiB).
+        #[arg(long, value_name = "ROWS", default_value = DEFAULT_MAX_ROWS, value_parser = at_least_one)]
+        max_rows: f64,
         /// End time [s]; default: the crossing plus two periods of the first beam mode.
         #[arg(long)]
         t_end: Option<f64>,
@@ -137,6 +148,8 @@ enum PlotCommand {
     Snapshot {
         #[command(flatten)]
         model: ModelArgs,
+        #[command(flatten)]
+        limit: WorkLimit,
         /// Time [s]; default: the vehicle's centre over mid-span, (L+W)/(2v).
         #[arg(long)]
         time: Option<f64>,
@@ -148,6 +161,8 @@ enum PlotCommand {
     Animate {
         #[command(flatten)]
         model: ModelArgs,
+        #[command(flatten)]
+        limit: WorkLimit,
         /// End time [s]; default: the crossing plus two periods of the first beam mode.
         #[arg(long)]
         t_end: Option<f64>,
@@ -161,6 +176,83 @@ enum PlotCommand {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+/// Default of `--max-work`: about 25 minutes of one core in a release build (measured
+/// 6.7e7 work units per second with the train-bridge preset).
+const DEFAULT_MAX_WORK: &str = "1e11";
+/// Default of `--max-rows`: about 1 GiB of CSV at 270 bytes per row.
+const DEFAULT_MAX_ROWS: &str = "4e6";
+
+#[derive(clap::Args, Clone, Copy)]
+struct WorkLimit {
+    /// Refuse runs needing more work than this, counted as internal steps × (beam.modes + 2).
+    #[arg(long, value_name = "UNITS", default_value = DEFAULT_MAX_WORK, value_parser = at_least_one)]
+    max_work: f64,
+}
+
+/// A count limit: a finite number >= 1 (exponent notation allowed).
+fn at_least_one(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 1.0 => Ok(x),
+        _ => Err("expected a number >= 1, e.g. 1e11".to_string()),
+    }
+}
+
+/// A failure and the exit code it gets: 2 for a refused request (bad arguments, a run over
+/// the limits), 1 for anything that went wrong while running.
+struct CliError {
+    code: u8,
+    message: String,
+}
+
+impl CliError {
+    fn usage(message: String) -> CliError {
+        CliError { code: 2, message }
+    }
+}
+
+impl From<String> for CliError {
+    fn from(message: String) -> CliError {
+        CliError { code: 1, message }
+    }
+}
+
+/// Refuses a run whose work exceeds `limit`; `time_flag` names the option that sets its end.
+fn check_work(
+    sim: &Simulation,
+    size: &RunSize,
+    limit: &WorkLimit,
+    time_flag: &str,
+) -> Result<(), CliError> {
+    if size.work <= limit.max_work {
+        return Ok(());
+    }
+    let p = sim.params();
+    let step = if p.solver.step > 0.0 {
+        "solver.step"
+    } else {
+        "the automatic step"
+    };
+    Err(CliError::usage(format!(
+        "this run needs about {:.3e} internal steps of h = {:.3e} s ({step}) with {} modes, {:.3e} work units (steps × (modes + 2)), more than --max-work {:e}; lower it with a shorter {time_flag}, a larger solver.step or fewer beam.modes (the output interval does not change the internal steps), or raise --max-work",
+        size.steps,
+        sim.step_size(),
+        p.beam.modes,
+        size.work,
+        limit.max_work
+    )))
+}
+
+/// Refuses a simulate run that would write more than `max_rows` rows.
+fn check_rows(size: &RunSize, t_end: f64, interval: f64, max_rows: f64) -> Result<(), CliError> {
+    if size.rows <= max_rows {
+        return Ok(());
+    }
+    Err(CliError::usage(format!(
+        "this run would write about {:.3e} CSV rows (t_end {t_end:e} s / output interval {interval:e} s), more than --max-rows {max_rows:e}; use a larger --output-interval or a shorter --t-end, or raise --max-rows",
+        size.rows
+    )))
 }
 
 /// `FILE.csv` -> `FILE.summary.<ext>`.
@@ -227,7 +319,7 @@ fn sweep_command(
     Ok(())
 }
 
-fn plot_command(figure: PlotCommand) -> Result<(), String> {
+fn plot_command(figure: PlotCommand) -> Result<(), CliError> {
     let out = match &figure {
         PlotCommand::History { out, .. }
         | PlotCommand::Sweep { out, .. }
@@ -250,13 +342,21 @@ fn plot_command(figure: PlotCommand) -> Result<(), String> {
             let summary = summarize(&p, &rows, free_vibration);
             vbi::plot::sweep_png(&rows, Some(&summary), &out, "Speed sweep")?;
         }
-        PlotCommand::Snapshot { model, time, out } => {
+        PlotCommand::Snapshot {
+            model,
+            limit,
+            time,
+            out,
+        } => {
             let p = model.params()?;
             let t = time.unwrap_or_else(|| 0.5 * p.crossing_time());
+            let sim = Simulation::new(p.clone()).map_err(|e| e.to_string())?;
+            check_work(&sim, &sim.run_size(t, f64::INFINITY), &limit, "--time")?;
             vbi::plot::snapshot_png(&p, t, &out)?;
         }
         PlotCommand::Animate {
             model,
+            limit,
             t_end,
             frames,
             fps,
@@ -264,6 +364,8 @@ fn plot_command(figure: PlotCommand) -> Result<(), String> {
         } => {
             let p = model.params()?;
             let t_end = t_end.unwrap_or_else(|| p.default_end_time());
+            let sim = Simulation::new(p.clone()).map_err(|e| e.to_string())?;
+            check_work(&sim, &sim.run_size(t_end, f64::INFINITY), &limit, "--t-end")?;
             vbi::plot::animate_gif(&p, t_end, frames, fps, &out)?;
         }
     }
@@ -275,44 +377,62 @@ fn plot_command(figure: PlotCommand) -> Result<(), String> {
 pub const CSV_HEADER: &str =
     "time,Q1,Q2,w_mid,u,theta,u_rate,theta_rate,w_mid_rate,a_mid,M_mid,V_mid,x_rear,x_front";
 
-fn csv_row(o: &Outputs) -> String {
-    format!(
+fn write_csv_row(w: &mut impl Write, o: &Outputs) -> std::io::Result<()> {
+    writeln!(
+        w,
         "{:.9e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.9e},{:.9e}",
         o.time, o.q1, o.q2, o.w_mid, o.u, o.theta, o.u_rate, o.theta_rate, o.w_mid_rate, o.a_mid,
         o.m_mid, o.shear_mid, o.x_rear, o.x_front
     )
 }
 
-fn run(cli: Cli) -> Result<(), String> {
+fn simulate_command(
+    model: ModelArgs,
+    limit: WorkLimit,
+    max_rows: f64,
+    t_end: Option<f64>,
+    output_interval: Option<f64>,
+    out: PathBuf,
+) -> Result<(), CliError> {
+    let p = model.params()?;
+    let t_end = t_end.unwrap_or_else(|| p.default_end_time());
+    let sim = Simulation::new(p.clone()).map_err(|e| e.to_string())?;
+    let interval = output_interval.unwrap_or_else(|| sim.step_size());
+    if !(t_end.is_finite() && t_end > 0.0 && interval.is_finite() && interval > 0.0) {
+        return Err(CliError::usage(format!(
+            "--t-end ({t_end}) and --output-interval ({interval}) must be positive and finite"
+        )));
+    }
+    let size = sim.run_size(t_end, interval);
+    check_work(&sim, &size, &limit, "--t-end")?;
+    check_rows(&size, t_end, interval, max_rows)?;
+    let file =
+        std::fs::File::create(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 16, file);
+    let io = |e: std::io::Error| format!("writing {}: {e}", out.display());
+    writeln!(w, "{CSV_HEADER}").map_err(io)?;
+    let rows = simulate_each(&p, t_end, interval, |o| {
+        write_csv_row(&mut w, o).map_err(io)
+    })?;
+    w.flush().map_err(io)?;
+    eprintln!(
+        "wrote {rows} rows to {} (t_end {t_end} s, internal step {:e} s)",
+        out.display(),
+        sim.step_size()
+    );
+    Ok(())
+}
+
+fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Simulate {
             model,
+            limit,
+            max_rows,
             t_end,
             output_interval,
             out,
-        } => {
-            let p = model.params()?;
-            let t_end = t_end.unwrap_or_else(|| p.default_end_time());
-            let sim = vbi::physics::Simulation::new(p.clone()).map_err(|e| e.to_string())?;
-            let interval = output_interval.unwrap_or_else(|| sim.step_size());
-            let rows = simulate(&p, t_end, interval)?;
-            let file = std::fs::File::create(&out)
-                .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-            let mut w = std::io::BufWriter::new(file);
-            let io = |e: std::io::Error| format!("writing {}: {e}", out.display());
-            writeln!(w, "{CSV_HEADER}").map_err(io)?;
-            for o in &rows {
-                writeln!(w, "{}", csv_row(o)).map_err(io)?;
-            }
-            w.flush().map_err(io)?;
-            eprintln!(
-                "wrote {} rows to {} (t_end {t_end} s, internal step {:e} s)",
-                rows.len(),
-                out.display(),
-                sim.step_size()
-            );
-            Ok(())
-        }
+        } => simulate_command(model, limit, max_rows, t_end, output_interval, out),
         Command::Presets => {
             for name in PRESET_NAMES {
                 let p = Params::preset(name).map_err(|e| e.to_string())?;
@@ -341,7 +461,14 @@ fn run(cli: Cli) -> Result<(), String> {
             out,
             plot,
             jobs,
-        } => sweep_command(model, speeds, free_vibration, out, plot, jobs),
+        } => Ok(sweep_command(
+            model,
+            speeds,
+            free_vibration,
+            out,
+            plot,
+            jobs,
+        )?),
         Command::Plot { figure } => plot_command(figure),
     }
 }
@@ -374,8 +501,8 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
+            eprintln!("error: {}", e.message);
+            ExitCode::from(e.code)
         }
     }
 }

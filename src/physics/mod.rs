@@ -15,4 +15,6 @@ pub mod simulation;
 pub mod vehicle;
 
 pub use params::{ParamError, ParamId, ParamKind, ParamValue, Params};
-pub use simulation::{simulate, Outputs, Section, SimError, Simulation, State};
+pub use simulation::{
+    simulate, simulate_each, Outputs, RunSize, Section, SimError, Simulation, State,
+};

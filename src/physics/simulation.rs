@@ -1000,9 +1000,35 @@ fn initial_state(m: &Model) -> State {
     }
 }
 
-/// Runs a simulation from 0 to `t_end` and returns the outputs every `interval` seconds
-/// (times i·interval, computed without accumulating rounding, plus `t_end` itself).
-pub fn simulate(params: &Params, t_end: f64, interval: f64) -> Result<Vec<Outputs>, String> {
+/// The size of a run, estimated before it starts (see [`Simulation::run_size`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunSize {
+    /// Internal steps of h [s] each (an upper bound: +4 for the steps split where an axle
+    /// enters or leaves the beam).
+    pub steps: f64,
+    /// Output rows, one per output interval plus the first and the last [-].
+    pub rows: f64,
+    /// Work units: internal steps × (modes + 2), the cost measure the FMU's per-call limit
+    /// uses (each step is O(N + 2)) [-].
+    pub work: f64,
+}
+
+impl Simulation {
+    /// What integrating from the current time to `target` [s] and sampling it every
+    /// `interval` [s] costs. Computed in f64, so absurd times give large numbers, not overflow.
+    pub fn run_size(&self, target: f64, interval: f64) -> RunSize {
+        let span = (target - self.time()).max(0.0);
+        let steps = (span / self.step_size()).ceil() + 4.0;
+        let rows = (span / interval * (1.0 + 1e-12)).floor() + 2.0;
+        RunSize {
+            steps,
+            rows,
+            work: steps * (self.params.beam.modes as f64 + 2.0),
+        }
+    }
+}
+
+fn check_run_times(t_end: f64, interval: f64) -> Result<(), String> {
     if !(t_end.is_finite() && t_end > 0.0) {
         return Err(format!("end time must be positive and finite, got {t_end}"));
     }
@@ -1011,25 +1037,77 @@ pub fn simulate(params: &Params, t_end: f64, interval: f64) -> Result<Vec<Output
             "output interval must be positive and finite, got {interval}"
         ));
     }
+    Ok(())
+}
+
+/// Runs a simulation from 0 to `t_end` [s] and hands the outputs every `interval` [s] (times
+/// i·interval, computed without accumulating rounding, plus `t_end` itself) to `sink` as soon
+/// as they are computed, so memory does not depend on the run length. Returns the number of
+/// rows; stops at the first error of the simulation or of `sink`.
+pub fn simulate_each(
+    params: &Params,
+    t_end: f64,
+    interval: f64,
+    mut sink: impl FnMut(&Outputs) -> Result<(), String>,
+) -> Result<u64, String> {
+    check_run_times(t_end, interval)?;
     let mut sim = Simulation::new(params.clone()).map_err(|e| e.to_string())?;
-    let count = (t_end / interval * (1.0 + 1e-12)).floor() as usize;
-    let mut out = Vec::with_capacity(count + 2);
-    out.push(sim.outputs());
+    let count = (t_end / interval * (1.0 + 1e-12)).floor() as u64;
+    sink(&sim.outputs())?;
+    let mut rows = 1;
     for i in 1..=count {
         let t = (i as f64 * interval).min(t_end);
         sim.advance_to(t).map_err(|e| e.to_string())?;
-        out.push(sim.outputs());
+        sink(&sim.outputs())?;
+        rows += 1;
     }
     if sim.time() < t_end {
         sim.advance_to(t_end).map_err(|e| e.to_string())?;
-        out.push(sim.outputs());
+        sink(&sim.outputs())?;
+        rows += 1;
     }
+    Ok(rows)
+}
+
+/// Runs a simulation from 0 to `t_end` and returns the outputs every `interval` seconds
+/// (times i·interval, computed without accumulating rounding, plus `t_end` itself); the rows
+/// of [`simulate_each`], collected.
+pub fn simulate(params: &Params, t_end: f64, interval: f64) -> Result<Vec<Outputs>, String> {
+    check_run_times(t_end, interval)?;
+    let count = (t_end / interval * (1.0 + 1e-12)).floor() as usize;
+    // Capped: the rows are pushed anyway, and a huge count must not be one allocation.
+    let mut out = Vec::with_capacity(count.saturating_add(2).min(1 << 20));
+    simulate_each(params, t_end, interval, |o| {
+        out.push(*o);
+        Ok(())
+    })?;
     Ok(out)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn run_size_bounds_what_simulate_does() {
+        let p = Params::preset("train-bridge").unwrap();
+        let sim = Simulation::new(p.clone()).unwrap();
+        let size = sim.run_size(0.5, 0.01);
+        let rows = simulate(&p, 0.5, 0.01).unwrap();
+        assert_eq!(rows.len(), 51);
+        assert_eq!(size.rows, 52.0);
+        assert_eq!(size.steps, (0.5 / sim.step_size()).ceil() + 4.0);
+        assert_eq!(size.work, size.steps * 7.0);
+        let mut streamed = Vec::new();
+        let n = simulate_each(&p, 0.5, 0.01, |o| {
+            streamed.push(*o);
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!((n, streamed), (51, rows));
+        // Absurd requests give huge numbers, not a panic.
+        assert!(sim.run_size(1e300, 1e-300).rows > 1e300);
+    }
 
     #[test]
     fn restore_refuses_a_state_off_the_grid() {
