@@ -17,16 +17,49 @@ use std::process::{Command, ExitCode, Stdio};
 
 use vbi::fmi2::ModelKind;
 
-fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| PathBuf::from("."))
+/// Whether a Cargo.toml text has a `[workspace]` table header.
+fn declares_workspace(manifest: &str) -> bool {
+    manifest
+        .lines()
+        .any(|l| l.split('#').next().unwrap_or("").trim() == "[workspace]")
+}
+
+/// The workspace root: the nearest of `start` and its parents whose Cargo.toml declares
+/// `[workspace]`, which must be this one (it holds fmu-build/). Found at run time, never from a
+/// path compiled in, so a copied or moved checkout packs and checks its own files.
+fn find_workspace_root(start: &Path) -> Result<PathBuf, String> {
+    for dir in start.ancestors() {
+        let manifest = dir.join("Cargo.toml");
+        let Ok(text) = std::fs::read_to_string(&manifest) else {
+            continue;
+        };
+        if !declares_workspace(&text) {
+            continue;
+        }
+        if dir.join("fmu-build").join("Cargo.toml").is_file() {
+            return Ok(dir.to_path_buf());
+        }
+        return Err(format!(
+            "{} declares a workspace without fmu-build/; run fmu-build inside the VehicleBridge checkout",
+            manifest.display()
+        ));
+    }
+    Err(format!(
+        "not inside the VehicleBridge workspace: no Cargo.toml with [workspace] in {} or its parents; run fmu-build (make fmu) from the checkout",
+        start.display()
+    ))
+}
+
+/// The workspace root above the current directory.
+fn workspace_root() -> Result<PathBuf, String> {
+    let cwd =
+        std::env::current_dir().map_err(|e| format!("cannot read the current directory: {e}"))?;
+    find_workspace_root(&cwd)
 }
 
 /// Runs `cargo build --release --lib -p vbi --message-format=json` and returns the path of the
 /// cdylib from the `compiler-artifact` message.
-fn build_cdylib() -> Result<PathBuf, String> {
+fn build_cdylib(root: &Path) -> Result<PathBuf, String> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_string());
     let mut child = Command::new(cargo)
         .args([
@@ -37,7 +70,7 @@ fn build_cdylib() -> Result<PathBuf, String> {
             "vbi",
             "--message-format=json-render-diagnostics",
         ])
-        .current_dir(workspace_root())
+        .current_dir(root)
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
         .spawn()
@@ -97,6 +130,7 @@ fn pack(kind: ModelKind, so: &Path, fmu: &Path) -> Result<(), String> {
 
 fn run() -> Result<(), String> {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    let root = workspace_root()?;
     match args
         .iter()
         .map(String::as_str)
@@ -105,7 +139,7 @@ fn run() -> Result<(), String> {
     {
         ["--write-model-description"] => {
             for kind in ModelKind::ALL {
-                let committed = workspace_root().join(kind.committed_path());
+                let committed = root.join(kind.committed_path());
                 std::fs::write(&committed, kind.model_description_xml()?)
                     .map_err(|e| format!("{}: {e}", committed.display()))?;
                 println!("wrote {}", committed.display());
@@ -114,7 +148,7 @@ fn run() -> Result<(), String> {
         }
         ["--check-model-description"] => {
             for kind in ModelKind::ALL {
-                let committed = workspace_root().join(kind.committed_path());
+                let committed = root.join(kind.committed_path());
                 let on_disk = std::fs::read_to_string(&committed).unwrap_or_default();
                 if on_disk == kind.model_description_xml()? {
                     println!("{} is up to date", committed.display());
@@ -128,7 +162,7 @@ fn run() -> Result<(), String> {
             Ok(())
         }
         [] => {
-            let so = build_cdylib()?;
+            let so = build_cdylib(&root)?;
             // <target>/release/libvbi.so -> <target>/fmu/VehicleBridge.fmu
             let target = so
                 .parent()
@@ -154,5 +188,74 @@ fn main() -> ExitCode {
             eprintln!("fmu-build: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A scratch directory holding `files` (path, contents).
+    fn tree(name: &str, files: &[(&str, &str)]) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("fmu-build-{name}-{}", std::process::id()));
+        std::fs::remove_dir_all(&dir).ok();
+        for (path, text) in files {
+            let file = dir.join(path);
+            std::fs::create_dir_all(file.parent().unwrap()).unwrap();
+            std::fs::write(file, text).unwrap();
+        }
+        dir
+    }
+
+    #[test]
+    fn the_root_is_the_nearest_workspace_manifest_above_the_start() {
+        let dir = tree(
+            "found",
+            &[
+                (
+                    "ws/Cargo.toml",
+                    "[package]\nname = \"x\"\n\n[workspace] # here\n",
+                ),
+                (
+                    "ws/fmu-build/Cargo.toml",
+                    "[package]\nname = \"fmu-build\"\n",
+                ),
+                ("ws/src/deep/er/keep", ""),
+            ],
+        );
+        let ws = dir.join("ws");
+        for start in [ws.clone(), ws.join("fmu-build"), ws.join("src/deep/er")] {
+            assert_eq!(
+                find_workspace_root(&start).unwrap(),
+                ws,
+                "{}",
+                start.display()
+            );
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn outside_a_workspace_or_in_another_one_is_an_error() {
+        let dir = tree(
+            "missing",
+            &[
+                (
+                    "plain/Cargo.toml",
+                    "[package]\nname = \"x\"\n[workspace.package]\n",
+                ),
+                ("other/Cargo.toml", "[workspace]\nmembers = []\n"),
+                ("other/a/keep", ""),
+            ],
+        );
+        // `plain` has no [workspace] table; its parents (the temp directory) none either.
+        let err = find_workspace_root(&dir.join("plain")).unwrap_err();
+        assert!(
+            err.contains("not inside the VehicleBridge workspace"),
+            "{err}"
+        );
+        let err = find_workspace_root(&dir.join("other/a")).unwrap_err();
+        assert!(err.contains("without fmu-build/"), "{err}");
+        std::fs::remove_dir_all(&dir).ok();
     }
 }
