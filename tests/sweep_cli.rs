@@ -362,3 +362,74 @@ fn simulate_streams_rows_memory_does_not_grow_with_the_end_time() {
     eprintln!("peak RSS: t_end 1e3 s {short} KiB, t_end 1e5 s {long} KiB");
     assert!(long - short < 2048, "{short} KiB -> {long} KiB");
 }
+
+/// A negative number is a value, not an unknown option: clap hands it to the flag's parser,
+/// which refuses it naming the flag (exit code 2, one line).
+#[test]
+fn negative_numbers_are_refused_naming_the_flag() {
+    let dir = scratch("negative");
+    let out = dir.join("x.csv");
+    let out = out.to_str().unwrap();
+    let cases: &[(&[&str], &str, &str)] = &[
+        (
+            &["simulate", "--t-end", "-1", "--out", out],
+            "--t-end",
+            "-1",
+        ),
+        (&["simulate", "--t-end=-1", "--out", out], "--t-end", "-1"),
+        (
+            &["simulate", "--output-interval", "-1e-3", "--out", out],
+            "--output-interval",
+            "-1e-3",
+        ),
+        (
+            &["simulate", "--max-work", "-5", "--out", out],
+            "--max-work",
+            "-5",
+        ),
+        (
+            &[
+                "sweep",
+                "--speeds",
+                "10:20:5",
+                "--free-vibration",
+                "-2",
+                "--out",
+                out,
+            ],
+            "--free-vibration",
+            "-2",
+        ),
+        (
+            &["sweep", "--speeds", "-10:20:5", "--out", out],
+            "--speeds",
+            "-10",
+        ),
+        (
+            &["plot", "snapshot", "--time", "-0.5", "--out", out],
+            "--time",
+            "-0.5",
+        ),
+        (
+            &["plot", "animate", "--t-end", "-3", "--out", out],
+            "--t-end",
+            "-3",
+        ),
+        (
+            &["plot", "animate", "--frames", "-3", "--out", out],
+            "--frames",
+            "-3",
+        ),
+    ];
+    for (args, flag, value) in cases {
+        let (code, err) = vbi_fails(args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            err.contains(&format!("'{flag} <")) && err.contains(value),
+            "{args:?}: {err}"
+        );
+        assert!(!err.contains("unexpected argument"), "{args:?}: {err}");
+    }
+    assert!(!Path::new(out).exists());
+}

@@ -69,13 +69,13 @@ enum Command {
         #[command(flatten)]
         limit: WorkLimit,
         /// Refuse runs that would write more CSV rows than this (4e6 rows are about 1 GiB).
-        #[arg(long, value_name = "ROWS", default_value = DEFAULT_MAX_ROWS, value_parser = at_least_one)]
+        #[arg(long, value_name = "ROWS", default_value = DEFAULT_MAX_ROWS, value_parser = at_least_one, allow_hyphen_values = true)]
         max_rows: f64,
         /// End time [s]; default: the crossing plus two periods of the first beam mode.
-        #[arg(long)]
+        #[arg(long, value_parser = positive_seconds, allow_hyphen_values = true)]
         t_end: Option<f64>,
         /// Output interval [s]; default: the internal step.
-        #[arg(long)]
+        #[arg(long, value_parser = positive_seconds, allow_hyphen_values = true)]
         output_interval: Option<f64>,
         /// Output CSV file.
         #[arg(long)]
@@ -93,10 +93,10 @@ enum Command {
         #[command(flatten)]
         model: ModelArgs,
         /// Speeds FROM + i*STEP up to TO inclusive [m/s], e.g. 10:300:2.
-        #[arg(long, value_name = "FROM:TO:STEP")]
+        #[arg(long, value_name = "FROM:TO:STEP", allow_hyphen_values = true)]
         speeds: SpeedRange,
         /// Free-vibration time after the rear axle leaves the beam [s].
-        #[arg(long, value_name = "S", default_value_t = DEFAULT_FREE_VIBRATION)]
+        #[arg(long, value_name = "S", default_value_t = DEFAULT_FREE_VIBRATION, value_parser = non_negative_seconds, allow_hyphen_values = true)]
         free_vibration: f64,
         /// Output CSV file.
         #[arg(long)]
@@ -105,7 +105,7 @@ enum Command {
         #[arg(long)]
         plot: Option<PathBuf>,
         /// Worker threads (default: all cores).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         jobs: Option<usize>,
     },
     /// Draw figures (PNG, or GIF for `animate`).
@@ -141,7 +141,7 @@ enum PlotCommand {
         #[arg(long)]
         out: PathBuf,
         /// Free-vibration time the sweep used [s] (for the summary text only).
-        #[arg(long, value_name = "S", default_value_t = DEFAULT_FREE_VIBRATION)]
+        #[arg(long, value_name = "S", default_value_t = DEFAULT_FREE_VIBRATION, value_parser = non_negative_seconds, allow_hyphen_values = true)]
         free_vibration: f64,
     },
     /// Beam deflection along the span at one time (thesis Figs 3.1-3.4).
@@ -151,7 +151,7 @@ enum PlotCommand {
         #[command(flatten)]
         limit: WorkLimit,
         /// Time [s]; default: the vehicle's centre over mid-span, (L+W)/(2v).
-        #[arg(long)]
+        #[arg(long, value_parser = non_negative_seconds, allow_hyphen_values = true)]
         time: Option<f64>,
         /// Output PNG.
         #[arg(long)]
@@ -164,13 +164,13 @@ enum PlotCommand {
         #[command(flatten)]
         limit: WorkLimit,
         /// End time [s]; default: the crossing plus two periods of the first beam mode.
-        #[arg(long)]
+        #[arg(long, value_parser = positive_seconds, allow_hyphen_values = true)]
         t_end: Option<f64>,
         /// Number of frames.
-        #[arg(long, default_value_t = 60)]
+        #[arg(long, default_value_t = 60, allow_negative_numbers = true)]
         frames: usize,
         /// Frames per second.
-        #[arg(long, default_value_t = 20)]
+        #[arg(long, default_value_t = 20, allow_negative_numbers = true)]
         fps: u32,
         /// Output GIF.
         #[arg(long)]
@@ -187,8 +187,28 @@ const DEFAULT_MAX_ROWS: &str = "4e6";
 #[derive(clap::Args, Clone, Copy)]
 struct WorkLimit {
     /// Refuse runs needing more work than this, counted as internal steps × (beam.modes + 2).
-    #[arg(long, value_name = "UNITS", default_value = DEFAULT_MAX_WORK, value_parser = at_least_one)]
+    #[arg(long, value_name = "UNITS", default_value = DEFAULT_MAX_WORK, value_parser = at_least_one, allow_hyphen_values = true)]
     max_work: f64,
+}
+
+/// A time [s] > 0 and finite. Values starting with '-' reach here (`allow_hyphen_values`;
+/// `allow_negative_numbers` misses "-1e-3"), so clap refuses them naming the flag instead of
+/// taking them for an unknown option.
+fn positive_seconds(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        Ok(_) => Err("must be a positive, finite number of seconds".to_string()),
+        Err(_) => Err("not a number of seconds".to_string()),
+    }
+}
+
+/// A time [s] >= 0 and finite.
+fn non_negative_seconds(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+        Ok(_) => Err("must be a finite number of seconds >= 0".to_string()),
+        Err(_) => Err("not a number of seconds".to_string()),
+    }
 }
 
 /// A count limit: a finite number >= 1 (exponent notation allowed).
@@ -398,11 +418,6 @@ fn simulate_command(
     let t_end = t_end.unwrap_or_else(|| p.default_end_time());
     let sim = Simulation::new(p.clone()).map_err(|e| e.to_string())?;
     let interval = output_interval.unwrap_or_else(|| sim.step_size());
-    if !(t_end.is_finite() && t_end > 0.0 && interval.is_finite() && interval > 0.0) {
-        return Err(CliError::usage(format!(
-            "--t-end ({t_end}) and --output-interval ({interval}) must be positive and finite"
-        )));
-    }
     let size = sim.run_size(t_end, interval);
     check_work(&sim, &size, &limit, "--t-end")?;
     check_rows(&size, t_end, interval, max_rows)?;
@@ -479,6 +494,7 @@ fn one_line(error: &clap::Error) -> String {
     let words: Vec<&str> = text
         .lines()
         .take_while(|l| !l.starts_with("Usage:"))
+        .filter(|l| !l.starts_with("For more information"))
         .map(str::trim)
         .filter(|l| !l.is_empty())
         .collect();
