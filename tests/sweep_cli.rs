@@ -433,3 +433,53 @@ fn negative_numbers_are_refused_naming_the_flag() {
     }
     assert!(!Path::new(out).exists());
 }
+
+/// `--config` lays its keys over `--preset` (default train-bridge): a file holding only
+/// `[vehicle] speed = 80` equals `--set vehicle.speed=80`, with any preset; a complete file
+/// alone equals the preset it copies; an unknown key is refused naming it and the file.
+#[test]
+fn config_files_overlay_the_preset() {
+    let dir = scratch("overlay");
+    let path = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let speed = path("speed.toml");
+    std::fs::write(&speed, "[vehicle]\nspeed = 80 # m/s\n").unwrap();
+    let run = |out: &str, args: &[&str]| {
+        let mut all = vec!["simulate", "--t-end", "0.3", "--out", out];
+        all.extend_from_slice(args);
+        vbi(&all);
+        std::fs::read_to_string(out).unwrap()
+    };
+    for preset in ["train-bridge", "hyperloop-tube"] {
+        let overlaid = run(&path("a.csv"), &["--preset", preset, "--config", &speed]);
+        let set = run(
+            &path("b.csv"),
+            &["--preset", preset, "--set", "vehicle.speed=80"],
+        );
+        assert_eq!(overlaid, set, "{preset}");
+    }
+    let default = run(&path("a.csv"), &["--config", &speed]);
+    assert_eq!(default, run(&path("b.csv"), &["--set", "vehicle.speed=80"]));
+    // --set still applies last.
+    let both = run(
+        &path("a.csv"),
+        &["--config", &speed, "--set", "vehicle.speed=90"],
+    );
+    assert_eq!(both, run(&path("b.csv"), &["--set", "vehicle.speed=90"]));
+
+    let full = path("full.toml");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::copy(root.join("presets/thesis-appendix.toml"), &full).unwrap();
+    assert_eq!(
+        run(&path("a.csv"), &["--config", &full]),
+        run(&path("b.csv"), &["--preset", "thesis-appendix"])
+    );
+
+    let typo = path("typo.toml");
+    std::fs::write(&typo, "[vehicle]\nsped = 80\n").unwrap();
+    let (code, err) = vbi_fails(&["simulate", "--config", &typo, "--out", &path("c.csv")]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains(&typo) && err.contains("unknown parameter 'vehicle.sped'"),
+        "{err}"
+    );
+}

@@ -24,10 +24,12 @@ struct Cli {
 
 #[derive(clap::Args)]
 struct ModelArgs {
-    /// Built-in preset: thesis-appendix, train-bridge (default), hyperloop-tube.
-    #[arg(long, conflicts_with = "config")]
+    /// Built-in preset: thesis-appendix, train-bridge (default), hyperloop-tube; --config and
+    /// --set override its values.
+    #[arg(long)]
     preset: Option<String>,
-    /// TOML configuration file (same layout as the presets).
+    /// TOML file laid over the preset: any of the preset's keys (same layout, partial tables
+    /// allowed); a complete file sets every parameter. Unknown keys are refused.
     #[arg(long)]
     config: Option<PathBuf>,
     /// Override one parameter, e.g. --set vehicle.speed=80 (repeatable).
@@ -37,15 +39,15 @@ struct ModelArgs {
 
 impl ModelArgs {
     fn params(&self) -> Result<Params, String> {
-        let mut p = match (&self.preset, &self.config) {
-            (_, Some(path)) => {
-                let text = std::fs::read_to_string(path)
-                    .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-                Params::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))?
-            }
-            (Some(name), None) => Params::preset(name).map_err(|e| e.to_string())?,
-            (None, None) => Params::preset("train-bridge").map_err(|e| e.to_string())?,
-        };
+        let name = self.preset.as_deref().unwrap_or("train-bridge");
+        let mut p = Params::preset(name).map_err(|e| e.to_string())?;
+        if let Some(path) = &self.config {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            p = p
+                .overlay_toml(&text)
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+        }
         for s in &self.set {
             p.set_from_text(s).map_err(|e| e.to_string())?;
         }

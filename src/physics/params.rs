@@ -264,6 +264,26 @@ impl ParamId {
             .ok_or_else(|| ParamError::UnknownName(name.to_string()))
     }
 
+    /// A TOML value as this parameter's type: integers are accepted for reals, nothing is
+    /// converted otherwise.
+    fn value_from_toml(self, value: &toml::Value) -> Result<ParamValue, ParamError> {
+        use toml::Value as T;
+        let (parsed, expected) = match (self.kind(), value) {
+            (ParamKind::Real, T::Float(x)) => (Some(ParamValue::Real(*x)), ""),
+            (ParamKind::Real, T::Integer(n)) => (Some(ParamValue::Real(*n as f64)), ""),
+            (ParamKind::Real, _) => (None, "a number"),
+            (ParamKind::Integer, T::Integer(n)) => (Some(ParamValue::Integer(*n)), ""),
+            (ParamKind::Integer, _) => (None, "an integer"),
+            (ParamKind::Boolean, T::Boolean(b)) => (Some(ParamValue::Boolean(*b)), ""),
+            (ParamKind::Boolean, _) => (None, "true or false"),
+        };
+        parsed.ok_or_else(|| ParamError::Unparsable {
+            name: self.name(),
+            text: value.to_string(),
+            expected,
+        })
+    }
+
     fn allowed_text(self) -> String {
         let (lo, hi) = self.range();
         match self {
@@ -329,6 +349,34 @@ impl Params {
         let p: Params = toml::from_str(text).map_err(|e| ParamError::Config(e.to_string()))?;
         p.validate()?;
         Ok(p)
+    }
+
+    /// `self` with the parameters a TOML text sets laid over it: any subset of the keys of a
+    /// full configuration, in partial tables or as dotted keys. Each key is looked up in
+    /// [`ParamId::ALL`], so an unknown key is refused by name; values are range-checked.
+    pub fn overlay_toml(&self, text: &str) -> Result<Params, ParamError> {
+        let table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| ParamError::Config(e.to_string()))?;
+        let mut p = self.clone();
+        p.overlay_table(&table, "")?;
+        p.validate()?;
+        Ok(p)
+    }
+
+    fn overlay_table(&mut self, table: &toml::Table, prefix: &str) -> Result<(), ParamError> {
+        for (key, value) in table {
+            let name = format!("{prefix}{key}");
+            if let toml::Value::Table(inner) = value {
+                self.overlay_table(inner, &format!("{name}."))?;
+                continue;
+            }
+            let id = ParamId::from_name(&name)?;
+            let value = id.value_from_toml(value)?;
+            id.check(value)?;
+            self.set(id, value)?;
+        }
+        Ok(())
     }
 
     /// Serializes to TOML (the format of the preset files).
@@ -493,6 +541,72 @@ mod tests {
             err.contains("vehicle.stiffness") && err.contains("inf"),
             "{err}"
         );
+    }
+
+    /// A config with only the required keys, the rest at their serde defaults.
+    const MINIMAL_FULL: &str = "[vehicle]\nmass = 140.0\ninertia = 167\nstiffness = 5000.0\n\
+        damping = 1e4\nwheelbase = 2.0\nspeed = 2.0\n[beam]\nlength = 20.0\narea = 0.4\n\
+        density = 2400.0\nEI = 9e7\nmodes = 5\n";
+
+    #[test]
+    fn a_partial_config_overlays_the_preset() {
+        let train = Params::preset("train-bridge").unwrap();
+        let p = train.overlay_toml("[vehicle]\nspeed = 80").unwrap();
+        let mut expected = train.clone();
+        expected.vehicle.speed = 80.0;
+        assert_eq!(p, expected);
+        // Dotted keys, top-level keys and several tables at once.
+        let p = train
+            .overlay_toml("gravity = 9.8\nbeam.modes = 7\n[solver]\nrhoInfinity = 1")
+            .unwrap();
+        assert_eq!(
+            (p.gravity, p.beam.modes, p.solver.rho_infinity),
+            (9.8, 7, 1.0)
+        );
+        assert_eq!(train.overlay_toml("").unwrap(), train);
+    }
+
+    #[test]
+    fn a_full_config_overlaid_on_the_default_preset_is_the_config_alone() {
+        let train = Params::preset("train-bridge").unwrap();
+        assert_eq!(
+            train.overlay_toml(MINIMAL_FULL).unwrap(),
+            Params::from_toml(MINIMAL_FULL).unwrap()
+        );
+        for text in [
+            PRESET_THESIS_APPENDIX,
+            PRESET_TRAIN_BRIDGE,
+            PRESET_HYPERLOOP_TUBE,
+        ] {
+            assert_eq!(
+                train.overlay_toml(text).unwrap(),
+                Params::from_toml(text).unwrap()
+            );
+        }
+    }
+
+    #[test]
+    fn overlay_refuses_unknown_keys_wrong_types_and_ranges_by_name() {
+        let train = Params::preset("train-bridge").unwrap();
+        for (text, needle) in [
+            ("[vehicle]\nsped = 80", "unknown parameter 'vehicle.sped'"),
+            ("[vehicel]\nspeed = 80", "unknown parameter 'vehicel.speed'"),
+            ("vehicle = 3", "unknown parameter 'vehicle'"),
+            ("[gravity]\nx = 1", "unknown parameter 'gravity.x'"),
+            ("[vehicle]\nspeed = \"fast\"", "vehicle.speed"),
+            (
+                "[beam]\nmodes = 5.5",
+                "beam.modes: cannot read '5.5' as an integer",
+            ),
+            (
+                "[vehicle]\nmass = -1",
+                "parameter vehicle.mass = -1 is invalid",
+            ),
+            ("[vehicle\nmass = 1", "configuration:"),
+        ] {
+            let err = train.overlay_toml(text).unwrap_err().to_string();
+            assert!(err.contains(needle), "{text:?}: {err}");
+        }
     }
 
     #[test]
