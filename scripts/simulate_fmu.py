@@ -95,11 +95,13 @@ def parse_assignment(text: str, model_description) -> tuple[str, Any]:
         raise ValueError(f"unknown variable '{name}' (known: {', '.join(variables)})")
     kind = variables[name].type
     if kind == "Boolean":
-        if raw.lower() in ("true", "1"):
+        # The spelling of `vbi --set`: true/false in any letter case, never 1/0.
+        if raw.lower() == "true":
             return name, True
-        if raw.lower() in ("false", "0"):
+        if raw.lower() == "false":
             return name, False
-        raise ValueError(f"{name}: expected true or false, got '{raw}'")
+        raise ValueError(
+            f"{name}: cannot read '{raw}' as true or false (any letter case; not 1 or 0)")
     if kind == "Integer":
         return name, int(raw)
     return name, float(raw)

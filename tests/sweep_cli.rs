@@ -483,3 +483,45 @@ fn config_files_overlay_the_preset() {
         "{err}"
     );
 }
+
+/// One boolean syntax: true/false in any letter case, in --set and as a TOML string; 1/0
+/// and anything else are refused naming the parameter and the accepted spellings.
+#[test]
+fn booleans_are_true_or_false_in_any_case() {
+    let dir = scratch("booleans");
+    let path = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let run = |out: &str, args: &[&str]| {
+        let mut all = vec!["simulate", "--t-end", "0.2", "--out", out];
+        all.extend_from_slice(args);
+        vbi(&all);
+        std::fs::read_to_string(out).unwrap()
+    };
+    let partial = run(&path("p.csv"), &["--set", "contact.totalDerivative=false"]);
+    let toml = path("c.toml");
+    std::fs::write(&toml, "[contact]\ntotalDerivative = \"FALSE\"\n").unwrap();
+    for args in [
+        &["--set", "contact.totalDerivative=False"][..],
+        &["--config", &toml],
+    ] {
+        assert_eq!(run(&path("x.csv"), args), partial, "{args:?}");
+    }
+    let total = run(&path("t.csv"), &["--set", "contact.totalDerivative=TRUE"]);
+    assert_ne!(total, partial);
+    for bad in ["1", "0", "yes"] {
+        let set = format!("contact.totalDerivative={bad}");
+        std::fs::write(&toml, format!("[contact]\ntotalDerivative = \"{bad}\"\n")).unwrap();
+        for args in [
+            &["simulate", "--set", &set, "--out", &path("y.csv")][..],
+            &["simulate", "--config", &toml, "--out", &path("y.csv")],
+        ] {
+            let (code, err) = vbi_fails(args);
+            assert_eq!(code, 1, "{err}");
+            assert!(
+                err.contains("contact.totalDerivative")
+                    && err.contains(&format!("'{bad}'"))
+                    && err.contains("true or false (any letter case; not 1 or 0)"),
+                "{args:?}: {err}"
+            );
+        }
+    }
+}

@@ -221,8 +221,8 @@ fn at_least_one(text: &str) -> Result<f64, String> {
     }
 }
 
-/// A failure and the exit code it gets: 2 for a refused request (bad arguments, a run over
-/// the limits), 1 for anything that went wrong while running.
+/// A failure and the exit code it gets: 2 for what clap or the run limits refuse (as clap's
+/// own usage errors), 1 for invalid parameters and for anything that fails while running.
 struct CliError {
     code: u8,
     message: String,

@@ -7,8 +7,41 @@
 //! Thesis notation (chapter 2): vehicle mass M, pitch inertia J, per-axle spring k and dashpot c,
 //! wheelbase W, speed v; beam span L, bending stiffness EI, mass per length ρA = ρ·A, N modes.
 
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
 use std::fmt;
+
+/// The accepted spellings of a boolean parameter in `--set` and as a TOML string.
+pub const BOOLEAN_SPELLINGS: &str = "true or false (any letter case; not 1 or 0)";
+
+/// `true`/`false` in any letter case; anything else, 1 and 0 included, is `None`.
+pub fn parse_boolean(text: &str) -> Option<bool> {
+    let text = text.trim();
+    if text.eq_ignore_ascii_case("true") {
+        Some(true)
+    } else if text.eq_ignore_ascii_case("false") {
+        Some(false)
+    } else {
+        None
+    }
+}
+
+/// A TOML boolean, or a string [`parse_boolean`] accepts.
+fn boolean_or_word<'de, D: Deserializer<'de>>(d: D) -> Result<bool, D::Error> {
+    struct Spelled;
+    impl serde::de::Visitor<'_> for Spelled {
+        type Value = bool;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str(BOOLEAN_SPELLINGS)
+        }
+        fn visit_bool<E: serde::de::Error>(self, b: bool) -> Result<bool, E> {
+            Ok(b)
+        }
+        fn visit_str<E: serde::de::Error>(self, w: &str) -> Result<bool, E> {
+            parse_boolean(w).ok_or_else(|| E::invalid_value(serde::de::Unexpected::Str(w), &self))
+        }
+    }
+    d.deserialize_any(Spelled)
+}
 
 /// Largest number of beam modes accepted (`beam.modes`).
 pub const MAX_MODES: i64 = 1000;
@@ -57,7 +90,11 @@ pub struct BeamParams {
 pub struct ContactParams {
     /// `true`: the total derivative d/dt w(x_a(t), t) = ∂w/∂t + v·∂w/∂x (physical);
     /// `false`: the partial derivative ∂w/∂t of the thesis' eqs. 2.3–2.4.
-    #[serde(rename = "totalDerivative", default = "default_true")]
+    #[serde(
+        rename = "totalDerivative",
+        default = "default_true",
+        deserialize_with = "boolean_or_word"
+    )]
     pub total_derivative: bool,
 }
 
@@ -264,8 +301,8 @@ impl ParamId {
             .ok_or_else(|| ParamError::UnknownName(name.to_string()))
     }
 
-    /// A TOML value as this parameter's type: integers are accepted for reals, nothing is
-    /// converted otherwise.
+    /// A TOML value as this parameter's type: integers are accepted for reals and
+    /// [`parse_boolean`] strings for booleans; nothing is converted otherwise.
     fn value_from_toml(self, value: &toml::Value) -> Result<ParamValue, ParamError> {
         use toml::Value as T;
         let (parsed, expected) = match (self.kind(), value) {
@@ -275,11 +312,17 @@ impl ParamId {
             (ParamKind::Integer, T::Integer(n)) => (Some(ParamValue::Integer(*n)), ""),
             (ParamKind::Integer, _) => (None, "an integer"),
             (ParamKind::Boolean, T::Boolean(b)) => (Some(ParamValue::Boolean(*b)), ""),
-            (ParamKind::Boolean, _) => (None, "true or false"),
+            (ParamKind::Boolean, T::String(w)) => {
+                (parse_boolean(w).map(ParamValue::Boolean), BOOLEAN_SPELLINGS)
+            }
+            (ParamKind::Boolean, _) => (None, BOOLEAN_SPELLINGS),
         };
         parsed.ok_or_else(|| ParamError::Unparsable {
             name: self.name(),
-            text: value.to_string(),
+            text: match value {
+                T::String(w) => w.clone(),
+                other => other.to_string(),
+            },
             expected,
         })
     }
@@ -288,7 +331,7 @@ impl ParamId {
         let (lo, hi) = self.range();
         match self {
             ParamId::SolverStep => format!("0 (automatic) or [1e-9, {hi}]"),
-            ParamId::ContactTotalDerivative => "true or false".to_string(),
+            ParamId::ContactTotalDerivative => BOOLEAN_SPELLINGS.to_string(),
             _ => format!("[{lo}, {hi}]"),
         }
     }
@@ -462,11 +505,9 @@ impl Params {
                 .parse::<i64>()
                 .map(ParamValue::Integer)
                 .map_err(|_| "an integer"),
-            ParamKind::Boolean => match text {
-                "true" | "1" => Ok(ParamValue::Boolean(true)),
-                "false" | "0" => Ok(ParamValue::Boolean(false)),
-                _ => Err("true or false"),
-            },
+            ParamKind::Boolean => parse_boolean(text)
+                .map(ParamValue::Boolean)
+                .ok_or(BOOLEAN_SPELLINGS),
         }
         .map_err(|expected| ParamError::Unparsable {
             name: id.name(),
@@ -607,6 +648,59 @@ mod tests {
             let err = train.overlay_toml(text).unwrap_err().to_string();
             assert!(err.contains(needle), "{text:?}: {err}");
         }
+    }
+
+    #[test]
+    fn booleans_are_true_or_false_in_any_case_in_set_and_toml() {
+        let train = Params::preset("train-bridge").unwrap();
+        let mut p = train.clone();
+        for (text, value) in [("TRUE", true), ("False", false), (" true ", true)] {
+            p.set_from_text(&format!("contact.totalDerivative={text}"))
+                .unwrap();
+            assert_eq!(p.contact.total_derivative, value, "{text}");
+            let toml = format!("[contact]\ntotalDerivative = \"{text}\"");
+            let o = train.overlay_toml(&toml).unwrap();
+            assert_eq!(o.contact.total_derivative, value, "{toml}");
+            let full = Params::from_toml(&format!("{MINIMAL_FULL}{toml}")).unwrap();
+            assert_eq!(full.contact.total_derivative, value, "{toml}");
+        }
+        let native = train
+            .overlay_toml("contact.totalDerivative = false")
+            .unwrap();
+        assert!(!native.contact.total_derivative);
+        for bad in ["1", "0", "yes", "t", ""] {
+            let err = p
+                .set_from_text(&format!("contact.totalDerivative={bad}"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.contains("contact.totalDerivative") && err.contains(BOOLEAN_SPELLINGS),
+                "{bad:?}: {err}"
+            );
+            let toml = format!("[contact]\ntotalDerivative = \"{bad}\"");
+            let err = train.overlay_toml(&toml).unwrap_err().to_string();
+            assert!(
+                err.contains("contact.totalDerivative") && err.contains(BOOLEAN_SPELLINGS),
+                "{toml}: {err}"
+            );
+            let err = Params::from_toml(&format!("{MINIMAL_FULL}{toml}"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.contains("totalDerivative") && err.contains(BOOLEAN_SPELLINGS),
+                "{toml}: {err}"
+            );
+        }
+        // A TOML integer is not a boolean either.
+        let err = train
+            .overlay_toml("contact.totalDerivative = 1")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("contact.totalDerivative"), "{err}");
+        let err = Params::from_toml(&format!("{MINIMAL_FULL}[contact]\ntotalDerivative = 1"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(BOOLEAN_SPELLINGS), "{err}");
     }
 
     #[test]
