@@ -33,6 +33,8 @@ import numpy as np
 REPO_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_FMU = REPO_ROOT / "target" / "fmu" / "VehicleBridge.fmu"
 PRESET_DIR = REPO_ROOT / "presets"
+#: The committed model description fmu-build packs into DEFAULT_FMU (checked to be current).
+MODEL_DESCRIPTION = REPO_ROOT / "modelDescription" / "VehicleBridge.xml"
 
 #: Column order of ``vbi simulate`` (src/bin/vbi.rs, CSV_HEADER); the first six are the contract.
 CSV_COLUMNS = (
@@ -83,6 +85,17 @@ def default_end_time(values: Mapping[str, Any]) -> float:
         float(values["beam.EI"]) / (float(values["beam.density"]) * float(values["beam.area"]))
     )
     return (length + wheelbase) / speed + 2.0 * 2.0 * math.pi / omega1
+
+
+def committed_default_experiment() -> dict[str, str]:
+    """The DefaultExperiment attributes of MODEL_DESCRIPTION (``{}`` if it cannot be read)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        node = ET.parse(MODEL_DESCRIPTION).getroot().find("DefaultExperiment")
+    except (OSError, ET.ParseError):
+        return {}
+    return dict(node.attrib) if node is not None else {}
 
 
 def parse_assignment(text: str, model_description) -> tuple[str, Any]:
@@ -177,13 +190,26 @@ def write_csv(result: np.ndarray, path: str | Path) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    experiment = committed_default_experiment()
+    step = experiment.get("stepSize", "?")
+    stop = experiment.get("stopTime", "?")
     ap.add_argument("--fmu", default=str(DEFAULT_FMU), help="FMU file (default: %(default)s)")
-    ap.add_argument("--preset", help="preset name (presets/NAME.toml) or TOML file path")
+    ap.add_argument("--preset", help="preset name (presets/NAME.toml) or TOML file path "
+                    "(default: none, i.e. the FMU's start values, those of train-bridge for "
+                    "VehicleBridge.fmu)")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                    help="override one parameter, e.g. --set vehicle.speed=80 (repeatable)")
-    ap.add_argument("--step", type=float, help="communication step [s] (default: DefaultExperiment)")
-    ap.add_argument("--stop-time", type=float, help="stop time [s] (default: see above)")
-    ap.add_argument("--out", required=True, help="output CSV file")
+                    help="override one parameter, e.g. --set vehicle.speed=80 (repeatable; "
+                    "default: none)")
+    ap.add_argument("--step", type=float,
+                    help="communication step and output interval [s] (default: the FMU's "
+                    f"DefaultExperiment stepSize, {step} s for VehicleBridge.fmu; 1e-3 s if "
+                    "the FMU has none)")
+    ap.add_argument("--stop-time", type=float,
+                    help="stop time [s] (default: without --preset and --set, the FMU's "
+                    f"DefaultExperiment stopTime, {stop} s for VehicleBridge.fmu; with either, "
+                    "vbi simulate's default end time for the values used: (L+W)/v plus two "
+                    "periods of the first beam mode)")
+    ap.add_argument("--out", required=True, help="output CSV file (required)")
     args = ap.parse_args(argv)
     try:
         result = simulate(args.fmu, preset=args.preset, sets=args.set, step=args.step,
