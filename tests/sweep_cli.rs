@@ -525,3 +525,44 @@ fn booleans_are_true_or_false_in_any_case() {
         }
     }
 }
+
+/// Text meant for reading rounds to 12 significant digits and names what v_i is; the CSVs
+/// keep every digit. 10.6 + 1·1.2 is 11.799999999999999 in binary.
+#[test]
+fn text_output_rounds_numbers_and_csv_keeps_them() {
+    let dir = scratch("rounding");
+    let out = dir.join("x.csv");
+    let run = Command::new(VBI)
+        .args(["simulate", "--t-end", "0.30000000000000004", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(run.status.success());
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        err.contains("(t_end 0.3 s, internal step 0.000219265542782 s)"),
+        "{err}"
+    );
+
+    let csv = dir.join("sweep.csv");
+    let text = vbi(&[
+        "sweep",
+        "--speeds",
+        "10.6:11.8:1.2",
+        "--free-vibration",
+        "0.1",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(text.contains("Sweep 10.6..11.8 m/s"), "{text}");
+    assert!(!text.contains("11.799999999999999"), "{text}");
+    assert!(
+        text.contains("Axle-spacing resonance speeds of mode 1, v_i = f1*d/i"),
+        "{text}"
+    );
+    let rows = read_csv(&csv).unwrap();
+    assert_eq!(rows[1].speed, 10.6 + 1.2);
+    assert!(std::fs::read_to_string(&csv)
+        .unwrap()
+        .contains("\n11.799999999999999,"));
+}

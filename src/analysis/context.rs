@@ -27,6 +27,7 @@
 use super::sweep::{static_midspan_deflection, SweepRow};
 use crate::physics::modes::natural_frequencies;
 use crate::physics::Params;
+use crate::util::display_number;
 use serde::Serialize;
 use std::f64::consts::PI;
 
@@ -84,13 +85,14 @@ pub fn local_maxima(values: &[f64]) -> Vec<usize> {
         .collect()
 }
 
-/// A peak of max_w_mid in the sweep and the predicted speed nearest to it.
+/// A peak of max_w_mid in the sweep and the axle-spacing resonance speed v_i = f₁·d/i
+/// nearest to it (which may be far from it: v_1 is the fastest of them).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Peak {
     pub speed: f64,
     pub max_w_mid: f64,
     pub daf: f64,
-    /// The nearest v_i and its i (None if there is no prediction).
+    /// The nearest v_i = f₁·d/i [m/s] and its i (None if there is no prediction).
     pub nearest_i: Option<u32>,
     pub nearest_speed: Option<f64>,
 }
@@ -236,8 +238,10 @@ pub fn summarize(p: &Params, rows: &[SweepRow], free_vibration: f64) -> Summary 
 }
 
 impl Summary {
-    /// Human-readable text (also printed by `vbi sweep`).
+    /// Human-readable text (also printed by `vbi sweep`); numbers rounded for reading
+    /// ([`display_number`]), the JSON keeps them in full.
     pub fn to_text(&self) -> String {
+        let n = display_number;
         let mut s = String::new();
         let mut line = |t: String| {
             s.push_str(&t);
@@ -246,12 +250,14 @@ impl Summary {
         line(format!("NOTE: {}", self.note));
         line(String::new());
         line(format!(
-            "Sweep {:.3}..{:.3} m/s, extremes over the crossing (L+W)/v plus {} s of free vibration",
-            self.speed_min, self.speed_max, self.free_vibration
+            "Sweep {}..{} m/s, extremes over the crossing (L+W)/v plus {} s of free vibration",
+            n(self.speed_min),
+            n(self.speed_max),
+            n(self.free_vibration)
         ));
         line(format!(
             "Beam: L = {} m, N = {} modes, f1 = {:.4} Hz (f_n = {} Hz)",
-            self.span,
+            n(self.span),
             self.modes,
             self.f1,
             self.frequencies
@@ -262,33 +268,42 @@ impl Summary {
         ));
         line(format!(
             "Static mid-span deflection M*g*L^3/(48EI) = {:.6e} m; max DAF = {:.4} at v = {} m/s",
-            self.static_deflection, self.max_daf, self.max_daf_speed
+            self.static_deflection,
+            self.max_daf,
+            n(self.max_daf_speed)
         ));
         line(format!(
-            "Critical speed of one moving load on mode 1, 2*f1*L = {:.2} m/s",
+            "Critical speed of one moving load on mode 1, 2*f1*L = {:.2} m/s (speed parameter alpha = v/(2*f1*L) = 1)",
             self.critical_speed
         ));
         line(format!(
-            "Resonance speeds v_i = f1*d/i (d = wheelbase = {} m): {}",
-            self.wheelbase,
+            "Axle-spacing resonance speeds of mode 1, v_i = f1*d/i: the two axles, d = wheelbase = {} m apart, pass a section i periods of mode 1 apart (i = 1 is the fastest): {}",
+            n(self.wheelbase),
             self.resonance_speeds
                 .iter()
-                .map(|r| format!("i={}: {:.3} m/s", r.i, r.speed))
+                .map(|r| format!("v_{} = {:.3} m/s", r.i, r.speed))
                 .collect::<Vec<_>>()
                 .join(", ")
         ));
-        line("Local peaks of max_w_mid in the sweep (nearest v_i):".to_string());
+        line(
+            "Local peaks of max_w_mid in the sweep, with the nearest of those v_i and alpha:"
+                .to_string(),
+        );
         if self.peaks.is_empty() {
             line("  none inside the swept range".to_string());
         }
         for p in &self.peaks {
             line(format!(
-                "  v = {} m/s: max_w_mid = {:.6e} m, DAF = {:.4}{}",
-                p.speed,
+                "  v = {} m/s: max_w_mid = {:.6e} m, DAF = {:.4}, alpha = {:.3}{}",
+                n(p.speed),
                 p.max_w_mid,
                 p.daf,
+                p.speed / self.critical_speed,
                 match (p.nearest_i, p.nearest_speed) {
-                    (Some(i), Some(v)) => format!(" (nearest v_{i} = {v:.3} m/s)"),
+                    (Some(i), Some(v)) => format!(
+                        "; nearest axle-spacing resonance speed v_{i} = f1*d/{i} = {v:.3} m/s (v/v_{i} = {:.3})",
+                        p.speed / v
+                    ),
                     _ => String::new(),
                 }
             ));
@@ -296,7 +311,7 @@ impl Summary {
         line(String::new());
         line(format!(
             "EN 1991-2 6.4.5.2 dynamic factors, L_phi = L = {} m (simply supported):",
-            self.l_phi
+            n(self.l_phi)
         ));
         line(format!(
             "  Phi2 = 1.44/(sqrt(L_phi)-0.2)+0.82 in [1.00, 1.67] = {:.4} (carefully maintained track)",
@@ -308,11 +323,13 @@ impl Summary {
         ));
         line(format!(
             "  this model's max DAF = {:.4} (v = {} m/s)",
-            self.max_daf, self.max_daf_speed
+            self.max_daf,
+            n(self.max_daf_speed)
         ));
         line(format!(
             "Deck acceleration: max |a_mid| = {:.4} m/s^2 at v = {} m/s",
-            self.max_abs_a_mid, self.max_abs_a_mid_speed
+            self.max_abs_a_mid,
+            n(self.max_abs_a_mid_speed)
         ));
         for (name, c) in [
             ("ballasted track", &self.accel_ballasted),
@@ -320,10 +337,10 @@ impl Summary {
         ] {
             line(format!(
                 "  limit {} m/s^2 ({name}, EN 1990 A2.4.4.2.1): {}",
-                c.limit,
+                n(c.limit),
                 match c.first_exceeded_at {
                     None => "within the limit at every swept speed".to_string(),
-                    Some(v) => format!("EXCEEDED, first at v = {v} m/s"),
+                    Some(v) => format!("EXCEEDED, first at v = {} m/s", n(v)),
                 }
             ));
         }
@@ -362,6 +379,36 @@ mod tests {
         assert!((r[0].speed - v1).abs() < 1e-12);
         assert!((r[2].speed - v1 / 3.0).abs() < 1e-12);
         assert!(r.iter().all(|x| x.speed >= 5.0));
+    }
+
+    /// The summary says what v_i is and prints speeds rounded: speed 36 of 1:20:0.3,
+    /// 1 + 36·0.3, is 11.799999999999999 in binary, "11.8" in the text; the JSON keeps it.
+    #[test]
+    fn the_summary_names_the_axle_spacing_resonance_and_rounds_numbers() {
+        let p = Params::preset("train-bridge").unwrap();
+        let row = |speed: f64, w: f64| SweepRow {
+            speed,
+            max_w_mid: w,
+            daf: w / static_midspan_deflection(&p),
+            ..SweepRow::default()
+        };
+        let peak = 1.0 + 36.0 * 0.3;
+        let rows = [row(peak - 0.1, 1e-3), row(peak, 2e-3), row(184.0, 1e-3)];
+        let summary = summarize(&p, &rows[..], 2.0);
+        let text = summary.to_text();
+        assert!(!text.contains("11.799999999999999"), "{text}");
+        assert!(text.contains("v = 11.8 m/s: max_w_mid"), "{text}");
+        assert!(text.contains("mode 1, v_i = f1*d/i"), "{text}");
+        let v1 = first_frequency_hz(&p) * p.vehicle.wheelbase;
+        assert!(
+            text.contains(&format!(
+                "nearest axle-spacing resonance speed v_1 = f1*d/1 = {v1:.3} m/s (v/v_1 = {:.3})",
+                peak / v1
+            )),
+            "{text}"
+        );
+        assert!(!text.contains("(nearest v_"), "{text}");
+        assert!(summary.to_json().contains("11.799999999999999"));
     }
 
     #[test]

@@ -10,6 +10,7 @@ use vbi::analysis::sweep::{
 };
 use vbi::physics::params::{ParamId, PRESET_NAMES};
 use vbi::physics::{simulate_each, Outputs, Params, RunSize, Simulation};
+use vbi::util::display_number;
 
 #[derive(Parser)]
 #[command(
@@ -433,9 +434,10 @@ fn simulate_command(
     })?;
     w.flush().map_err(io)?;
     eprintln!(
-        "wrote {rows} rows to {} (t_end {t_end} s, internal step {:e} s)",
+        "wrote {rows} rows to {} (t_end {} s, internal step {} s)",
         out.display(),
-        sim.step_size()
+        display_number(t_end),
+        display_number(sim.step_size())
     );
     Ok(())
 }
