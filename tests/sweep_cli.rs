@@ -566,3 +566,57 @@ fn text_output_rounds_numbers_and_csv_keeps_them() {
         .unwrap()
         .contains("\n11.799999999999999,"));
 }
+
+/// A file the user names may be anything: directories, devices and oversized files are
+/// refused before a byte is read, naming the file (/dev/zero would otherwise be read
+/// forever).
+#[test]
+fn user_files_must_be_regular_and_not_too_large() {
+    let dir = scratch("user-files");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let big = dir.join("big.toml");
+    // Sparse, so it costs no disk space.
+    std::fs::File::create(&big)
+        .unwrap()
+        .set_len((16 << 20) + 1)
+        .unwrap();
+    let (d, png) = (s(&dir), s(&dir.join("x.png")));
+    let out = s(&dir.join("x.csv"));
+    let big = s(&big);
+    let cases: Vec<(Vec<&str>, &str, &str)> = vec![
+        (
+            vec!["simulate", "--config", "/dev/zero", "--out", &out],
+            "/dev/zero",
+            "is a device",
+        ),
+        (
+            vec!["simulate", "--config", &d, "--out", &out],
+            &d,
+            "is a directory",
+        ),
+        (
+            vec!["simulate", "--config", &big, "--out", &out],
+            &big,
+            "more than the limit of 16 MiB",
+        ),
+        (
+            vec!["plot", "history", "--csv", "/dev/zero", "--out", &png],
+            "/dev/zero",
+            "is a device",
+        ),
+        (
+            vec!["plot", "sweep", "--csv", &d, "--out", &png],
+            &d,
+            "is a directory",
+        ),
+    ];
+    for (args, file, needle) in &cases {
+        let (code, err) = vbi_fails(args);
+        assert_eq!(code, 1, "{args:?}: {err}");
+        assert!(
+            err.contains(file) && err.contains(needle),
+            "{args:?}: {err}"
+        );
+    }
+    assert!(!Path::new(&out).exists() && !Path::new(&png).exists());
+}

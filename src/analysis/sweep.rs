@@ -15,6 +15,7 @@
 
 use crate::physics::params::{ParamId, ParamValue};
 use crate::physics::{simulate, Outputs, Params, Simulation};
+use crate::util::{open_user_file, MAX_CSV_BYTES};
 use rayon::prelude::*;
 use std::fmt;
 use std::io::{BufRead, Write};
@@ -314,10 +315,10 @@ impl NumericCsv {
     }
 }
 
-/// Reads a CSV of numbers (such as `vbi simulate`'s or `vbi sweep`'s output).
+/// Reads a CSV of numbers (such as `vbi simulate`'s or `vbi sweep`'s output); anything but a
+/// regular file of at most [`MAX_CSV_BYTES`] is refused before reading.
 pub fn read_numeric_csv(path: &Path) -> Result<NumericCsv, String> {
-    let file =
-        std::fs::File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+    let file = open_user_file(path, MAX_CSV_BYTES)?;
     let mut lines = std::io::BufReader::new(file).lines();
     let header: Vec<String> = match lines.next() {
         Some(l) => l

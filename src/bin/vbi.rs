@@ -10,7 +10,7 @@ use vbi::analysis::sweep::{
 };
 use vbi::physics::params::{ParamId, PRESET_NAMES};
 use vbi::physics::{simulate_each, Outputs, Params, RunSize, Simulation};
-use vbi::util::display_number;
+use vbi::util::{display_number, read_user_text, MAX_TOML_BYTES};
 
 #[derive(Parser)]
 #[command(
@@ -30,7 +30,8 @@ struct ModelArgs {
     #[arg(long)]
     preset: Option<String>,
     /// TOML file laid over the preset: any of the preset's keys (same layout, partial tables
-    /// allowed); a complete file sets every parameter. Unknown keys are refused.
+    /// allowed); a complete file sets every parameter. Unknown keys are refused, and so is
+    /// anything but a regular file of at most 16 MiB.
     #[arg(long)]
     config: Option<PathBuf>,
     /// Override one parameter, e.g. --set vehicle.speed=80 (repeatable).
@@ -43,8 +44,7 @@ impl ModelArgs {
         let name = self.preset.as_deref().unwrap_or("train-bridge");
         let mut p = Params::preset(name).map_err(|e| e.to_string())?;
         if let Some(path) = &self.config {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            let text = read_user_text(path, MAX_TOML_BYTES)?;
             p = p
                 .overlay_toml(&text)
                 .map_err(|e| format!("{}: {e}", path.display()))?;
@@ -122,7 +122,7 @@ enum Command {
 enum PlotCommand {
     /// Time histories of w_mid and Q1/Q2 from a `vbi simulate` CSV (thesis Figs 4.3-4.8).
     History {
-        /// CSV written by `vbi simulate`.
+        /// CSV written by `vbi simulate` (a regular file of at most 2 GiB).
         #[arg(long)]
         csv: PathBuf,
         /// Output PNG.
@@ -137,7 +137,7 @@ enum PlotCommand {
     Sweep {
         #[command(flatten)]
         model: ModelArgs,
-        /// CSV written by `vbi sweep`.
+        /// CSV written by `vbi sweep` (a regular file of at most 2 GiB).
         #[arg(long)]
         csv: PathBuf,
         /// Output PNG.
