@@ -37,25 +37,33 @@ fn vbi_fails(args: &[&str]) -> (i32, String) {
     (code, String::from_utf8_lossy(&out.stderr).into_owned())
 }
 
-/// Runs vbi and returns its peak resident set size [KiB], from `wait4` on that child alone
-/// (`RUSAGE_CHILDREN` would mix in the children of the tests running alongside).
-#[allow(clippy::zombie_processes)] // reaped by wait4, which std's Child does not know of
+/// Runs vbi and returns its peak resident set size [KiB]: VmHWM from /proc/<pid>/status,
+/// the high-water mark of the child's own address space, sampled until it exits. (The
+/// ru_maxrss of wait4 or RUSAGE_CHILDREN would not do: exec carries the test process's own
+/// peak over into the child's.)
 fn vbi_peak_rss_kib(args: &[&str]) -> i64 {
-    use std::os::unix::process::ExitStatusExt;
-    let child = Command::new(VBI)
+    let mut child = Command::new(VBI)
         .args(args)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
         .expect("run vbi");
-    let mut status = 0;
-    // SAFETY: zeroed rusage is a valid value; the pid is our own unreaped child.
-    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
-    assert_eq!(pid, child.id() as libc::pid_t, "wait4 failed");
-    let status = std::process::ExitStatus::from_raw(status);
-    assert!(status.success(), "vbi {args:?}: {status}");
-    usage.ru_maxrss // KiB on Linux
+    let status_file = format!("/proc/{}/status", child.id());
+    let mut peak = 0;
+    loop {
+        // Sampled before try_wait: a zombie's status has no VmHWM, a live one the peak so far.
+        let text = std::fs::read_to_string(&status_file).unwrap_or_default();
+        let hwm = text
+            .lines()
+            .find_map(|l| l.strip_prefix("VmHWM:"))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<i64>().ok());
+        peak = peak.max(hwm.unwrap_or(0));
+        if let Some(status) = child.try_wait().expect("wait for vbi") {
+            assert!(status.success(), "vbi {args:?}: {status}");
+            return peak;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
 }
 
 fn close(a: f64, b: f64, rel: f64) -> bool {
@@ -332,7 +340,7 @@ fn simulate_refuses_a_run_over_the_work_limit_at_once() {
 
 /// Rows go to the file as they are computed: 100 times the end time (1e3 s and 1e5 s, one
 /// row per second, 1e3 and 1e5 rows) leaves the peak RSS unchanged. Collecting the rows
-/// first needs 112 bytes a row, +11 MB for the 1e5 s run.
+/// first needs 112 bytes a row, +11 MB for the 1e5 s run (measured: 7.8 MB -> 18.8 MB).
 #[test]
 fn simulate_streams_rows_memory_does_not_grow_with_the_end_time() {
     let dir = scratch("streaming");
