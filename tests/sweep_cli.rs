@@ -628,3 +628,33 @@ fn user_files_must_be_regular_and_not_too_large() {
     }
     assert!(!Path::new(&out).exists() && !Path::new(&png).exists());
 }
+
+/// A sweep's work is summed over its speeds and checked before any runs: 300 speeds with
+/// 1e5 s of free vibration each need ~1e12 units.
+#[test]
+fn sweep_refuses_a_sweep_over_the_work_limit_at_once() {
+    let dir = scratch("sweep-limit");
+    let out = dir.join("s.csv");
+    let start = std::time::Instant::now();
+    let (code, err) = vbi_fails(&[
+        "sweep",
+        "--speeds",
+        "1:300:1",
+        "--free-vibration",
+        "1e5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(start.elapsed().as_secs_f64() < 10.0);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    for needle in [
+        "300 speeds",
+        "--max-work 1e11",
+        "--free-vibration",
+        "solver.step",
+    ] {
+        assert!(err.contains(needle), "{needle:?} missing: {err}");
+    }
+    assert!(!out.exists());
+}

@@ -1,6 +1,6 @@
 //! Speed sweeps: the extreme response of one crossing, for many speeds.
 //!
-//! For every speed v one [`simulate`] run goes from t = 0 to
+//! For every speed v one [`simulate`](crate::physics::simulate) run goes from t = 0 to
 //! t_end = (L + W)/v + T_free (the rear axle leaves the beam at (L + W)/v, then the beam
 //! vibrates freely for T_free, by default [`DEFAULT_FREE_VIBRATION`] = 2 s). The outputs are
 //! evaluated at t_i = i·h (and at t_end), h being the internal integration step of that run
@@ -14,7 +14,7 @@
 //! static point load at mid-span.
 
 use crate::physics::params::{ParamId, ParamValue};
-use crate::physics::{simulate, Outputs, Params, Simulation};
+use crate::physics::{simulate_each, Outputs, Params, Simulation};
 use crate::util::{open_user_file, MAX_CSV_BYTES};
 use rayon::prelude::*;
 use std::fmt;
@@ -171,23 +171,39 @@ pub fn params_at_speed(base: &Params, speed: f64) -> Result<Params, String> {
     Ok(p)
 }
 
-/// The extremes of a time history (`rows` from [`simulate`]) of parameters `p`.
+/// The extremes of a time history (`rows` from [`simulate`](crate::physics::simulate)) of
+/// parameters `p`.
 pub fn extremes(p: &Params, rows: &[Outputs], step: f64, t_end: f64) -> SweepRow {
-    let mut r = SweepRow {
-        speed: p.vehicle.speed,
-        max_w_mid: f64::NEG_INFINITY,
-        min_w_mid: f64::INFINITY,
-        max_q1: f64::NEG_INFINITY,
-        min_q1: f64::INFINITY,
-        max_q2: f64::NEG_INFINITY,
-        min_q2: f64::INFINITY,
-        max_abs_a_mid: 0.0,
-        max_m_mid: f64::NEG_INFINITY,
-        daf: f64::NAN,
-        step,
-        t_end,
-    };
+    let mut r = Extremes::new(p, step, t_end);
     for o in rows {
+        r.add(o);
+    }
+    r.finish(p)
+}
+
+/// Running extremes, one output row at a time (so a crossing needs no stored history).
+struct Extremes(SweepRow);
+
+impl Extremes {
+    fn new(p: &Params, step: f64, t_end: f64) -> Extremes {
+        Extremes(SweepRow {
+            speed: p.vehicle.speed,
+            max_w_mid: f64::NEG_INFINITY,
+            min_w_mid: f64::INFINITY,
+            max_q1: f64::NEG_INFINITY,
+            min_q1: f64::INFINITY,
+            max_q2: f64::NEG_INFINITY,
+            min_q2: f64::INFINITY,
+            max_abs_a_mid: 0.0,
+            max_m_mid: f64::NEG_INFINITY,
+            daf: f64::NAN,
+            step,
+            t_end,
+        })
+    }
+
+    fn add(&mut self, o: &Outputs) {
+        let r = &mut self.0;
         r.max_w_mid = r.max_w_mid.max(o.w_mid);
         r.min_w_mid = r.min_w_mid.min(o.w_mid);
         r.max_q1 = r.max_q1.max(o.q1);
@@ -197,11 +213,15 @@ pub fn extremes(p: &Params, rows: &[Outputs], step: f64, t_end: f64) -> SweepRow
         r.max_abs_a_mid = r.max_abs_a_mid.max(o.a_mid.abs());
         r.max_m_mid = r.max_m_mid.max(o.m_mid);
     }
-    let w_static = static_midspan_deflection(p);
-    if w_static > 0.0 {
-        r.daf = r.max_w_mid / w_static;
+
+    fn finish(self, p: &Params) -> SweepRow {
+        let mut r = self.0;
+        let w_static = static_midspan_deflection(p);
+        if w_static > 0.0 {
+            r.daf = r.max_w_mid / w_static;
+        }
+        r
     }
-    r
 }
 
 /// The internal step and end time one crossing is evaluated with.
@@ -216,11 +236,17 @@ pub fn evaluation_grid(p: &Params, free_vibration: f64) -> Result<(f64, f64), St
 }
 
 /// One crossing of `p` at its own speed: simulate to (L + W)/v + `free_vibration`, sampling
-/// at every internal step, and take the extremes.
+/// at every internal step, and take the extremes (as [`extremes`] of the
+/// [`simulate`](crate::physics::simulate) rows,
+/// without storing them).
 pub fn evaluate(p: &Params, free_vibration: f64) -> Result<SweepRow, String> {
     let (step, t_end) = evaluation_grid(p, free_vibration)?;
-    let rows = simulate(p, t_end, step)?;
-    Ok(extremes(p, &rows, step, t_end))
+    let mut r = Extremes::new(p, step, t_end);
+    simulate_each(p, t_end, step, |o| {
+        r.add(o);
+        Ok(())
+    })?;
+    Ok(r.finish(p))
 }
 
 /// One [`evaluate`] per speed, in parallel on rayon's current pool, rows in the order of
@@ -372,6 +398,17 @@ mod tests {
         assert!("5:1:1".parse::<SpeedRange>().is_err());
         assert!("1:5:0".parse::<SpeedRange>().is_err());
         assert!("0:5:1".parse::<SpeedRange>().is_err());
+    }
+
+    #[test]
+    fn evaluate_streams_the_extremes_of_simulate() {
+        let p = params_at_speed(&Params::preset("hyperloop-tube").unwrap(), 300.0).unwrap();
+        let (step, t_end) = evaluation_grid(&p, 0.05).unwrap();
+        let rows = crate::physics::simulate(&p, t_end, step).unwrap();
+        assert_eq!(
+            evaluate(&p, 0.05).unwrap(),
+            extremes(&p, &rows, step, t_end)
+        );
     }
 
     #[test]

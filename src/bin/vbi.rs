@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use vbi::analysis::context::summarize;
 use vbi::analysis::sweep::{
-    read_csv, read_numeric_csv, run_sweep, write_csv, SpeedRange, DEFAULT_FREE_VIBRATION,
+    evaluation_end_time, params_at_speed, read_csv, read_numeric_csv, run_sweep, write_csv,
+    SpeedRange, DEFAULT_FREE_VIBRATION,
 };
 use vbi::physics::params::{ParamId, PRESET_NAMES};
 use vbi::physics::{simulate_each, Outputs, Params, RunSize, Simulation};
@@ -91,10 +92,14 @@ enum Command {
     /// Each speed is simulated to t_end = (L+W)/v + FREE_VIBRATION and sampled at every
     /// internal step, as `vbi simulate --t-end t_end` does by default, so a row equals the
     /// extremes of that run. Writes FILE.csv, FILE.summary.txt and FILE.summary.json
-    /// (resonance speeds, EN 1991-2 dynamic factors, deck-acceleration limits).
+    /// (resonance speeds, EN 1991-2 dynamic factors, deck-acceleration limits). Sweeps
+    /// whose total work, internal steps × (beam.modes + 2) summed over the speeds, exceeds
+    /// --max-work are refused before they start (exit code 2).
     Sweep {
         #[command(flatten)]
         model: ModelArgs,
+        #[command(flatten)]
+        limit: WorkLimit,
         /// Speeds FROM + i*STEP up to TO inclusive [m/s], e.g. 10:300:2.
         #[arg(long, value_name = "FROM:TO:STEP", allow_hyphen_values = true)]
         speeds: SpeedRange,
@@ -181,15 +186,17 @@ enum PlotCommand {
     },
 }
 
-/// Default of `--max-work`: about 25 minutes of one core in a release build (measured
-/// 6.7e7 work units per second with the train-bridge preset).
+/// Default of `--max-work`: about 25 minutes of one core in a release build at the 6.6e7
+/// work units per second measured for train-bridge (5 modes). Units cost more with many
+/// modes and ρ∞ < 1 (measured 3.4e6 per second at 60 modes), so there it is hours.
 const DEFAULT_MAX_WORK: &str = "1e11";
 /// Default of `--max-rows`: about 1 GiB of CSV at 270 bytes per row.
 const DEFAULT_MAX_ROWS: &str = "4e6";
 
 #[derive(clap::Args, Clone, Copy)]
 struct WorkLimit {
-    /// Refuse runs needing more work than this, counted as internal steps × (beam.modes + 2).
+    /// Refuse runs needing more work than this, counted as internal steps × (beam.modes + 2);
+    /// 1e11 is about 25 minutes of a release build with 5 modes.
     #[arg(long, value_name = "UNITS", default_value = DEFAULT_MAX_WORK, value_parser = at_least_one, allow_hyphen_values = true)]
     max_work: f64,
 }
@@ -287,16 +294,43 @@ fn write_text(path: &Path, text: &str) -> Result<(), String> {
     std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
+/// Refuses a sweep whose work, summed over the speeds, exceeds `limit`.
+fn check_sweep_work(
+    p: &Params,
+    speeds: &[f64],
+    free_vibration: f64,
+    limit: &WorkLimit,
+) -> Result<(), CliError> {
+    let mut total = 0.0;
+    for &v in speeds {
+        let pv = params_at_speed(p, v).map_err(|e| format!("speed {v} m/s: {e}"))?;
+        let sim = Simulation::new(pv.clone()).map_err(|e| format!("speed {v} m/s: {e}"))?;
+        let t_end = evaluation_end_time(&pv, free_vibration);
+        total += sim.run_size(t_end, sim.step_size()).work;
+    }
+    if total <= limit.max_work {
+        return Ok(());
+    }
+    Err(CliError::usage(format!(
+        "this sweep needs about {total:.3e} work units (internal steps × (modes + 2), summed over {} speeds; each runs (L+W)/v + {} s, longest at the lowest speed), more than --max-work {:e}; use fewer or higher speeds, a shorter --free-vibration, a larger solver.step or fewer beam.modes, or raise --max-work",
+        speeds.len(),
+        display_number(free_vibration),
+        limit.max_work
+    )))
+}
+
 fn sweep_command(
     model: ModelArgs,
+    limit: WorkLimit,
     speeds: SpeedRange,
     free_vibration: f64,
     out: PathBuf,
     plot: Option<PathBuf>,
     jobs: Option<usize>,
-) -> Result<(), String> {
+) -> Result<(), CliError> {
     let p = model.params()?;
     let list = speeds.speeds();
+    check_sweep_work(&p, &list, free_vibration, &limit)?;
     let bar = if std::io::stderr().is_terminal() {
         let bar = indicatif::ProgressBar::new(list.len() as u64);
         bar.set_style(
@@ -475,19 +509,13 @@ fn run(cli: Cli) -> Result<(), CliError> {
         }
         Command::Sweep {
             model,
+            limit,
             speeds,
             free_vibration,
             out,
             plot,
             jobs,
-        } => Ok(sweep_command(
-            model,
-            speeds,
-            free_vibration,
-            out,
-            plot,
-            jobs,
-        )?),
+        } => sweep_command(model, limit, speeds, free_vibration, out, plot, jobs),
         Command::Plot { figure } => plot_command(figure),
     }
 }
