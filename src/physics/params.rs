@@ -25,7 +25,7 @@ pub fn parse_boolean(text: &str) -> Option<bool> {
     }
 }
 
-/// A TOML boolean, or a string [`parse_boolean`] accepts.
+/// A TOML boolean, or a string [`parse_boolean`] accepts; in binary formats a bool.
 fn boolean_or_word<'de, D: Deserializer<'de>>(d: D) -> Result<bool, D::Error> {
     struct Spelled;
     impl serde::de::Visitor<'_> for Spelled {
@@ -40,7 +40,12 @@ fn boolean_or_word<'de, D: Deserializer<'de>>(d: D) -> Result<bool, D::Error> {
             parse_boolean(w).ok_or_else(|| E::invalid_value(serde::de::Unexpected::Str(w), &self))
         }
     }
-    d.deserialize_any(Spelled)
+    // Binary formats (postcard, for the FMU state) are not self-describing: plain bool there.
+    if d.is_human_readable() {
+        d.deserialize_any(Spelled)
+    } else {
+        bool::deserialize(d)
+    }
 }
 
 /// Largest number of beam modes accepted (`beam.modes`).
@@ -701,6 +706,15 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains(BOOLEAN_SPELLINGS), "{err}");
+    }
+
+    /// The FMU state stores Params with postcard, which cannot describe its own data.
+    #[test]
+    fn params_round_trip_through_a_binary_format() {
+        let mut p = Params::preset("hyperloop-tube").unwrap();
+        p.contact.total_derivative = false;
+        let bytes = postcard::to_allocvec(&p).unwrap();
+        assert_eq!(postcard::from_bytes::<Params>(&bytes).unwrap(), p);
     }
 
     #[test]
