@@ -6,6 +6,7 @@
 //!   one file each, and their registry.
 //! - [`fmi2`]: the FMI 2.0 Co-Simulation C API, generic over the models, the only module with
 //!   `unsafe`.
+//! - [`util`]: helpers of the CLI and the analysis (user files), usable by the models too.
 
 #![deny(unsafe_op_in_unsafe_fn)]
 
@@ -14,6 +15,7 @@ pub mod fmi2;
 pub mod models;
 pub mod physics;
 pub mod plot;
+pub mod util;
 
 // The binary's FMUs: `fmi2Instantiate` picks one of the registry by its GUID.
 export_fmi2_instantiate!(crate::models::REGISTRY);

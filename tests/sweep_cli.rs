@@ -1,5 +1,6 @@
 //! `vbi sweep` and `vbi plot`: a sweep row equals an individual `vbi simulate` run evaluated
-//! the same way, the low-speed DAF, resonance peaks near v = f1·d/i, and the figures.
+//! the same way, the low-speed DAF, resonance peaks near v = f1·d/i, and the figures; and the
+//! CLI's handling of what a user may type: run limits, streaming, arguments and input files.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -26,6 +27,43 @@ fn vbi(args: &[&str]) -> String {
         String::from_utf8_lossy(&out.stderr)
     );
     String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// Runs vbi expecting a failure; returns the exit code and stderr.
+fn vbi_fails(args: &[&str]) -> (i32, String) {
+    let out = Command::new(VBI).args(args).output().expect("run vbi");
+    assert!(!out.status.success(), "vbi {args:?} succeeded");
+    let code = out.status.code().unwrap_or(-1);
+    (code, String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+/// Runs vbi and returns its peak resident set size [KiB]: VmHWM from /proc/<pid>/status,
+/// the high-water mark of the child's own address space, sampled until it exits. (The
+/// ru_maxrss of wait4 or RUSAGE_CHILDREN would not do: exec carries the test process's own
+/// peak over into the child's.)
+fn vbi_peak_rss_kib(args: &[&str]) -> i64 {
+    let mut child = Command::new(VBI)
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("run vbi");
+    let status_file = format!("/proc/{}/status", child.id());
+    let mut peak = 0;
+    loop {
+        // Sampled before try_wait: a zombie's status has no VmHWM, a live one the peak so far.
+        let text = std::fs::read_to_string(&status_file).unwrap_or_default();
+        let hwm = text
+            .lines()
+            .find_map(|l| l.strip_prefix("VmHWM:"))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<i64>().ok());
+        peak = peak.max(hwm.unwrap_or(0));
+        if let Some(status) = child.try_wait().expect("wait for vbi") {
+            assert!(status.success(), "vbi {args:?}: {status}");
+            return peak;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
 }
 
 fn close(a: f64, b: f64, rel: f64) -> bool {
@@ -239,4 +277,384 @@ fn figures_are_written() {
     let gif = dir.join("beam.gif");
     vbi(&["plot", "animate", "--frames", "8", "--out", &s(&gif)]);
     assert_image(&gif, b"GIF8");
+}
+
+/// `--t-end 1e7` for the Hyperloop needs ~1.2e11 internal steps: refused before anything
+/// runs or is written, in one line naming the numbers and what lowers them, with exit code 2.
+#[test]
+fn simulate_refuses_a_run_over_the_work_limit_at_once() {
+    let dir = scratch("work-limit");
+    let out = dir.join("x.csv");
+    let start = std::time::Instant::now();
+    let (code, err) = vbi_fails(&[
+        "simulate",
+        "--preset",
+        "hyperloop-tube",
+        "--t-end",
+        "1e7",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(start.elapsed().as_secs_f64() < 10.0);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    for needle in [
+        "internal steps",
+        "--max-work 1e11",
+        "--t-end",
+        "solver.step",
+        "beam.modes",
+        "output interval does not change",
+    ] {
+        assert!(err.contains(needle), "{needle:?} missing: {err}");
+    }
+    assert!(!out.exists());
+    // Too many rows (cheap steps, tiny output interval) is refused by the other limit.
+    let (code, err) = vbi_fails(&[
+        "simulate",
+        "--set",
+        "solver.step=1",
+        "--t-end",
+        "1e4",
+        "--output-interval",
+        "1e-3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--max-rows 4e6") && err.contains("--output-interval"),
+        "{err}"
+    );
+    // The limits can be raised and lowered.
+    let (code, err) = vbi_fails(&[
+        "simulate",
+        "--max-work",
+        "100",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--max-work 1e2"), "{err}");
+}
+
+/// Rows go to the file as they are computed: 100 times the end time (1e3 s and 1e5 s, one
+/// row per second, 1e3 and 1e5 rows) leaves the peak RSS unchanged. Collecting the rows
+/// first needs 112 bytes a row, +11 MB for the 1e5 s run (measured: 7.8 MB -> 18.8 MB).
+#[test]
+fn simulate_streams_rows_memory_does_not_grow_with_the_end_time() {
+    let dir = scratch("streaming");
+    let rss = |t_end: &str| {
+        let out = dir.join(format!("t{t_end}.csv"));
+        let kib = vbi_peak_rss_kib(&[
+            "simulate",
+            "--set",
+            "solver.step=0.1",
+            "--t-end",
+            t_end,
+            "--output-interval",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let text = std::fs::read_to_string(&out).unwrap();
+        let rows = text.lines().count() - 1;
+        let last = text.lines().last().unwrap().split(',').next().unwrap();
+        std::fs::remove_file(&out).ok();
+        (kib, rows, last.parse::<f64>().unwrap())
+    };
+    let (short, rows_short, end_short) = rss("1e3");
+    let (long, rows_long, end_long) = rss("1e5");
+    assert_eq!((rows_short, rows_long), (1001, 100_001));
+    assert_eq!((end_short, end_long), (1e3, 1e5));
+    eprintln!("peak RSS: t_end 1e3 s {short} KiB, t_end 1e5 s {long} KiB");
+    assert!(long - short < 2048, "{short} KiB -> {long} KiB");
+}
+
+/// A negative number is a value, not an unknown option: clap hands it to the flag's parser,
+/// which refuses it naming the flag (exit code 2, one line).
+#[test]
+fn negative_numbers_are_refused_naming_the_flag() {
+    let dir = scratch("negative");
+    let out = dir.join("x.csv");
+    let out = out.to_str().unwrap();
+    let cases: &[(&[&str], &str, &str)] = &[
+        (
+            &["simulate", "--t-end", "-1", "--out", out],
+            "--t-end",
+            "-1",
+        ),
+        (&["simulate", "--t-end=-1", "--out", out], "--t-end", "-1"),
+        (
+            &["simulate", "--output-interval", "-1e-3", "--out", out],
+            "--output-interval",
+            "-1e-3",
+        ),
+        (
+            &["simulate", "--max-work", "-5", "--out", out],
+            "--max-work",
+            "-5",
+        ),
+        (
+            &[
+                "sweep",
+                "--speeds",
+                "10:20:5",
+                "--free-vibration",
+                "-2",
+                "--out",
+                out,
+            ],
+            "--free-vibration",
+            "-2",
+        ),
+        (
+            &["sweep", "--speeds", "-10:20:5", "--out", out],
+            "--speeds",
+            "-10",
+        ),
+        (
+            &["plot", "snapshot", "--time", "-0.5", "--out", out],
+            "--time",
+            "-0.5",
+        ),
+        (
+            &["plot", "animate", "--t-end", "-3", "--out", out],
+            "--t-end",
+            "-3",
+        ),
+        (
+            &["plot", "animate", "--frames", "-3", "--out", out],
+            "--frames",
+            "-3",
+        ),
+    ];
+    for (args, flag, value) in cases {
+        let (code, err) = vbi_fails(args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            err.contains(&format!("'{flag} <")) && err.contains(value),
+            "{args:?}: {err}"
+        );
+        assert!(!err.contains("unexpected argument"), "{args:?}: {err}");
+    }
+    assert!(!Path::new(out).exists());
+}
+
+/// `--config` lays its keys over `--preset` (default train-bridge): a file holding only
+/// `[vehicle] speed = 80` equals `--set vehicle.speed=80`, with any preset; a complete file
+/// alone equals the preset it copies; an unknown key is refused naming it and the file.
+#[test]
+fn config_files_overlay_the_preset() {
+    let dir = scratch("overlay");
+    let path = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let speed = path("speed.toml");
+    std::fs::write(&speed, "[vehicle]\nspeed = 80 # m/s\n").unwrap();
+    let run = |out: &str, args: &[&str]| {
+        let mut all = vec!["simulate", "--t-end", "0.3", "--out", out];
+        all.extend_from_slice(args);
+        vbi(&all);
+        std::fs::read_to_string(out).unwrap()
+    };
+    for preset in ["train-bridge", "hyperloop-tube"] {
+        let overlaid = run(&path("a.csv"), &["--preset", preset, "--config", &speed]);
+        let set = run(
+            &path("b.csv"),
+            &["--preset", preset, "--set", "vehicle.speed=80"],
+        );
+        assert_eq!(overlaid, set, "{preset}");
+    }
+    let default = run(&path("a.csv"), &["--config", &speed]);
+    assert_eq!(default, run(&path("b.csv"), &["--set", "vehicle.speed=80"]));
+    // --set still applies last.
+    let both = run(
+        &path("a.csv"),
+        &["--config", &speed, "--set", "vehicle.speed=90"],
+    );
+    assert_eq!(both, run(&path("b.csv"), &["--set", "vehicle.speed=90"]));
+
+    let full = path("full.toml");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::copy(root.join("presets/thesis-appendix.toml"), &full).unwrap();
+    assert_eq!(
+        run(&path("a.csv"), &["--config", &full]),
+        run(&path("b.csv"), &["--preset", "thesis-appendix"])
+    );
+
+    let typo = path("typo.toml");
+    std::fs::write(&typo, "[vehicle]\nsped = 80\n").unwrap();
+    let (code, err) = vbi_fails(&["simulate", "--config", &typo, "--out", &path("c.csv")]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains(&typo) && err.contains("unknown parameter 'vehicle.sped'"),
+        "{err}"
+    );
+}
+
+/// One boolean syntax: true/false in any letter case, in --set and as a TOML string; 1/0
+/// and anything else are refused naming the parameter and the accepted spellings.
+#[test]
+fn booleans_are_true_or_false_in_any_case() {
+    let dir = scratch("booleans");
+    let path = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let run = |out: &str, args: &[&str]| {
+        let mut all = vec!["simulate", "--t-end", "0.2", "--out", out];
+        all.extend_from_slice(args);
+        vbi(&all);
+        std::fs::read_to_string(out).unwrap()
+    };
+    let partial = run(&path("p.csv"), &["--set", "contact.totalDerivative=false"]);
+    let toml = path("c.toml");
+    std::fs::write(&toml, "[contact]\ntotalDerivative = \"FALSE\"\n").unwrap();
+    for args in [
+        &["--set", "contact.totalDerivative=False"][..],
+        &["--config", &toml],
+    ] {
+        assert_eq!(run(&path("x.csv"), args), partial, "{args:?}");
+    }
+    let total = run(&path("t.csv"), &["--set", "contact.totalDerivative=TRUE"]);
+    assert_ne!(total, partial);
+    for bad in ["1", "0", "yes"] {
+        let set = format!("contact.totalDerivative={bad}");
+        std::fs::write(&toml, format!("[contact]\ntotalDerivative = \"{bad}\"\n")).unwrap();
+        for args in [
+            &["simulate", "--set", &set, "--out", &path("y.csv")][..],
+            &["simulate", "--config", &toml, "--out", &path("y.csv")],
+        ] {
+            let (code, err) = vbi_fails(args);
+            assert_eq!(code, 1, "{err}");
+            assert!(
+                err.contains("contact.totalDerivative")
+                    && err.contains(&format!("'{bad}'"))
+                    && err.contains("true or false (any letter case; not 1 or 0)"),
+                "{args:?}: {err}"
+            );
+        }
+    }
+}
+
+/// Text meant for reading rounds to 12 significant digits and names what v_i is; the CSVs
+/// keep every digit. 10.6 + 1·1.2 is 11.799999999999999 in binary.
+#[test]
+fn text_output_rounds_numbers_and_csv_keeps_them() {
+    let dir = scratch("rounding");
+    let out = dir.join("x.csv");
+    let run = Command::new(VBI)
+        .args(["simulate", "--t-end", "0.30000000000000004", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(run.status.success());
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        err.contains("(t_end 0.3 s, internal step 0.000219265542782 s)"),
+        "{err}"
+    );
+
+    let csv = dir.join("sweep.csv");
+    let text = vbi(&[
+        "sweep",
+        "--speeds",
+        "10.6:11.8:1.2",
+        "--free-vibration",
+        "0.1",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(text.contains("Sweep 10.6..11.8 m/s"), "{text}");
+    assert!(!text.contains("11.799999999999999"), "{text}");
+    assert!(
+        text.contains("Axle-spacing resonance speeds of mode 1, v_i = f1*d/i"),
+        "{text}"
+    );
+    let rows = read_csv(&csv).unwrap();
+    assert_eq!(rows[1].speed, 10.6 + 1.2);
+    assert!(std::fs::read_to_string(&csv)
+        .unwrap()
+        .contains("\n11.799999999999999,"));
+}
+
+/// A file the user names may be anything: directories, devices and oversized files are
+/// refused before a byte is read, naming the file (/dev/zero would otherwise be read
+/// forever).
+#[test]
+fn user_files_must_be_regular_and_not_too_large() {
+    let dir = scratch("user-files");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let big = dir.join("big.toml");
+    // Sparse, so it costs no disk space.
+    std::fs::File::create(&big)
+        .unwrap()
+        .set_len((16 << 20) + 1)
+        .unwrap();
+    let (d, png) = (s(&dir), s(&dir.join("x.png")));
+    let out = s(&dir.join("x.csv"));
+    let big = s(&big);
+    let cases: Vec<(Vec<&str>, &str, &str)> = vec![
+        (
+            vec!["simulate", "--config", "/dev/zero", "--out", &out],
+            "/dev/zero",
+            "is a device",
+        ),
+        (
+            vec!["simulate", "--config", &d, "--out", &out],
+            &d,
+            "is a directory",
+        ),
+        (
+            vec!["simulate", "--config", &big, "--out", &out],
+            &big,
+            "more than the limit of 16 MiB",
+        ),
+        (
+            vec!["plot", "history", "--csv", "/dev/zero", "--out", &png],
+            "/dev/zero",
+            "is a device",
+        ),
+        (
+            vec!["plot", "sweep", "--csv", &d, "--out", &png],
+            &d,
+            "is a directory",
+        ),
+    ];
+    for (args, file, needle) in &cases {
+        let (code, err) = vbi_fails(args);
+        assert_eq!(code, 1, "{args:?}: {err}");
+        assert!(
+            err.contains(file) && err.contains(needle),
+            "{args:?}: {err}"
+        );
+    }
+    assert!(!Path::new(&out).exists() && !Path::new(&png).exists());
+}
+
+/// A sweep's work is summed over its speeds and checked before any runs: 300 speeds with
+/// 1e5 s of free vibration each need ~1e12 units.
+#[test]
+fn sweep_refuses_a_sweep_over_the_work_limit_at_once() {
+    let dir = scratch("sweep-limit");
+    let out = dir.join("s.csv");
+    let start = std::time::Instant::now();
+    let (code, err) = vbi_fails(&[
+        "sweep",
+        "--speeds",
+        "1:300:1",
+        "--free-vibration",
+        "1e5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(start.elapsed().as_secs_f64() < 10.0);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    for needle in [
+        "300 speeds",
+        "--max-work 1e11",
+        "--free-vibration",
+        "solver.step",
+    ] {
+        assert!(err.contains(needle), "{needle:?} missing: {err}");
+    }
+    assert!(!out.exists());
 }

@@ -6,10 +6,12 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use vbi::analysis::context::summarize;
 use vbi::analysis::sweep::{
-    read_csv, read_numeric_csv, run_sweep, write_csv, SpeedRange, DEFAULT_FREE_VIBRATION,
+    evaluation_end_time, params_at_speed, read_csv, read_numeric_csv, run_sweep, write_csv,
+    SpeedRange, DEFAULT_FREE_VIBRATION,
 };
 use vbi::physics::params::{ParamId, PRESET_NAMES};
-use vbi::physics::{simulate, Outputs, Params};
+use vbi::physics::{simulate_each, Outputs, Params, RunSize, Simulation};
+use vbi::util::{display_number, read_user_text, MAX_TOML_BYTES};
 
 #[derive(Parser)]
 #[command(
@@ -24,10 +26,13 @@ struct Cli {
 
 #[derive(clap::Args)]
 struct ModelArgs {
-    /// Built-in preset: thesis-appendix, train-bridge (default), hyperloop-tube.
-    #[arg(long, conflicts_with = "config")]
+    /// Built-in preset: thesis-appendix, train-bridge (default), hyperloop-tube; --config and
+    /// --set override its values.
+    #[arg(long)]
     preset: Option<String>,
-    /// TOML configuration file (same layout as the presets).
+    /// TOML file laid over the preset: any of the preset's keys (same layout, partial tables
+    /// allowed); a complete file sets every parameter. Unknown keys are refused, and so is
+    /// anything but a regular file of at most 16 MiB.
     #[arg(long)]
     config: Option<PathBuf>,
     /// Override one parameter, e.g. --set vehicle.speed=80 (repeatable).
@@ -37,15 +42,14 @@ struct ModelArgs {
 
 impl ModelArgs {
     fn params(&self) -> Result<Params, String> {
-        let mut p = match (&self.preset, &self.config) {
-            (_, Some(path)) => {
-                let text = std::fs::read_to_string(path)
-                    .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-                Params::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))?
-            }
-            (Some(name), None) => Params::preset(name).map_err(|e| e.to_string())?,
-            (None, None) => Params::preset("train-bridge").map_err(|e| e.to_string())?,
-        };
+        let name = self.preset.as_deref().unwrap_or("train-bridge");
+        let mut p = Params::preset(name).map_err(|e| e.to_string())?;
+        if let Some(path) = &self.config {
+            let text = read_user_text(path, MAX_TOML_BYTES)?;
+            p = p
+                .overlay_toml(&text)
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+        }
         for s in &self.set {
             p.set_from_text(s).map_err(|e| e.to_string())?;
         }
@@ -57,14 +61,25 @@ impl ModelArgs {
 #[derive(Subcommand)]
 enum Command {
     /// Simulate one crossing and write a CSV time history.
+    ///
+    /// Rows are written as they are computed, so memory does not grow with the run. Runs
+    /// larger than two limits are refused before they start (exit code 2): the work, internal
+    /// steps × (beam.modes + 2), may not exceed --max-work, and the CSV may not exceed
+    /// --max-rows rows (about 270 bytes each). The internal steps are t_end / h, h being
+    /// solver.step or the automatic step; --output-interval changes only the rows.
     Simulate {
         #[command(flatten)]
         model: ModelArgs,
+        #[command(flatten)]
+        limit: WorkLimit,
+        /// Refuse runs that would write more CSV rows than this (4e6 rows are about 1 GiB).
+        #[arg(long, value_name = "ROWS", default_value = DEFAULT_MAX_ROWS, value_parser = at_least_one, allow_hyphen_values = true)]
+        max_rows: f64,
         /// End time [s]; default: the crossing plus two periods of the first beam mode.
-        #[arg(long)]
+        #[arg(long, value_parser = positive_seconds, allow_hyphen_values = true)]
         t_end: Option<f64>,
         /// Output interval [s]; default: the internal step.
-        #[arg(long)]
+        #[arg(long, value_parser = positive_seconds, allow_hyphen_values = true)]
         output_interval: Option<f64>,
         /// Output CSV file.
         #[arg(long)]
@@ -77,15 +92,19 @@ enum Command {
     /// Each speed is simulated to t_end = (L+W)/v + FREE_VIBRATION and sampled at every
     /// internal step, as `vbi simulate --t-end t_end` does by default, so a row equals the
     /// extremes of that run. Writes FILE.csv, FILE.summary.txt and FILE.summary.json
-    /// (resonance speeds, EN 1991-2 dynamic factors, deck-acceleration limits).
+    /// (resonance speeds, EN 1991-2 dynamic factors, deck-acceleration limits). Sweeps
+    /// whose total work, internal steps × (beam.modes + 2) summed over the speeds, exceeds
+    /// --max-work are refused before they start (exit code 2).
     Sweep {
         #[command(flatten)]
         model: ModelArgs,
+        #[command(flatten)]
+        limit: WorkLimit,
         /// Speeds FROM + i*STEP up to TO inclusive [m/s], e.g. 10:300:2.
-        #[arg(long, value_name = "FROM:TO:STEP")]
+        #[arg(long, value_name = "FROM:TO:STEP", allow_hyphen_values = true)]
         speeds: SpeedRange,
         /// Free-vibration time after the rear axle leaves the beam [s].
-        #[arg(long, value_name = "S", default_value_t = DEFAULT_FREE_VIBRATION)]
+        #[arg(long, value_name = "S", default_value_t = DEFAULT_FREE_VIBRATION, value_parser = non_negative_seconds, allow_hyphen_values = true)]
         free_vibration: f64,
         /// Output CSV file.
         #[arg(long)]
@@ -94,7 +113,7 @@ enum Command {
         #[arg(long)]
         plot: Option<PathBuf>,
         /// Worker threads (default: all cores).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         jobs: Option<usize>,
     },
     /// Draw figures (PNG, or GIF for `animate`).
@@ -108,7 +127,7 @@ enum Command {
 enum PlotCommand {
     /// Time histories of w_mid and Q1/Q2 from a `vbi simulate` CSV (thesis Figs 4.3-4.8).
     History {
-        /// CSV written by `vbi simulate`.
+        /// CSV written by `vbi simulate` (a regular file of at most 2 GiB).
         #[arg(long)]
         csv: PathBuf,
         /// Output PNG.
@@ -123,22 +142,24 @@ enum PlotCommand {
     Sweep {
         #[command(flatten)]
         model: ModelArgs,
-        /// CSV written by `vbi sweep`.
+        /// CSV written by `vbi sweep` (a regular file of at most 2 GiB).
         #[arg(long)]
         csv: PathBuf,
         /// Output PNG.
         #[arg(long)]
         out: PathBuf,
         /// Free-vibration time the sweep used [s] (for the summary text only).
-        #[arg(long, value_name = "S", default_value_t = DEFAULT_FREE_VIBRATION)]
+        #[arg(long, value_name = "S", default_value_t = DEFAULT_FREE_VIBRATION, value_parser = non_negative_seconds, allow_hyphen_values = true)]
         free_vibration: f64,
     },
     /// Beam deflection along the span at one time (thesis Figs 3.1-3.4).
     Snapshot {
         #[command(flatten)]
         model: ModelArgs,
+        #[command(flatten)]
+        limit: WorkLimit,
         /// Time [s]; default: the vehicle's centre over mid-span, (L+W)/(2v).
-        #[arg(long)]
+        #[arg(long, value_parser = non_negative_seconds, allow_hyphen_values = true)]
         time: Option<f64>,
         /// Output PNG.
         #[arg(long)]
@@ -148,19 +169,120 @@ enum PlotCommand {
     Animate {
         #[command(flatten)]
         model: ModelArgs,
+        #[command(flatten)]
+        limit: WorkLimit,
         /// End time [s]; default: the crossing plus two periods of the first beam mode.
-        #[arg(long)]
+        #[arg(long, value_parser = positive_seconds, allow_hyphen_values = true)]
         t_end: Option<f64>,
         /// Number of frames.
-        #[arg(long, default_value_t = 60)]
+        #[arg(long, default_value_t = 60, allow_negative_numbers = true)]
         frames: usize,
         /// Frames per second.
-        #[arg(long, default_value_t = 20)]
+        #[arg(long, default_value_t = 20, allow_negative_numbers = true)]
         fps: u32,
         /// Output GIF.
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+/// Default of `--max-work`: about 25 minutes of one core in a release build at the 6.6e7
+/// work units per second measured for train-bridge (5 modes). Units cost more with many
+/// modes and ρ∞ < 1 (measured 3.4e6 per second at 60 modes), so there it is hours.
+const DEFAULT_MAX_WORK: &str = "1e11";
+/// Default of `--max-rows`: about 1 GiB of CSV at 270 bytes per row.
+const DEFAULT_MAX_ROWS: &str = "4e6";
+
+#[derive(clap::Args, Clone, Copy)]
+struct WorkLimit {
+    /// Refuse runs needing more work than this, counted as internal steps × (beam.modes + 2);
+    /// 1e11 is about 25 minutes of a release build with 5 modes.
+    #[arg(long, value_name = "UNITS", default_value = DEFAULT_MAX_WORK, value_parser = at_least_one, allow_hyphen_values = true)]
+    max_work: f64,
+}
+
+/// A time [s] > 0 and finite. Values starting with '-' reach here (`allow_hyphen_values`;
+/// `allow_negative_numbers` misses "-1e-3"), so clap refuses them naming the flag instead of
+/// taking them for an unknown option.
+fn positive_seconds(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        Ok(_) => Err("must be a positive, finite number of seconds".to_string()),
+        Err(_) => Err("not a number of seconds".to_string()),
+    }
+}
+
+/// A time [s] >= 0 and finite.
+fn non_negative_seconds(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+        Ok(_) => Err("must be a finite number of seconds >= 0".to_string()),
+        Err(_) => Err("not a number of seconds".to_string()),
+    }
+}
+
+/// A count limit: a finite number >= 1 (exponent notation allowed).
+fn at_least_one(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 1.0 => Ok(x),
+        _ => Err("expected a number >= 1, e.g. 1e11".to_string()),
+    }
+}
+
+/// A failure and the exit code it gets: 2 for what clap or the run limits refuse (as clap's
+/// own usage errors), 1 for invalid parameters and for anything that fails while running.
+struct CliError {
+    code: u8,
+    message: String,
+}
+
+impl CliError {
+    fn usage(message: String) -> CliError {
+        CliError { code: 2, message }
+    }
+}
+
+impl From<String> for CliError {
+    fn from(message: String) -> CliError {
+        CliError { code: 1, message }
+    }
+}
+
+/// Refuses a run whose work exceeds `limit`; `time_flag` names the option that sets its end.
+fn check_work(
+    sim: &Simulation,
+    size: &RunSize,
+    limit: &WorkLimit,
+    time_flag: &str,
+) -> Result<(), CliError> {
+    if size.work <= limit.max_work {
+        return Ok(());
+    }
+    let p = sim.params();
+    let step = if p.solver.step > 0.0 {
+        "solver.step"
+    } else {
+        "the automatic step"
+    };
+    Err(CliError::usage(format!(
+        "this run needs about {:.3e} internal steps of h = {:.3e} s ({step}) with {} modes, {:.3e} work units (steps × (modes + 2)), more than --max-work {:e}; lower it with a shorter {time_flag}, a larger solver.step or fewer beam.modes (the output interval does not change the internal steps), or raise --max-work",
+        size.steps,
+        sim.step_size(),
+        p.beam.modes,
+        size.work,
+        limit.max_work
+    )))
+}
+
+/// Refuses a simulate run that would write more than `max_rows` rows.
+fn check_rows(size: &RunSize, t_end: f64, interval: f64, max_rows: f64) -> Result<(), CliError> {
+    if size.rows <= max_rows {
+        return Ok(());
+    }
+    Err(CliError::usage(format!(
+        "this run would write about {:.3e} CSV rows (t_end {t_end:e} s / output interval {interval:e} s), more than --max-rows {max_rows:e}; use a larger --output-interval or a shorter --t-end, or raise --max-rows",
+        size.rows
+    )))
 }
 
 /// `FILE.csv` -> `FILE.summary.<ext>`.
@@ -172,16 +294,43 @@ fn write_text(path: &Path, text: &str) -> Result<(), String> {
     std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
+/// Refuses a sweep whose work, summed over the speeds, exceeds `limit`.
+fn check_sweep_work(
+    p: &Params,
+    speeds: &[f64],
+    free_vibration: f64,
+    limit: &WorkLimit,
+) -> Result<(), CliError> {
+    let mut total = 0.0;
+    for &v in speeds {
+        let pv = params_at_speed(p, v).map_err(|e| format!("speed {v} m/s: {e}"))?;
+        let sim = Simulation::new(pv.clone()).map_err(|e| format!("speed {v} m/s: {e}"))?;
+        let t_end = evaluation_end_time(&pv, free_vibration);
+        total += sim.run_size(t_end, sim.step_size()).work;
+    }
+    if total <= limit.max_work {
+        return Ok(());
+    }
+    Err(CliError::usage(format!(
+        "this sweep needs about {total:.3e} work units (internal steps × (modes + 2), summed over {} speeds; each runs (L+W)/v + {} s, longest at the lowest speed), more than --max-work {:e}; use fewer or higher speeds, a shorter --free-vibration, a larger solver.step or fewer beam.modes, or raise --max-work",
+        speeds.len(),
+        display_number(free_vibration),
+        limit.max_work
+    )))
+}
+
 fn sweep_command(
     model: ModelArgs,
+    limit: WorkLimit,
     speeds: SpeedRange,
     free_vibration: f64,
     out: PathBuf,
     plot: Option<PathBuf>,
     jobs: Option<usize>,
-) -> Result<(), String> {
+) -> Result<(), CliError> {
     let p = model.params()?;
     let list = speeds.speeds();
+    check_sweep_work(&p, &list, free_vibration, &limit)?;
     let bar = if std::io::stderr().is_terminal() {
         let bar = indicatif::ProgressBar::new(list.len() as u64);
         bar.set_style(
@@ -227,7 +376,7 @@ fn sweep_command(
     Ok(())
 }
 
-fn plot_command(figure: PlotCommand) -> Result<(), String> {
+fn plot_command(figure: PlotCommand) -> Result<(), CliError> {
     let out = match &figure {
         PlotCommand::History { out, .. }
         | PlotCommand::Sweep { out, .. }
@@ -250,13 +399,21 @@ fn plot_command(figure: PlotCommand) -> Result<(), String> {
             let summary = summarize(&p, &rows, free_vibration);
             vbi::plot::sweep_png(&rows, Some(&summary), &out, "Speed sweep")?;
         }
-        PlotCommand::Snapshot { model, time, out } => {
+        PlotCommand::Snapshot {
+            model,
+            limit,
+            time,
+            out,
+        } => {
             let p = model.params()?;
             let t = time.unwrap_or_else(|| 0.5 * p.crossing_time());
+            let sim = Simulation::new(p.clone()).map_err(|e| e.to_string())?;
+            check_work(&sim, &sim.run_size(t, f64::INFINITY), &limit, "--time")?;
             vbi::plot::snapshot_png(&p, t, &out)?;
         }
         PlotCommand::Animate {
             model,
+            limit,
             t_end,
             frames,
             fps,
@@ -264,6 +421,8 @@ fn plot_command(figure: PlotCommand) -> Result<(), String> {
         } => {
             let p = model.params()?;
             let t_end = t_end.unwrap_or_else(|| p.default_end_time());
+            let sim = Simulation::new(p.clone()).map_err(|e| e.to_string())?;
+            check_work(&sim, &sim.run_size(t_end, f64::INFINITY), &limit, "--t-end")?;
             vbi::plot::animate_gif(&p, t_end, frames, fps, &out)?;
         }
     }
@@ -275,44 +434,58 @@ fn plot_command(figure: PlotCommand) -> Result<(), String> {
 pub const CSV_HEADER: &str =
     "time,Q1,Q2,w_mid,u,theta,u_rate,theta_rate,w_mid_rate,a_mid,M_mid,V_mid,x_rear,x_front";
 
-fn csv_row(o: &Outputs) -> String {
-    format!(
+fn write_csv_row(w: &mut impl Write, o: &Outputs) -> std::io::Result<()> {
+    writeln!(
+        w,
         "{:.9e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.9e},{:.9e}",
         o.time, o.q1, o.q2, o.w_mid, o.u, o.theta, o.u_rate, o.theta_rate, o.w_mid_rate, o.a_mid,
         o.m_mid, o.shear_mid, o.x_rear, o.x_front
     )
 }
 
-fn run(cli: Cli) -> Result<(), String> {
+fn simulate_command(
+    model: ModelArgs,
+    limit: WorkLimit,
+    max_rows: f64,
+    t_end: Option<f64>,
+    output_interval: Option<f64>,
+    out: PathBuf,
+) -> Result<(), CliError> {
+    let p = model.params()?;
+    let t_end = t_end.unwrap_or_else(|| p.default_end_time());
+    let sim = Simulation::new(p.clone()).map_err(|e| e.to_string())?;
+    let interval = output_interval.unwrap_or_else(|| sim.step_size());
+    let size = sim.run_size(t_end, interval);
+    check_work(&sim, &size, &limit, "--t-end")?;
+    check_rows(&size, t_end, interval, max_rows)?;
+    let file =
+        std::fs::File::create(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 16, file);
+    let io = |e: std::io::Error| format!("writing {}: {e}", out.display());
+    writeln!(w, "{CSV_HEADER}").map_err(io)?;
+    let rows = simulate_each(&p, t_end, interval, |o| {
+        write_csv_row(&mut w, o).map_err(io)
+    })?;
+    w.flush().map_err(io)?;
+    eprintln!(
+        "wrote {rows} rows to {} (t_end {} s, internal step {} s)",
+        out.display(),
+        display_number(t_end),
+        display_number(sim.step_size())
+    );
+    Ok(())
+}
+
+fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Simulate {
             model,
+            limit,
+            max_rows,
             t_end,
             output_interval,
             out,
-        } => {
-            let p = model.params()?;
-            let t_end = t_end.unwrap_or_else(|| p.default_end_time());
-            let sim = vbi::physics::Simulation::new(p.clone()).map_err(|e| e.to_string())?;
-            let interval = output_interval.unwrap_or_else(|| sim.step_size());
-            let rows = simulate(&p, t_end, interval)?;
-            let file = std::fs::File::create(&out)
-                .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-            let mut w = std::io::BufWriter::new(file);
-            let io = |e: std::io::Error| format!("writing {}: {e}", out.display());
-            writeln!(w, "{CSV_HEADER}").map_err(io)?;
-            for o in &rows {
-                writeln!(w, "{}", csv_row(o)).map_err(io)?;
-            }
-            w.flush().map_err(io)?;
-            eprintln!(
-                "wrote {} rows to {} (t_end {t_end} s, internal step {:e} s)",
-                rows.len(),
-                out.display(),
-                sim.step_size()
-            );
-            Ok(())
-        }
+        } => simulate_command(model, limit, max_rows, t_end, output_interval, out),
         Command::Presets => {
             for name in PRESET_NAMES {
                 let p = Params::preset(name).map_err(|e| e.to_string())?;
@@ -336,12 +509,13 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         Command::Sweep {
             model,
+            limit,
             speeds,
             free_vibration,
             out,
             plot,
             jobs,
-        } => sweep_command(model, speeds, free_vibration, out, plot, jobs),
+        } => sweep_command(model, limit, speeds, free_vibration, out, plot, jobs),
         Command::Plot { figure } => plot_command(figure),
     }
 }
@@ -352,6 +526,7 @@ fn one_line(error: &clap::Error) -> String {
     let words: Vec<&str> = text
         .lines()
         .take_while(|l| !l.starts_with("Usage:"))
+        .filter(|l| !l.starts_with("For more information"))
         .map(str::trim)
         .filter(|l| !l.is_empty())
         .collect();
@@ -374,8 +549,8 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
+            eprintln!("error: {}", e.message);
+            ExitCode::from(e.code)
         }
     }
 }

@@ -7,8 +7,46 @@
 //! Thesis notation (chapter 2): vehicle mass M, pitch inertia J, per-axle spring k and dashpot c,
 //! wheelbase W, speed v; beam span L, bending stiffness EI, mass per length ρA = ρ·A, N modes.
 
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
 use std::fmt;
+
+/// The accepted spellings of a boolean parameter in `--set` and as a TOML string.
+pub const BOOLEAN_SPELLINGS: &str = "true or false (any letter case; not 1 or 0)";
+
+/// `true`/`false` in any letter case; anything else, 1 and 0 included, is `None`.
+pub fn parse_boolean(text: &str) -> Option<bool> {
+    let text = text.trim();
+    if text.eq_ignore_ascii_case("true") {
+        Some(true)
+    } else if text.eq_ignore_ascii_case("false") {
+        Some(false)
+    } else {
+        None
+    }
+}
+
+/// A TOML boolean, or a string [`parse_boolean`] accepts; in binary formats a bool.
+fn boolean_or_word<'de, D: Deserializer<'de>>(d: D) -> Result<bool, D::Error> {
+    struct Spelled;
+    impl serde::de::Visitor<'_> for Spelled {
+        type Value = bool;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str(BOOLEAN_SPELLINGS)
+        }
+        fn visit_bool<E: serde::de::Error>(self, b: bool) -> Result<bool, E> {
+            Ok(b)
+        }
+        fn visit_str<E: serde::de::Error>(self, w: &str) -> Result<bool, E> {
+            parse_boolean(w).ok_or_else(|| E::invalid_value(serde::de::Unexpected::Str(w), &self))
+        }
+    }
+    // Binary formats (postcard, for the FMU state) are not self-describing: plain bool there.
+    if d.is_human_readable() {
+        d.deserialize_any(Spelled)
+    } else {
+        bool::deserialize(d)
+    }
+}
 
 /// Largest number of beam modes accepted (`beam.modes`).
 pub const MAX_MODES: i64 = 1000;
@@ -57,7 +95,11 @@ pub struct BeamParams {
 pub struct ContactParams {
     /// `true`: the total derivative d/dt w(x_a(t), t) = ∂w/∂t + v·∂w/∂x (physical);
     /// `false`: the partial derivative ∂w/∂t of the thesis' eqs. 2.3–2.4.
-    #[serde(rename = "totalDerivative", default = "default_true")]
+    #[serde(
+        rename = "totalDerivative",
+        default = "default_true",
+        deserialize_with = "boolean_or_word"
+    )]
     pub total_derivative: bool,
 }
 
@@ -264,11 +306,37 @@ impl ParamId {
             .ok_or_else(|| ParamError::UnknownName(name.to_string()))
     }
 
+    /// A TOML value as this parameter's type: integers are accepted for reals and
+    /// [`parse_boolean`] strings for booleans; nothing is converted otherwise.
+    fn value_from_toml(self, value: &toml::Value) -> Result<ParamValue, ParamError> {
+        use toml::Value as T;
+        let (parsed, expected) = match (self.kind(), value) {
+            (ParamKind::Real, T::Float(x)) => (Some(ParamValue::Real(*x)), ""),
+            (ParamKind::Real, T::Integer(n)) => (Some(ParamValue::Real(*n as f64)), ""),
+            (ParamKind::Real, _) => (None, "a number"),
+            (ParamKind::Integer, T::Integer(n)) => (Some(ParamValue::Integer(*n)), ""),
+            (ParamKind::Integer, _) => (None, "an integer"),
+            (ParamKind::Boolean, T::Boolean(b)) => (Some(ParamValue::Boolean(*b)), ""),
+            (ParamKind::Boolean, T::String(w)) => {
+                (parse_boolean(w).map(ParamValue::Boolean), BOOLEAN_SPELLINGS)
+            }
+            (ParamKind::Boolean, _) => (None, BOOLEAN_SPELLINGS),
+        };
+        parsed.ok_or_else(|| ParamError::Unparsable {
+            name: self.name(),
+            text: match value {
+                T::String(w) => w.clone(),
+                other => other.to_string(),
+            },
+            expected,
+        })
+    }
+
     fn allowed_text(self) -> String {
         let (lo, hi) = self.range();
         match self {
             ParamId::SolverStep => format!("0 (automatic) or [1e-9, {hi}]"),
-            ParamId::ContactTotalDerivative => "true or false".to_string(),
+            ParamId::ContactTotalDerivative => BOOLEAN_SPELLINGS.to_string(),
             _ => format!("[{lo}, {hi}]"),
         }
     }
@@ -329,6 +397,34 @@ impl Params {
         let p: Params = toml::from_str(text).map_err(|e| ParamError::Config(e.to_string()))?;
         p.validate()?;
         Ok(p)
+    }
+
+    /// `self` with the parameters a TOML text sets laid over it: any subset of the keys of a
+    /// full configuration, in partial tables or as dotted keys. Each key is looked up in
+    /// [`ParamId::ALL`], so an unknown key is refused by name; values are range-checked.
+    pub fn overlay_toml(&self, text: &str) -> Result<Params, ParamError> {
+        let table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| ParamError::Config(e.to_string()))?;
+        let mut p = self.clone();
+        p.overlay_table(&table, "")?;
+        p.validate()?;
+        Ok(p)
+    }
+
+    fn overlay_table(&mut self, table: &toml::Table, prefix: &str) -> Result<(), ParamError> {
+        for (key, value) in table {
+            let name = format!("{prefix}{key}");
+            if let toml::Value::Table(inner) = value {
+                self.overlay_table(inner, &format!("{name}."))?;
+                continue;
+            }
+            let id = ParamId::from_name(&name)?;
+            let value = id.value_from_toml(value)?;
+            id.check(value)?;
+            self.set(id, value)?;
+        }
+        Ok(())
     }
 
     /// Serializes to TOML (the format of the preset files).
@@ -414,11 +510,9 @@ impl Params {
                 .parse::<i64>()
                 .map(ParamValue::Integer)
                 .map_err(|_| "an integer"),
-            ParamKind::Boolean => match text {
-                "true" | "1" => Ok(ParamValue::Boolean(true)),
-                "false" | "0" => Ok(ParamValue::Boolean(false)),
-                _ => Err("true or false"),
-            },
+            ParamKind::Boolean => parse_boolean(text)
+                .map(ParamValue::Boolean)
+                .ok_or(BOOLEAN_SPELLINGS),
         }
         .map_err(|expected| ParamError::Unparsable {
             name: id.name(),
@@ -493,6 +587,134 @@ mod tests {
             err.contains("vehicle.stiffness") && err.contains("inf"),
             "{err}"
         );
+    }
+
+    /// A config with only the required keys, the rest at their serde defaults.
+    const MINIMAL_FULL: &str = "[vehicle]\nmass = 140.0\ninertia = 167\nstiffness = 5000.0\n\
+        damping = 1e4\nwheelbase = 2.0\nspeed = 2.0\n[beam]\nlength = 20.0\narea = 0.4\n\
+        density = 2400.0\nEI = 9e7\nmodes = 5\n";
+
+    #[test]
+    fn a_partial_config_overlays_the_preset() {
+        let train = Params::preset("train-bridge").unwrap();
+        let p = train.overlay_toml("[vehicle]\nspeed = 80").unwrap();
+        let mut expected = train.clone();
+        expected.vehicle.speed = 80.0;
+        assert_eq!(p, expected);
+        // Dotted keys, top-level keys and several tables at once.
+        let p = train
+            .overlay_toml("gravity = 9.8\nbeam.modes = 7\n[solver]\nrhoInfinity = 1")
+            .unwrap();
+        assert_eq!(
+            (p.gravity, p.beam.modes, p.solver.rho_infinity),
+            (9.8, 7, 1.0)
+        );
+        assert_eq!(train.overlay_toml("").unwrap(), train);
+    }
+
+    #[test]
+    fn a_full_config_overlaid_on_the_default_preset_is_the_config_alone() {
+        let train = Params::preset("train-bridge").unwrap();
+        assert_eq!(
+            train.overlay_toml(MINIMAL_FULL).unwrap(),
+            Params::from_toml(MINIMAL_FULL).unwrap()
+        );
+        for text in [
+            PRESET_THESIS_APPENDIX,
+            PRESET_TRAIN_BRIDGE,
+            PRESET_HYPERLOOP_TUBE,
+        ] {
+            assert_eq!(
+                train.overlay_toml(text).unwrap(),
+                Params::from_toml(text).unwrap()
+            );
+        }
+    }
+
+    #[test]
+    fn overlay_refuses_unknown_keys_wrong_types_and_ranges_by_name() {
+        let train = Params::preset("train-bridge").unwrap();
+        for (text, needle) in [
+            ("[vehicle]\nsped = 80", "unknown parameter 'vehicle.sped'"),
+            ("[vehicel]\nspeed = 80", "unknown parameter 'vehicel.speed'"),
+            ("vehicle = 3", "unknown parameter 'vehicle'"),
+            ("[gravity]\nx = 1", "unknown parameter 'gravity.x'"),
+            ("[vehicle]\nspeed = \"fast\"", "vehicle.speed"),
+            (
+                "[beam]\nmodes = 5.5",
+                "beam.modes: cannot read '5.5' as an integer",
+            ),
+            (
+                "[vehicle]\nmass = -1",
+                "parameter vehicle.mass = -1 is invalid",
+            ),
+            ("[vehicle\nmass = 1", "configuration:"),
+        ] {
+            let err = train.overlay_toml(text).unwrap_err().to_string();
+            assert!(err.contains(needle), "{text:?}: {err}");
+        }
+    }
+
+    #[test]
+    fn booleans_are_true_or_false_in_any_case_in_set_and_toml() {
+        let train = Params::preset("train-bridge").unwrap();
+        let mut p = train.clone();
+        for (text, value) in [("TRUE", true), ("False", false), (" true ", true)] {
+            p.set_from_text(&format!("contact.totalDerivative={text}"))
+                .unwrap();
+            assert_eq!(p.contact.total_derivative, value, "{text}");
+            let toml = format!("[contact]\ntotalDerivative = \"{text}\"");
+            let o = train.overlay_toml(&toml).unwrap();
+            assert_eq!(o.contact.total_derivative, value, "{toml}");
+            let full = Params::from_toml(&format!("{MINIMAL_FULL}{toml}")).unwrap();
+            assert_eq!(full.contact.total_derivative, value, "{toml}");
+        }
+        let native = train
+            .overlay_toml("contact.totalDerivative = false")
+            .unwrap();
+        assert!(!native.contact.total_derivative);
+        for bad in ["1", "0", "yes", "t", ""] {
+            let err = p
+                .set_from_text(&format!("contact.totalDerivative={bad}"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.contains("contact.totalDerivative") && err.contains(BOOLEAN_SPELLINGS),
+                "{bad:?}: {err}"
+            );
+            let toml = format!("[contact]\ntotalDerivative = \"{bad}\"");
+            let err = train.overlay_toml(&toml).unwrap_err().to_string();
+            assert!(
+                err.contains("contact.totalDerivative") && err.contains(BOOLEAN_SPELLINGS),
+                "{toml}: {err}"
+            );
+            let err = Params::from_toml(&format!("{MINIMAL_FULL}{toml}"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.contains("totalDerivative") && err.contains(BOOLEAN_SPELLINGS),
+                "{toml}: {err}"
+            );
+        }
+        // A TOML integer is not a boolean either.
+        let err = train
+            .overlay_toml("contact.totalDerivative = 1")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("contact.totalDerivative"), "{err}");
+        let err = Params::from_toml(&format!("{MINIMAL_FULL}[contact]\ntotalDerivative = 1"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(BOOLEAN_SPELLINGS), "{err}");
+    }
+
+    /// The FMU state stores Params with postcard, which cannot describe its own data.
+    #[test]
+    fn params_round_trip_through_a_binary_format() {
+        let mut p = Params::preset("hyperloop-tube").unwrap();
+        p.contact.total_derivative = false;
+        let bytes = postcard::to_allocvec(&p).unwrap();
+        assert_eq!(postcard::from_bytes::<Params>(&bytes).unwrap(), p);
     }
 
     #[test]
