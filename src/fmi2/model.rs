@@ -145,6 +145,17 @@ impl Budget {
     }
 }
 
+/// The getter of a type the model has no variable of: only the empty call can reach it (the
+/// layer checks every value reference's type first).
+fn no_variables_of_type<T>(vrs: &[u32], _out: &mut [T], type_name: &str) -> Result<(), String> {
+    match vrs.first() {
+        None => Ok(()),
+        Some(vr) => Err(format!(
+            "internal error: value reference {vr} is not a {type_name} variable of this model"
+        )),
+    }
+}
+
 /// One FMU's physics behind the generic FMI 2.0 layer.
 ///
 /// Value references handed to the getters and setters are those of [`Model::variables`]
@@ -180,10 +191,14 @@ pub trait Model: Send + Sized + 'static {
     fn set_start_time(&mut self, start: f64);
     /// Reads Real variables.
     fn get_real(&mut self, vrs: &[u32], out: &mut [f64], budget: &Budget) -> Result<(), String>;
-    /// Reads Integer variables.
-    fn get_integer(&mut self, vrs: &[u32], out: &mut [i64]) -> Result<(), String>;
-    /// Reads Boolean variables.
-    fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Result<(), String>;
+    /// Reads Integer variables (the default: a model without any).
+    fn get_integer(&mut self, vrs: &[u32], out: &mut [i64]) -> Result<(), String> {
+        no_variables_of_type(vrs, out, "Integer")
+    }
+    /// Reads Boolean variables (the default: a model without any).
+    fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Result<(), String> {
+        no_variables_of_type(vrs, out, "Boolean")
+    }
     /// Writes parameters or inputs (all of one type); on `Err` nothing has changed.
     fn set(
         &mut self,

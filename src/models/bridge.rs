@@ -17,8 +17,9 @@
 //! d/dt `a_mid` is not available.
 
 use super::common::{
-    check_params, default_experiment, output_variable, param_of_vr, param_variable, param_vr,
-    real_param, set_param, start_params, HALF_START_TIME, WIRING_HTML,
+    check_params, default_experiment, int_param, output_variable, param_of_vr, param_variable,
+    param_vr, real_param, resolve, resolve_all, set_param, start_params, HALF_START_TIME,
+    WIRING_HTML,
 };
 use crate::fmi2::model::{
     Budget, Causality, DefaultExperiment, Model, PhysicsExpected, StepError, Variability, Variable,
@@ -234,7 +235,7 @@ impl Bridge {
     }
 
     fn var(vr: u32) -> Result<Var, String> {
-        Var::from_vr(vr).ok_or_else(|| format!("internal error: unknown value reference {vr}"))
+        resolve(vr, Var::from_vr)
     }
 
     /// Pushes the inputs into the beam; `set_load` changes the generalized-α accelerations by
@@ -460,21 +461,11 @@ impl Model for Bridge {
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
             *slot = match Self::var(vr)? {
                 Var::LoadsCount => self.loads_count,
-                Var::Param(p) => match self.params.get(p) {
-                    ParamValue::Integer(n) => n,
-                    _ => return Err("internal type error".into()),
-                },
+                Var::Param(p) => int_param(&self.params, p)?,
                 _ => return Err("internal type error".into()),
             };
         }
         Ok(())
-    }
-
-    fn get_boolean(&mut self, vrs: &[u32], _out: &mut [bool]) -> Result<(), String> {
-        match vrs.first() {
-            None => Ok(()),
-            Some(_) => Err("internal error: Bridge has no Boolean variable".into()),
-        }
     }
 
     fn set(
@@ -483,10 +474,7 @@ impl Model for Bridge {
         values: &[ParamValue],
         warnings: &mut Vec<String>,
     ) -> Result<(), String> {
-        let targets = vrs
-            .iter()
-            .map(|&vr| Self::var(vr))
-            .collect::<Result<Vec<_>, _>>()?;
+        let targets = resolve_all(vrs, Var::from_vr)?;
         // Finite inputs can still overflow the accelerations (e.g. load[1].force = 1.8e308
         // after -1.8e308): such a call is refused and undone, or every later output and the
         // FMU state would be non-finite.
@@ -583,10 +571,7 @@ impl Model for Bridge {
     }
 
     fn set_input_derivatives(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), String> {
-        let targets = vrs
-            .iter()
-            .map(|&vr| Self::var(vr))
-            .collect::<Result<Vec<_>, _>>()?;
+        let targets = resolve_all(vrs, Var::from_vr)?;
         for (var, &d) in targets.into_iter().zip(values) {
             match var {
                 Var::LoadPosition(i) => self.loads[i].position_rate = d,

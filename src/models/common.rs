@@ -119,6 +119,24 @@ pub fn real_param(params: &Params, p: ParamId) -> Result<f64, String> {
     }
 }
 
+/// Reads parameter `p` as an Integer.
+pub fn int_param(params: &Params, p: ParamId) -> Result<i64, String> {
+    match params.get(p) {
+        ParamValue::Integer(n) => Ok(n),
+        _ => Err(format!("internal error: {} is not an Integer", p.name())),
+    }
+}
+
+/// The variable with value reference `vr` (checked by the layer, so a miss is internal).
+pub fn resolve<V>(vr: u32, from_vr: impl Fn(u32) -> Option<V>) -> Result<V, String> {
+    from_vr(vr).ok_or_else(|| format!("internal error: unknown value reference {vr}"))
+}
+
+/// [`resolve`] for every value reference, before anything is written.
+pub fn resolve_all<V>(vrs: &[u32], from_vr: impl Fn(u32) -> Option<V>) -> Result<Vec<V>, String> {
+    vrs.iter().map(|&vr| resolve(vr, &from_vr)).collect()
+}
+
 /// Sets parameter `p`; an out-of-range value is kept with a warning (refused at
 /// `fmi2ExitInitializationMode` unless corrected).
 pub fn set_param(

@@ -11,8 +11,9 @@
 
 use super::bridge::finite_output;
 use super::common::{
-    check_params, default_experiment, output_variable, param_of_vr, param_variable, param_vr,
-    real_param, set_param, start_params, HALF_START_TIME, WIRING_HTML,
+    check_params, default_experiment, int_param, output_variable, param_of_vr, param_variable,
+    param_vr, real_param, resolve, resolve_all, set_param, start_params, HALF_START_TIME,
+    WIRING_HTML,
 };
 use crate::fmi2::model::{
     Budget, Causality, DefaultExperiment, Model, PhysicsExpected, StepError, Variability, Variable,
@@ -177,7 +178,7 @@ pub struct Vehicle2DofState {
 
 impl Vehicle2Dof {
     fn var(vr: u32) -> Result<Var, String> {
-        Var::from_vr(vr).ok_or_else(|| format!("internal error: unknown value reference {vr}"))
+        resolve(vr, Var::from_vr)
     }
 
     fn inputs_finite(&self) -> bool {
@@ -307,21 +308,11 @@ impl Model for Vehicle2Dof {
     fn get_integer(&mut self, vrs: &[u32], out: &mut [i64]) -> Result<(), String> {
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
             *slot = match Self::var(vr)? {
-                Var::Param(p) => match self.params.get(p) {
-                    ParamValue::Integer(n) => n,
-                    _ => return Err("internal type error".into()),
-                },
+                Var::Param(p) => int_param(&self.params, p)?,
                 _ => return Err("internal type error".into()),
             };
         }
         Ok(())
-    }
-
-    fn get_boolean(&mut self, vrs: &[u32], _out: &mut [bool]) -> Result<(), String> {
-        match vrs.first() {
-            None => Ok(()),
-            Some(_) => Err("internal error: Vehicle2DOF has no Boolean variable".into()),
-        }
     }
 
     fn set(
@@ -330,10 +321,7 @@ impl Model for Vehicle2Dof {
         values: &[ParamValue],
         warnings: &mut Vec<String>,
     ) -> Result<(), String> {
-        let targets = vrs
-            .iter()
-            .map(|&vr| Self::var(vr))
-            .collect::<Result<Vec<_>, _>>()?;
+        let targets = resolve_all(vrs, Var::from_vr)?;
         let saved_rails = self.rails;
         let saved_state = self.vehicle.as_ref().map(Vehicle::state);
         let mut inputs_changed = false;
@@ -412,10 +400,7 @@ impl Model for Vehicle2Dof {
     }
 
     fn set_input_derivatives(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), String> {
-        let targets = vrs
-            .iter()
-            .map(|&vr| Self::var(vr))
-            .collect::<Result<Vec<_>, _>>()?;
+        let targets = resolve_all(vrs, Var::from_vr)?;
         for (var, &d) in targets.into_iter().zip(values) {
             match var {
                 Var::RailDeflection(a) => self.rails[a].deflection_rate = d,

@@ -10,8 +10,8 @@
 //! from 0 to `startTime` during initialization.
 
 use super::common::{
-    default_experiment, output_variable, param_of_vr, param_variable, param_vr, real_param,
-    set_param, start_params,
+    default_experiment, int_param, output_variable, param_of_vr, param_variable, param_vr,
+    real_param, set_param, start_params,
 };
 use crate::fmi2::model::{Budget, DefaultExperiment, Model, PhysicsExpected, StepError, Variable};
 use crate::physics::{Outputs, ParamId, ParamValue, Params, Simulation, State};
@@ -241,10 +241,7 @@ impl Model for VehicleBridge {
 
     fn get_integer(&mut self, vrs: &[u32], out: &mut [i64]) -> Result<(), String> {
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
-            *slot = match self.params.get(Self::param(vr)?) {
-                ParamValue::Integer(n) => n,
-                _ => return Err("internal type error".into()),
-            };
+            *slot = int_param(&self.params, Self::param(vr)?)?;
         }
         Ok(())
     }
