@@ -17,9 +17,9 @@
 //! d/dt `a_mid` is not available.
 
 use super::common::{
-    check_params, default_experiment, int_param, output_variable, param_of_vr, param_variable,
-    param_vr, real_param, resolve, resolve_all, set_param, start_params, HALF_START_TIME,
-    WIRING_HTML,
+    check_params, default_experiment, input_variable, int_param, output_variable, param_of_vr,
+    param_variable, param_vr, real_param, resolve, resolve_all, set_param, start_params,
+    HALF_START_TIME, WIRING_HTML,
 };
 use crate::fmi2::model::{
     Budget, Causality, DefaultExperiment, Model, PhysicsExpected, StepError, Variability, Variable,
@@ -391,24 +391,17 @@ impl Model for Bridge {
                     description: var.description(),
                     dependencies: Vec::new(),
                 },
-                Var::LoadPosition(_) | Var::LoadForce(_) => Variable {
-                    name: var.name(),
-                    vr: var.vr(),
-                    kind: ParamKind::Real,
-                    causality: Causality::Input,
-                    variability: Variability::Continuous,
-                    initial: None,
-                    start: Some(ParamValue::Real(if matches!(var, Var::LoadPosition(_)) {
+                Var::LoadPosition(_) | Var::LoadForce(_) => input_variable(
+                    var.name(),
+                    var.vr(),
+                    var.unit(),
+                    var.description(),
+                    if matches!(var, Var::LoadPosition(_)) {
                         LOAD_POSITION_START
                     } else {
                         0.0
-                    })),
-                    unit: var.unit(),
-                    min: None,
-                    max: None,
-                    description: var.description(),
-                    dependencies: Vec::new(),
-                },
+                    },
+                ),
                 _ => Variable {
                     dependencies: var.dependencies(),
                     ..output_variable(var.name(), var.vr(), var.unit(), var.description())

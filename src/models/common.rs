@@ -74,6 +74,21 @@ pub fn param_variable(p: ParamId, start: &Params) -> Variable {
     }
 }
 
+/// A continuous Real input with start value `start`.
+pub fn input_variable(
+    name: String,
+    vr: u32,
+    unit: &'static str,
+    description: String,
+    start: f64,
+) -> Variable {
+    Variable {
+        causality: Causality::Input,
+        start: Some(ParamValue::Real(start)),
+        ..output_variable(name, vr, unit, description)
+    }
+}
+
 /// A continuous Real output.
 pub fn output_variable(name: String, vr: u32, unit: &'static str, description: String) -> Variable {
     Variable {

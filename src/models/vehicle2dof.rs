@@ -11,16 +11,14 @@
 
 use super::bridge::finite_output;
 use super::common::{
-    check_params, default_experiment, int_param, output_variable, param_of_vr, param_variable,
-    param_vr, real_param, resolve, resolve_all, set_param, start_params, HALF_START_TIME,
-    WIRING_HTML,
+    check_params, default_experiment, input_variable, int_param, output_variable, param_of_vr,
+    param_variable, param_vr, real_param, resolve, resolve_all, set_param, start_params,
+    HALF_START_TIME, WIRING_HTML,
 };
-use crate::fmi2::model::{
-    Budget, Causality, DefaultExperiment, Model, PhysicsExpected, StepError, Variability, Variable,
-};
+use crate::fmi2::model::{Budget, DefaultExperiment, Model, PhysicsExpected, StepError, Variable};
 use crate::physics::beam::MAX_LOADS;
 use crate::physics::vehicle::{vehicle_step, RailInput, Vehicle, VehicleState};
-use crate::physics::{ParamId, ParamKind, ParamValue, Params};
+use crate::physics::{ParamId, ParamValue, Params};
 use serde::{Deserialize, Serialize};
 
 /// The parameters taken from [`ParamId::ALL`].
@@ -249,20 +247,9 @@ impl Model for Vehicle2Dof {
             .into_iter()
             .map(|var| match var {
                 Var::Param(p) => param_variable(p, &start),
-                Var::RailDeflection(_) | Var::RailVelocity(_) => Variable {
-                    name: var.name(),
-                    vr: var.vr(),
-                    kind: ParamKind::Real,
-                    causality: Causality::Input,
-                    variability: Variability::Continuous,
-                    initial: None,
-                    start: Some(ParamValue::Real(0.0)),
-                    unit: var.unit(),
-                    min: None,
-                    max: None,
-                    description: var.description(),
-                    dependencies: Vec::new(),
-                },
+                Var::RailDeflection(_) | Var::RailVelocity(_) => {
+                    input_variable(var.name(), var.vr(), var.unit(), var.description(), 0.0)
+                }
                 _ => Variable {
                     dependencies: var.dependencies(),
                     ..output_variable(var.name(), var.vr(), var.unit(), var.description())
