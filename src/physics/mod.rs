@@ -3,6 +3,8 @@
 //! - [`simulation`]: the coupled vehicle–beam system (`VehicleBridge.fmu`, `vbi simulate`).
 //! - [`beam`]: the modal beam alone under prescribed moving loads (`Bridge.fmu`).
 //! - [`vehicle`]: the 2-DOF vehicle alone on prescribed rails (`Vehicle2DOF.fmu`).
+//! - [`train`]: any train (moving forces, 2-DOF cars, bogie cars) on the beam, one coupled
+//!   stepper (not yet behind an FMU or the CLI).
 //!
 //! All three share the mode shapes ([`modes`]), the parameter table ([`params`]) and the
 //! generalized-α integrator ([`integrator`]).
@@ -12,6 +14,7 @@ pub mod integrator;
 pub mod modes;
 pub mod params;
 pub mod simulation;
+pub mod train;
 pub mod vehicle;
 
 pub use params::{ParamError, ParamId, ParamKind, ParamValue, Params};

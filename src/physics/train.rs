@@ -1,0 +1,1766 @@
+//! A train — an ordered list of vehicles at one speed — crossing the modal beam, as one
+//! coupled system advanced by generalized-α.
+//!
+//! # Geometry (SI units; z, w, s positive downward, pitch θ rear-down positive)
+//!
+//! Vehicle j's front axle is at x = v·t − offset_j [m], offset_j ≥ 0 its distance behind the
+//! train's leading axle (offset_1 = 0); t = 0 when the leading axle enters the beam. A point
+//! at distance e behind a centre moves z + e·θ, a point ahead z − e·θ. Off the beam
+//! (x ∉ [0, L]) the rail is rigid (w = 0) and the axle does not load the beam.
+//!
+//! # Vehicles
+//!
+//! - `force`: axles at distances dₖ behind the vehicle's front axle (d₁ = 0) [m], each a
+//!   constant load Pₖ [N]: Qₖ = Pₖ, no degrees of freedom.
+//! - `two-dof` (the thesis' car, [`super::simulation`]): body bounce u [m] and pitch θ [rad],
+//!   mass M [kg], inertia J [kg·m²], one spring k [N/m] and dashpot c [N·s/m] per axle,
+//!   wheelbase W [m]. Front axle at the vehicle's x (today's Q2), rear at x − W (Q1):
+//!   s_front = u − (W/2)θ − w, s_rear = u + (W/2)θ − w, Q = k·s + c·ṡ,
+//!   M ü = M g − Q_front − Q_rear, J θ̈ = (W/2)(Q_front − Q_rear).
+//! - `bogie`: body (z_c, θ_c; body_mass M_c, body_inertia J_c), two bogies i = 1 (front),
+//!   2 (rear) (z_bi, θ_bi; bogie_mass m_b, bogie_inertia J_b), centres a = bogie_distance/2
+//!   ahead of / behind the body centre, wheelsets b = axle_distance/2 ahead of / behind each
+//!   bogie centre; the body centre is b + a behind the vehicle's front axle. Secondary
+//!   suspension (k_s, c_s): s_s1 = z_c − a θ_c − z_b1, s_s2 = z_c + a θ_c − z_b2,
+//!   F_si = k_s s_si + c_s ṡ_si. Primary (k_p, c_p) per wheelset: s = z_bi ∓ b θ_bi − w(x),
+//!   Q = m_w g + k_p s + c_p ṡ (wheelset inertia neglected; its weight m_w g acts on the rail).
+//!   M_c z̈_c = M_c g − F_s1 − F_s2,  J_c θ̈_c = a (F_s1 − F_s2),
+//!   m_b z̈_bi = m_b g + F_si − Q_i,front − Q_i,rear,  J_b θ̈_bi = b (Q_i,front − Q_i,rear).
+//!   The static contact force is (M_c/4 + m_b/2 + m_w)·g.
+//!
+//! In every sprung case ṡ = (rate of the suspension point) − ∂w/∂t − χ·v·∂w/∂x, χ = 1 for
+//! `contact.totalDerivative` (the rate of s itself), χ = 0 for the thesis' partial derivative.
+//!
+//! # The coupled system
+//!
+//! With y = (q₁…q_N, all vehicle DOFs) the system is M ÿ + C(t) ẏ + K(t) y = F(t): the beam
+//! block is diagonal (m_b, 2ζωₙm_b, ωₙ²m_b, see [`super::modes`]), each vehicle a small
+//! constant block (its suspension between its own DOFs), and every sprung axle k on the beam
+//! adds one rank-one term: with gₖ = (−φ(xₖ), ĝₖ) (ĝₖ the suspension point's participation in
+//! the vehicle DOFs) and eₖ = (−χ·v·φ′(xₖ), 0), Qₖ = Q₀ₖ + kₖ gₖ·y + cₖ(gₖ·ẏ + eₖ·y); the
+//! generalized force is −Σₖ gₖ Qₖ. Axles off the beam couple only their own vehicle (ĝₖ ĝₖᵀ
+//! terms, constant), so they belong to the vehicle block. Generalized-α with the coefficients
+//! at t_{n+1−αf} (exactly as [`super::simulation`]) solves per step
+//!
+//!   S a_{n+1} = r,   S = D + Σ_{k on beam} gₖ rₖᵀ,   rₖ = μₖ gₖ + νₖ eₖ,
+//!   μₖ = (1−αf)(hγ cₖ + h²β kₖ),   νₖ = (1−αf) h²β cₖ,
+//!
+//! D = beam diagonal ⊕ per-vehicle blocks (factored once per segment and step size), and
+//! Woodbury reduces it to an A×A dense solve (A = sprung axles on the beam) plus passes over
+//! the modes: O(N·A²) for the capacitance matrix, O(A³) for its LU, O(vehicle DOFs) for the
+//! blocks. No allocation per step. Steps end exactly at every axle's entry (offsetₖ/v) and
+//! exit ((offsetₖ + L)/v); there the acceleration is made consistent again.
+
+// The small dense loops index several arrays with the same (mode, DOF) indices, as the
+// equations do; iterator chains would hide that.
+#![allow(clippy::needless_range_loop)]
+
+use super::integrator::GenAlpha;
+use super::modes::{natural_frequencies, shapes_and_slopes};
+use super::params::{ParamError, Params};
+use super::simulation::{SimError, RESOLVED_FREQUENCY, RESOLVED_MODES, STEPS_PER_PERIOD};
+use nalgebra::{DMatrix, SymmetricEigen};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+use std::fmt;
+
+/// Largest number of DOFs of one vehicle (bogie: body + two bogies, bounce and pitch each).
+const MAX_DOF: usize = 6;
+
+/// A train: vehicles in order, the first one leading.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Train {
+    pub name: String,
+    pub vehicles: Vec<VehicleSpec>,
+}
+
+/// One vehicle of a train.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleSpec {
+    /// Distance of this vehicle's front axle behind the train's leading axle [m] (≥ 0; 0 for
+    /// the first vehicle).
+    pub offset: f64,
+    pub model: VehicleModel,
+}
+
+/// The vehicle models (see the module documentation for their equations).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum VehicleModel {
+    /// Moving constant forces.
+    Force {
+        /// Distances behind the vehicle's front axle [m], strictly increasing, first 0.
+        axles: Vec<f64>,
+        /// Load of each axle [N].
+        loads: Vec<f64>,
+    },
+    /// The thesis' 2-DOF car.
+    TwoDof {
+        /// Body mass M [kg].
+        mass: f64,
+        /// Pitch inertia J [kg·m²].
+        inertia: f64,
+        /// Spring k per axle [N/m].
+        stiffness: f64,
+        /// Dashpot c per axle [N·s/m].
+        damping: f64,
+        /// Wheelbase W [m].
+        wheelbase: f64,
+    },
+    /// Car body on two two-axle bogies with primary and secondary suspension.
+    Bogie {
+        /// M_c [kg].
+        body_mass: f64,
+        /// J_c [kg·m²].
+        body_inertia: f64,
+        /// m_b, each bogie [kg].
+        bogie_mass: f64,
+        /// J_b, each bogie [kg·m²].
+        bogie_inertia: f64,
+        /// m_w, each wheelset [kg] (weight only).
+        wheelset_mass: f64,
+        /// k_s per bogie [N/m].
+        secondary_stiffness: f64,
+        /// c_s per bogie [N·s/m].
+        secondary_damping: f64,
+        /// k_p per wheelset [N/m].
+        primary_stiffness: f64,
+        /// c_p per wheelset [N·s/m].
+        primary_damping: f64,
+        /// 2a, distance between the bogie centres [m].
+        bogie_distance: f64,
+        /// 2b, distance between the wheelsets of one bogie [m].
+        axle_distance: f64,
+    },
+}
+
+impl VehicleModel {
+    /// Axle distances behind the vehicle's front axle [m], front to rear.
+    pub fn axle_distances(&self) -> Vec<f64> {
+        match self {
+            VehicleModel::Force { axles, .. } => axles.clone(),
+            VehicleModel::TwoDof { wheelbase, .. } => vec![0.0, *wheelbase],
+            VehicleModel::Bogie {
+                bogie_distance,
+                axle_distance,
+                ..
+            } => vec![
+                0.0,
+                *axle_distance,
+                *bogie_distance,
+                bogie_distance + axle_distance,
+            ],
+        }
+    }
+
+    /// Static axle loads on rigid rails [N], front to rear.
+    pub fn static_loads(&self, gravity: f64) -> Vec<f64> {
+        match self {
+            VehicleModel::Force { loads, .. } => loads.clone(),
+            VehicleModel::TwoDof { mass, .. } => vec![0.5 * mass * gravity; 2],
+            VehicleModel::Bogie {
+                body_mass,
+                bogie_mass,
+                wheelset_mass,
+                ..
+            } => vec![(0.25 * body_mass + 0.5 * bogie_mass + wheelset_mass) * gravity; 4],
+        }
+    }
+
+    /// The model's name as in the train files: `force`, `two-dof` or `bogie`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            VehicleModel::Force { .. } => "force",
+            VehicleModel::TwoDof { .. } => "two-dof",
+            VehicleModel::Bogie { .. } => "bogie",
+        }
+    }
+}
+
+/// A train that cannot be simulated: which vehicle (1-based), which key, and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrainError {
+    /// 1-based vehicle index (0: the train as a whole).
+    pub vehicle: usize,
+    pub key: &'static str,
+    pub message: String,
+}
+
+impl fmt::Display for TrainError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.vehicle == 0 {
+            write!(f, "train: {}: {}", self.key, self.message)
+        } else {
+            write!(
+                f,
+                "vehicle {}: {}: {}",
+                self.vehicle, self.key, self.message
+            )
+        }
+    }
+}
+
+impl std::error::Error for TrainError {}
+
+/// Why a [`TrainSimulation`] could not be built.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TrainSetupError {
+    Params(ParamError),
+    Train(TrainError),
+}
+
+impl fmt::Display for TrainSetupError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            TrainSetupError::Params(e) => e.fmt(f),
+            TrainSetupError::Train(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for TrainSetupError {}
+
+impl Train {
+    /// A one-vehicle train of the thesis' car with the parameters' vehicle.
+    pub fn two_dof(p: &Params) -> Train {
+        let v = &p.vehicle;
+        Train {
+            name: "two-dof".to_string(),
+            vehicles: vec![VehicleSpec {
+                offset: 0.0,
+                model: VehicleModel::TwoDof {
+                    mass: v.mass,
+                    inertia: v.inertia,
+                    stiffness: v.stiffness,
+                    damping: v.damping,
+                    wheelbase: v.wheelbase,
+                },
+            }],
+        }
+    }
+
+    /// Checks every value; errors name the vehicle (1-based) and the key.
+    pub fn validate(&self) -> Result<(), TrainError> {
+        let err = |vehicle: usize, key: &'static str, message: String| {
+            Err(TrainError {
+                vehicle,
+                key,
+                message,
+            })
+        };
+        if self.vehicles.is_empty() {
+            return err(0, "vehicles", "a train needs at least one vehicle".into());
+        }
+        let mut rear_of_previous = f64::NEG_INFINITY;
+        for (i, spec) in self.vehicles.iter().enumerate() {
+            let j = i + 1;
+            if !(spec.offset.is_finite() && spec.offset >= 0.0) {
+                return err(
+                    j,
+                    "offset",
+                    format!("must be finite and ≥ 0, got {}", spec.offset),
+                );
+            }
+            if i == 0 && spec.offset != 0.0 {
+                return err(
+                    j,
+                    "offset",
+                    format!(
+                        "the first vehicle leads the train: must be 0, got {}",
+                        spec.offset
+                    ),
+                );
+            }
+            let positive = |key: &'static str, x: f64| {
+                if x.is_finite() && x > 0.0 {
+                    Ok(())
+                } else {
+                    err(j, key, format!("must be positive and finite, got {x}"))
+                }
+            };
+            let non_negative = |key: &'static str, x: f64| {
+                if x.is_finite() && x >= 0.0 {
+                    Ok(())
+                } else {
+                    err(j, key, format!("must be finite and ≥ 0, got {x}"))
+                }
+            };
+            match &spec.model {
+                VehicleModel::Force { axles, loads } => {
+                    if axles.is_empty() {
+                        return err(j, "axles", "a force vehicle needs at least one axle".into());
+                    }
+                    if axles.len() != loads.len() {
+                        return err(
+                            j,
+                            "loads",
+                            format!("{} loads for {} axles", loads.len(), axles.len()),
+                        );
+                    }
+                    if axles[0] != 0.0 {
+                        return err(j, "axles", format!("the first must be 0, got {}", axles[0]));
+                    }
+                    for (k, w) in axles.windows(2).enumerate() {
+                        if !(w[1].is_finite() && w[1] > w[0]) {
+                            return err(
+                                j,
+                                "axles",
+                                format!(
+                                    "must be finite and strictly increasing: axle {} at {} after {}",
+                                    k + 2,
+                                    w[1],
+                                    w[0]
+                                ),
+                            );
+                        }
+                    }
+                    for &p in loads {
+                        non_negative("loads", p)?;
+                    }
+                }
+                VehicleModel::TwoDof {
+                    mass,
+                    inertia,
+                    stiffness,
+                    damping,
+                    wheelbase,
+                } => {
+                    positive("mass", *mass)?;
+                    positive("inertia", *inertia)?;
+                    positive("stiffness", *stiffness)?;
+                    non_negative("damping", *damping)?;
+                    positive("wheelbase", *wheelbase)?;
+                }
+                VehicleModel::Bogie {
+                    body_mass,
+                    body_inertia,
+                    bogie_mass,
+                    bogie_inertia,
+                    wheelset_mass,
+                    secondary_stiffness,
+                    secondary_damping,
+                    primary_stiffness,
+                    primary_damping,
+                    bogie_distance,
+                    axle_distance,
+                } => {
+                    positive("body_mass", *body_mass)?;
+                    positive("body_inertia", *body_inertia)?;
+                    positive("bogie_mass", *bogie_mass)?;
+                    positive("bogie_inertia", *bogie_inertia)?;
+                    non_negative("wheelset_mass", *wheelset_mass)?;
+                    positive("secondary_stiffness", *secondary_stiffness)?;
+                    non_negative("secondary_damping", *secondary_damping)?;
+                    positive("primary_stiffness", *primary_stiffness)?;
+                    non_negative("primary_damping", *primary_damping)?;
+                    positive("bogie_distance", *bogie_distance)?;
+                    positive("axle_distance", *axle_distance)?;
+                    if axle_distance >= bogie_distance {
+                        return err(
+                            j,
+                            "axle_distance",
+                            format!(
+                                "the bogies' wheelsets overlap: axle_distance {axle_distance} ≥ \
+                                 bogie_distance {bogie_distance}"
+                            ),
+                        );
+                    }
+                }
+            }
+            if spec.offset <= rear_of_previous {
+                return err(
+                    j,
+                    "offset",
+                    format!(
+                        "overlaps the vehicle ahead: front axle at {} m behind the leading \
+                         axle, the vehicle ahead's last axle at {} m",
+                        spec.offset, rear_of_previous
+                    ),
+                );
+            }
+            let d = spec.model.axle_distances();
+            rear_of_previous = spec.offset + d[d.len() - 1];
+        }
+        Ok(())
+    }
+
+    /// Total number of axles.
+    pub fn axle_count(&self) -> usize {
+        self.vehicles
+            .iter()
+            .map(|v| v.model.axle_distances().len())
+            .sum()
+    }
+
+    /// Distance of the last axle behind the leading one [m].
+    pub fn length(&self) -> f64 {
+        self.vehicles
+            .last()
+            .map(|v| v.offset + v.model.axle_distances().last().copied().unwrap_or(0.0))
+            .unwrap_or(0.0)
+    }
+}
+
+/// The state at one grid point.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainGridPoint {
+    /// Time [s].
+    pub t: f64,
+    /// Modal coordinates [m], rates [m/s], (algorithmic) accelerations [m/s²].
+    pub q: Vec<f64>,
+    pub q_rate: Vec<f64>,
+    pub q_acc: Vec<f64>,
+    /// All vehicle DOFs in train order (two-dof: u, θ; bogie: z_c, θ_c, z_b1, θ_b1, z_b2,
+    /// θ_b2), their rates and accelerations.
+    pub y: Vec<f64>,
+    pub y_rate: Vec<f64>,
+    pub y_acc: Vec<f64>,
+}
+
+impl TrainGridPoint {
+    /// Copies `other` into `self` without allocating (`derive(Clone)`'s `clone_from` would
+    /// reallocate); the lengths must match.
+    fn copy_from(&mut self, other: &TrainGridPoint) {
+        self.t = other.t;
+        self.q.copy_from_slice(&other.q);
+        self.q_rate.copy_from_slice(&other.q_rate);
+        self.q_acc.copy_from_slice(&other.q_acc);
+        self.y.copy_from_slice(&other.y);
+        self.y_rate.copy_from_slice(&other.y_rate);
+        self.y_acc.copy_from_slice(&other.y_acc);
+    }
+}
+
+/// Everything that evolves in time; serializable, and a restored state continues bit for bit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainState {
+    /// Output time [s], `prev.t ≤ time ≤ next.t`.
+    pub time: f64,
+    /// Contact segment `next` belongs to.
+    pub segment: usize,
+    /// Steps taken inside that segment to reach `next`.
+    pub step_in_segment: u64,
+    pub prev: TrainGridPoint,
+    pub next: TrainGridPoint,
+}
+
+/// Outputs at the current time.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct TrainOutputs {
+    /// Time [s].
+    pub time: f64,
+    /// Mid-span deflection [m], its rate [m/s] and acceleration [m/s²].
+    pub w_mid: f64,
+    pub w_mid_rate: f64,
+    pub a_mid: f64,
+    /// Mid-span bending moment −EI ∂²w/∂x² [N·m] and shear −EI ∂³w/∂x³ [N].
+    pub m_mid: f64,
+    pub shear_mid: f64,
+    /// Contact force of every axle, train order, front to rear [N].
+    pub forces: Vec<f64>,
+    /// Position of every axle [m].
+    pub positions: Vec<f64>,
+    /// Body vertical acceleration at the centre of gravity per vehicle [m/s²] (0 for force).
+    pub body_acc: Vec<f64>,
+}
+
+#[derive(Clone, Debug)]
+struct VehicleDyn {
+    /// First DOF in the vehicle vector and number of DOFs (0, 2 or 6).
+    start: usize,
+    ndof: usize,
+    mass: [f64; MAX_DOF],
+    /// Internal (suspension between own DOFs) stiffness and damping.
+    k: [[f64; MAX_DOF]; MAX_DOF],
+    c: [[f64; MAX_DOF]; MAX_DOF],
+    /// Gravity on each DOF [N].
+    f: [f64; MAX_DOF],
+    axles: std::ops::Range<usize>,
+}
+
+#[derive(Clone, Debug)]
+struct AxleDyn {
+    vehicle: usize,
+    /// Distance behind the leading axle [m].
+    offset: f64,
+    k: f64,
+    c: f64,
+    /// Constant part of the contact force [N] (force: P; bogie: m_w g).
+    q0: f64,
+    /// Participation of the suspension point in the vehicle's DOFs.
+    g: [f64; MAX_DOF],
+    sprung: bool,
+}
+
+#[derive(Clone, Debug)]
+struct Model {
+    n: usize,
+    length: f64,
+    ei: f64,
+    speed: f64,
+    chi: f64,
+    modal_mass: f64,
+    beam_damping: Vec<f64>,
+    beam_stiffness: Vec<f64>,
+    step: f64,
+    vehicles: Vec<VehicleDyn>,
+    axles: Vec<AxleDyn>,
+    ndof: usize,
+    boundaries: Vec<f64>,
+    /// Axles on the beam per segment (increasing index) and the same as flags.
+    on_beam: Vec<Vec<usize>>,
+    on_flag: Vec<Vec<bool>>,
+    max_on: usize,
+    initial_y: Vec<f64>,
+    ga: GenAlpha,
+}
+
+fn build_vehicles(train: &Train, gravity: f64) -> (Vec<VehicleDyn>, Vec<AxleDyn>, Vec<f64>) {
+    let mut vehicles = Vec::new();
+    let mut axles = Vec::new();
+    let mut y0 = Vec::new();
+    let zero = [[0.0; MAX_DOF]; MAX_DOF];
+    for (vi, spec) in train.vehicles.iter().enumerate() {
+        let start = y0.len();
+        let first_axle = axles.len();
+        let d = spec.model.axle_distances();
+        let mut axle = |g: [f64; MAX_DOF], k: f64, c: f64, q0: f64, dist: f64, sprung: bool| {
+            axles.push(AxleDyn {
+                vehicle: vi,
+                offset: spec.offset + dist,
+                k,
+                c,
+                q0,
+                g,
+                sprung,
+            })
+        };
+        let (ndof, mass, k, c, f) = match &spec.model {
+            VehicleModel::Force { axles: ax, loads } => {
+                for (&dist, &p) in ax.iter().zip(loads) {
+                    axle([0.0; MAX_DOF], 0.0, 0.0, p, dist, false);
+                }
+                (0, [0.0; MAX_DOF], zero, zero, [0.0; MAX_DOF])
+            }
+            VehicleModel::TwoDof {
+                mass,
+                inertia,
+                stiffness,
+                damping,
+                wheelbase,
+            } => {
+                let half = 0.5 * wheelbase;
+                axle(
+                    [1.0, -half, 0.0, 0.0, 0.0, 0.0],
+                    *stiffness,
+                    *damping,
+                    0.0,
+                    0.0,
+                    true,
+                );
+                axle(
+                    [1.0, half, 0.0, 0.0, 0.0, 0.0],
+                    *stiffness,
+                    *damping,
+                    0.0,
+                    d[1],
+                    true,
+                );
+                y0.extend([mass * gravity / (2.0 * stiffness), 0.0]);
+                let mut m = [0.0; MAX_DOF];
+                m[0] = *mass;
+                m[1] = *inertia;
+                let mut f = [0.0; MAX_DOF];
+                f[0] = mass * gravity;
+                (2, m, zero, zero, f)
+            }
+            VehicleModel::Bogie {
+                body_mass,
+                body_inertia,
+                bogie_mass,
+                bogie_inertia,
+                wheelset_mass,
+                secondary_stiffness,
+                secondary_damping,
+                primary_stiffness,
+                primary_damping,
+                bogie_distance,
+                axle_distance,
+            } => {
+                let (a, b) = (0.5 * bogie_distance, 0.5 * axle_distance);
+                let (kp, cp) = (*primary_stiffness, *primary_damping);
+                let qw = wheelset_mass * gravity;
+                axle([0.0, 0.0, 1.0, -b, 0.0, 0.0], kp, cp, qw, d[0], true);
+                axle([0.0, 0.0, 1.0, b, 0.0, 0.0], kp, cp, qw, d[1], true);
+                axle([0.0, 0.0, 0.0, 0.0, 1.0, -b], kp, cp, qw, d[2], true);
+                axle([0.0, 0.0, 0.0, 0.0, 1.0, b], kp, cp, qw, d[3], true);
+                // Secondary: s₁ = z_c − aθ_c − z_b1, s₂ = z_c + aθ_c − z_b2.
+                let h = [
+                    [1.0, -a, -1.0, 0.0, 0.0, 0.0],
+                    [1.0, a, 0.0, 0.0, -1.0, 0.0],
+                ];
+                let mut k = zero;
+                let mut c = zero;
+                for hv in &h {
+                    for r in 0..MAX_DOF {
+                        for s in 0..MAX_DOF {
+                            k[r][s] += secondary_stiffness * hv[r] * hv[s];
+                            c[r][s] += secondary_damping * hv[r] * hv[s];
+                        }
+                    }
+                }
+                let zb = (0.5 * body_mass + bogie_mass) * gravity / (2.0 * kp);
+                let zc = zb + body_mass * gravity / (2.0 * secondary_stiffness);
+                y0.extend([zc, 0.0, zb, 0.0, zb, 0.0]);
+                let m = [
+                    *body_mass,
+                    *body_inertia,
+                    *bogie_mass,
+                    *bogie_inertia,
+                    *bogie_mass,
+                    *bogie_inertia,
+                ];
+                let f = [
+                    body_mass * gravity,
+                    0.0,
+                    bogie_mass * gravity,
+                    0.0,
+                    bogie_mass * gravity,
+                    0.0,
+                ];
+                (6, m, k, c, f)
+            }
+        };
+        vehicles.push(VehicleDyn {
+            start,
+            ndof,
+            mass,
+            k,
+            c,
+            f,
+            axles: first_axle..axles.len(),
+        });
+    }
+    (vehicles, axles, y0)
+}
+
+/// Circular frequencies of one vehicle's suspension over rigid rails [rad/s]: two-dof
+/// √(2k/M) and √(2k(W/2)²/J) exactly as [`super::vehicle::suspension_frequencies`]; bogie
+/// the square roots of the eigenvalues of M⁻¹K (body and bogie bounce and pitch); none for
+/// force vehicles.
+pub fn suspension_frequencies(model: &VehicleModel) -> Vec<f64> {
+    match model {
+        VehicleModel::Force { .. } => Vec::new(),
+        VehicleModel::TwoDof {
+            mass,
+            inertia,
+            stiffness,
+            wheelbase,
+            ..
+        } => {
+            let half = 0.5 * wheelbase;
+            vec![
+                (2.0 * stiffness / mass).sqrt(),
+                (2.0 * stiffness * half * half / inertia).sqrt(),
+            ]
+        }
+        VehicleModel::Bogie { .. } => {
+            let spec = Train {
+                name: String::new(),
+                vehicles: vec![VehicleSpec {
+                    offset: 0.0,
+                    model: model.clone(),
+                }],
+            };
+            let (veh, axles, _) = build_vehicles(&spec, 0.0);
+            let v = &veh[0];
+            let n = v.ndof;
+            let mut k = DMatrix::<f64>::zeros(n, n);
+            for r in 0..n {
+                for s in 0..n {
+                    let mut x = v.k[r][s];
+                    for a in &axles {
+                        x += a.k * a.g[r] * a.g[s];
+                    }
+                    // M^{-1/2} K M^{-1/2}: symmetric, same eigenvalues as M⁻¹K.
+                    k[(r, s)] = x / (v.mass[r] * v.mass[s]).sqrt();
+                }
+            }
+            SymmetricEigen::new(k)
+                .eigenvalues
+                .iter()
+                .map(|&l| l.max(0.0).sqrt())
+                .collect()
+        }
+    }
+}
+
+/// The automatic step of [`super::simulation`] generalized to a train: 200 steps per period of
+/// the fastest of every vehicle's suspension modes over rigid rails, the beam modes up to
+/// 30 Hz (at least 3) and the load's travel over their half-waves, and at most L/(2Nv).
+/// A one-vehicle two-dof train gets exactly `Simulation`'s step.
+pub fn automatic_step(p: &Params, train: &Train) -> f64 {
+    let omega = natural_frequencies(
+        p.beam.modes.max(1) as usize,
+        p.beam.length,
+        p.beam.ei,
+        p.mass_per_length(),
+    );
+    automatic_step_with(p, train, &omega)
+}
+
+fn automatic_step_with(p: &Params, train: &Train, omega: &[f64]) -> f64 {
+    let suspension = train
+        .vehicles
+        .iter()
+        .flat_map(|v| suspension_frequencies(&v.model))
+        .fold(0.0f64, f64::max);
+    let first = RESOLVED_MODES.min(omega.len());
+    let band = (2.0 * PI * RESOLVED_FREQUENCY).max(omega[first - 1]);
+    let resolved = omega.iter().take_while(|&&w| w <= band).count().max(first);
+    let beam = omega[resolved - 1];
+    let travel = resolved as f64 * PI * p.vehicle.speed / p.beam.length;
+    let fastest = suspension.max(beam).max(travel);
+    let quarter_wave = p.beam.length / (2.0 * omega.len() as f64 * p.vehicle.speed);
+    (2.0 * PI / (STEPS_PER_PERIOD * fastest)).min(quarter_wave)
+}
+
+impl Model {
+    fn new(p: &Params, train: &Train) -> Model {
+        let n = p.beam.modes as usize;
+        let rho_a = p.mass_per_length();
+        let length = p.beam.length;
+        let modal_mass = 0.5 * rho_a * length;
+        let omega = natural_frequencies(n, length, p.beam.ei, rho_a);
+        let zeta = p.beam.damping_ratio;
+        let beam_damping = omega.iter().map(|w| 2.0 * zeta * w * modal_mass).collect();
+        let beam_stiffness = omega.iter().map(|w| w * w * modal_mass).collect();
+        let v = p.vehicle.speed;
+        let (vehicles, axles, initial_y) = build_vehicles(train, p.gravity);
+
+        // Every axle's entry and exit, in order; equal times collapse into one boundary.
+        let mut events: Vec<f64> = axles
+            .iter()
+            .flat_map(|a| [a.offset / v, (a.offset + length) / v])
+            .collect();
+        events.sort_by(f64::total_cmp);
+        let mut boundaries = vec![0.0];
+        for e in events {
+            if e > *boundaries.last().unwrap_or(&0.0) {
+                boundaries.push(e);
+            }
+        }
+        boundaries.push(f64::INFINITY);
+        let on_flag: Vec<Vec<bool>> = boundaries
+            .windows(2)
+            .map(|seg| {
+                let mid = if seg[1].is_finite() {
+                    0.5 * (seg[0] + seg[1])
+                } else {
+                    seg[0] + 1.0
+                };
+                axles
+                    .iter()
+                    .map(|a| {
+                        let x = v * mid - a.offset;
+                        0.0 < x && x < length
+                    })
+                    .collect()
+            })
+            .collect();
+        let on_beam: Vec<Vec<usize>> = on_flag
+            .iter()
+            .map(|f| (0..f.len()).filter(|&i| f[i]).collect())
+            .collect();
+        let max_on = on_beam.iter().map(Vec::len).max().unwrap_or(0);
+        let step = if p.solver.step > 0.0 {
+            p.solver.step
+        } else {
+            automatic_step_with(p, train, &omega)
+        };
+        Model {
+            n,
+            length,
+            ei: p.beam.ei,
+            speed: v,
+            chi: if p.contact.total_derivative { 1.0 } else { 0.0 },
+            modal_mass,
+            beam_damping,
+            beam_stiffness,
+            step,
+            ndof: initial_y.len(),
+            vehicles,
+            axles,
+            boundaries,
+            on_beam,
+            on_flag,
+            max_on,
+            initial_y,
+            ga: GenAlpha::new(p.solver.rho_infinity),
+        }
+    }
+
+    fn initial_point(&self) -> TrainGridPoint {
+        TrainGridPoint {
+            t: 0.0,
+            q: vec![0.0; self.n],
+            q_rate: vec![0.0; self.n],
+            q_acc: vec![0.0; self.n],
+            y: self.initial_y.clone(),
+            y_rate: vec![0.0; self.ndof],
+            y_acc: vec![0.0; self.ndof],
+        }
+    }
+}
+
+/// Step coefficients: (αm, αf, γ, β); α = 0 with h = 0 gives the consistent acceleration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Coefs {
+    am: f64,
+    af: f64,
+    gamma: f64,
+    beta: f64,
+    h: f64,
+}
+
+/// Scratch space, sized at construction; nothing is allocated per step.
+#[derive(Clone, Debug)]
+struct Workspace {
+    /// Mode shapes and slopes of the axles on the beam, one row of N per axle.
+    phi: Vec<f64>,
+    dphi: Vec<f64>,
+    q_known: Vec<f64>,
+    r_known: Vec<f64>,
+    rhs: Vec<f64>,
+    dinv: Vec<f64>,
+    dinv_key: Option<(u64, u64, u64)>,
+    y_pred: Vec<f64>,
+    v_pred: Vec<f64>,
+    y_known: Vec<f64>,
+    v_known: Vec<f64>,
+    vrhs: Vec<f64>,
+    vx0: Vec<f64>,
+    /// Inverse of each vehicle's block (row-major MAX_DOF × MAX_DOF).
+    block_inv: Vec<[[f64; MAX_DOF]; MAX_DOF]>,
+    block_key: Option<(usize, u64, u64, u64)>,
+    /// D_v⁻¹ ĝ per axle, valid with `block_key`.
+    dinv_g: Vec<[f64; MAX_DOF]>,
+    /// Per sprung axle on the beam (Woodbury index): φ·x0, φ′·x0.
+    phi_x0: Vec<f64>,
+    dphi_x0: Vec<f64>,
+    /// Woodbury set: positions in the segment's list of the sprung axles.
+    sprung: Vec<usize>,
+    cap: DMatrix<f64>,
+    lambda: Vec<f64>,
+    pivot: Vec<usize>,
+    scratch: TrainGridPoint,
+}
+
+impl Workspace {
+    fn new(m: &Model) -> Workspace {
+        let (n, a, nv) = (m.n, m.max_on, m.ndof);
+        Workspace {
+            phi: vec![0.0; n * a],
+            dphi: vec![0.0; n * a],
+            q_known: vec![0.0; n],
+            r_known: vec![0.0; n],
+            rhs: vec![0.0; n],
+            dinv: vec![0.0; n],
+            dinv_key: None,
+            y_pred: vec![0.0; nv],
+            v_pred: vec![0.0; nv],
+            y_known: vec![0.0; nv],
+            v_known: vec![0.0; nv],
+            vrhs: vec![0.0; nv],
+            vx0: vec![0.0; nv],
+            block_inv: vec![[[0.0; MAX_DOF]; MAX_DOF]; m.vehicles.len()],
+            block_key: None,
+            dinv_g: vec![[0.0; MAX_DOF]; m.axles.len()],
+            phi_x0: vec![0.0; a],
+            dphi_x0: vec![0.0; a],
+            sprung: Vec::with_capacity(a),
+            cap: DMatrix::zeros(a, a),
+            lambda: vec![0.0; a],
+            pivot: vec![0; a],
+            scratch: m.initial_point(),
+        }
+    }
+}
+
+/// Inverts the symmetric positive definite leading `n × n` block of `a` by Gauss–Jordan
+/// elimination with partial pivoting (no allocation).
+fn invert_small(a: &[[f64; MAX_DOF]; MAX_DOF], n: usize) -> [[f64; MAX_DOF]; MAX_DOF] {
+    let mut m = *a;
+    let mut inv = [[0.0; MAX_DOF]; MAX_DOF];
+    for (i, row) in inv.iter_mut().enumerate().take(n) {
+        row[i] = 1.0;
+    }
+    for col in 0..n {
+        let p = (col..n)
+            .max_by(|&x, &y| m[x][col].abs().total_cmp(&m[y][col].abs()))
+            .unwrap_or(col);
+        m.swap(col, p);
+        inv.swap(col, p);
+        let d = 1.0 / m[col][col];
+        for k in 0..n {
+            m[col][k] *= d;
+            inv[col][k] *= d;
+        }
+        for r in 0..n {
+            if r != col {
+                let f = m[r][col];
+                if f != 0.0 {
+                    for k in 0..n {
+                        m[r][k] -= f * m[col][k];
+                        inv[r][k] -= f * inv[col][k];
+                    }
+                }
+            }
+        }
+    }
+    inv
+}
+
+/// Solves the leading `s × s` system of `cap` in place (LU with partial pivoting), the right
+/// side in `x[..s]` overwritten by the solution. Returns false if singular.
+fn solve_dense(cap: &mut DMatrix<f64>, s: usize, x: &mut [f64], pivot: &mut [usize]) -> bool {
+    for k in 0..s {
+        let mut p = k;
+        let mut best = cap[(k, k)].abs();
+        for r in k + 1..s {
+            let v = cap[(r, k)].abs();
+            if v > best {
+                best = v;
+                p = r;
+            }
+        }
+        if best == 0.0 || !best.is_finite() {
+            return false;
+        }
+        pivot[k] = p;
+        if p != k {
+            cap.swap_rows(k, p);
+            x.swap(k, p);
+        }
+        let d = 1.0 / cap[(k, k)];
+        for r in k + 1..s {
+            let f = cap[(r, k)] * d;
+            if f != 0.0 {
+                cap[(r, k)] = f;
+                for c in k + 1..s {
+                    let u = cap[(k, c)];
+                    cap[(r, c)] -= f * u;
+                }
+                x[r] -= f * x[k];
+            } else {
+                cap[(r, k)] = 0.0;
+            }
+        }
+    }
+    for k in (0..s).rev() {
+        let mut v = x[k];
+        for c in k + 1..s {
+            v -= cap[(k, c)] * x[c];
+        }
+        x[k] = v / cap[(k, k)];
+    }
+    true
+}
+
+/// One generalized-α step (or, with h = 0 and α = 0, the consistent acceleration) from
+/// `from` to `to` at time `t_new`, in contact segment `seg`.
+fn step(
+    m: &Model,
+    w: &mut Workspace,
+    from: &TrainGridPoint,
+    to: &mut TrainGridPoint,
+    t_new: f64,
+    seg: usize,
+    co: Coefs,
+) -> Result<(), SimError> {
+    let Coefs {
+        am,
+        af,
+        gamma,
+        beta,
+        h,
+    } = co;
+    let hh_beta = h * h * beta;
+    let h_gamma = h * gamma;
+    let pred_acc = h * h * (0.5 - beta);
+    let pred_rate = h * (1.0 - gamma);
+    let n = m.n;
+    let on = &m.on_beam[seg];
+    let flags = &m.on_flag[seg];
+    let vchi = m.chi * m.speed;
+
+    let key = (h.to_bits(), am.to_bits(), af.to_bits());
+    if w.dinv_key != Some(key) {
+        for i in 0..n {
+            let d = (1.0 - am) * m.modal_mass
+                + (1.0 - af) * (h_gamma * m.beam_damping[i] + hh_beta * m.beam_stiffness[i]);
+            w.dinv[i] = 1.0 / d;
+        }
+        w.dinv_key = Some(key);
+    }
+    let bkey = (seg, key.0, key.1, key.2);
+    if w.block_key != Some(bkey) {
+        for (vi, v) in m.vehicles.iter().enumerate() {
+            if v.ndof == 0 {
+                continue;
+            }
+            let mut b = [[0.0; MAX_DOF]; MAX_DOF];
+            for r in 0..v.ndof {
+                for s in 0..v.ndof {
+                    b[r][s] = (1.0 - af) * (h_gamma * v.c[r][s] + hh_beta * v.k[r][s]);
+                }
+                b[r][r] += (1.0 - am) * v.mass[r];
+            }
+            for ai in v.axles.clone() {
+                let a = &m.axles[ai];
+                if !flags[ai] {
+                    let mu = (1.0 - af) * (h_gamma * a.c + hh_beta * a.k);
+                    for r in 0..v.ndof {
+                        for s in 0..v.ndof {
+                            b[r][s] += mu * a.g[r] * a.g[s];
+                        }
+                    }
+                }
+            }
+            let inv = invert_small(&b, v.ndof);
+            w.block_inv[vi] = inv;
+            for ai in v.axles.clone() {
+                let g = &m.axles[ai].g;
+                let mut out = [0.0; MAX_DOF];
+                for r in 0..v.ndof {
+                    out[r] = (0..v.ndof).map(|s| inv[r][s] * g[s]).sum();
+                }
+                w.dinv_g[ai] = out;
+            }
+        }
+        w.block_key = Some(bkey);
+    }
+
+    // Contact geometry at t_{n+1−αf}.
+    let t_c = from.t + (1.0 - af) * h;
+    for (j, &ai) in on.iter().enumerate() {
+        let x = m.speed * t_c - m.axles[ai].offset;
+        shapes_and_slopes(
+            x,
+            m.length,
+            &mut w.phi[j * n..(j + 1) * n],
+            &mut w.dphi[j * n..(j + 1) * n],
+        );
+    }
+
+    // Beam: known parts and the residual without contact.
+    for i in 0..n {
+        let q_pred = from.q[i] + h * from.q_rate[i] + pred_acc * from.q_acc[i];
+        let r_pred = from.q_rate[i] + pred_rate * from.q_acc[i];
+        let qk = (1.0 - af) * q_pred + af * from.q[i];
+        let rk = (1.0 - af) * r_pred + af * from.q_rate[i];
+        w.q_known[i] = qk;
+        w.r_known[i] = rk;
+        w.rhs[i] =
+            -m.modal_mass * am * from.q_acc[i] - m.beam_damping[i] * rk - m.beam_stiffness[i] * qk;
+    }
+    // Vehicles: predictors, known parts, residual of the suspension and gravity.
+    for k in 0..m.ndof {
+        w.y_pred[k] = from.y[k] + h * from.y_rate[k] + pred_acc * from.y_acc[k];
+        w.v_pred[k] = from.y_rate[k] + pred_rate * from.y_acc[k];
+        w.y_known[k] = (1.0 - af) * w.y_pred[k] + af * from.y[k];
+        w.v_known[k] = (1.0 - af) * w.v_pred[k] + af * from.y_rate[k];
+    }
+    for v in &m.vehicles {
+        let s0 = v.start;
+        for r in 0..v.ndof {
+            let mut x = v.f[r] - v.mass[r] * am * from.y_acc[s0 + r];
+            for s in 0..v.ndof {
+                x -= v.c[r][s] * w.v_known[s0 + s] + v.k[r][s] * w.y_known[s0 + s];
+            }
+            w.vrhs[s0 + r] = x;
+        }
+    }
+    // Known contact forces: off the beam on rigid rails, on the beam with the deflection.
+    for (ai, a) in m.axles.iter().enumerate() {
+        if !a.sprung || flags[ai] {
+            continue;
+        }
+        let v = &m.vehicles[a.vehicle];
+        let (mut z, mut zr) = (0.0, 0.0);
+        for r in 0..v.ndof {
+            z += a.g[r] * w.y_known[v.start + r];
+            zr += a.g[r] * w.v_known[v.start + r];
+        }
+        // The wheelset's weight q0 loads the rail, not the vehicle's DOFs.
+        let f = a.k * z + a.c * zr;
+        for r in 0..v.ndof {
+            w.vrhs[v.start + r] -= a.g[r] * f;
+        }
+    }
+    w.sprung.clear();
+    for (j, &ai) in on.iter().enumerate() {
+        let a = &m.axles[ai];
+        let (phi, dphi) = (&w.phi[j * n..(j + 1) * n], &w.dphi[j * n..(j + 1) * n]);
+        let f = if a.sprung {
+            w.sprung.push(j);
+            let (mut pq, mut pr, mut dq) = (0.0, 0.0, 0.0);
+            for i in 0..n {
+                pq += phi[i] * w.q_known[i];
+                pr += phi[i] * w.r_known[i];
+                dq += dphi[i] * w.q_known[i];
+            }
+            let v = &m.vehicles[a.vehicle];
+            let (mut z, mut zr) = (0.0, 0.0);
+            for r in 0..v.ndof {
+                z += a.g[r] * w.y_known[v.start + r];
+                zr += a.g[r] * w.v_known[v.start + r];
+            }
+            let spring = a.k * (z - pq) + a.c * (zr - pr - vchi * dq);
+            for r in 0..v.ndof {
+                w.vrhs[v.start + r] -= a.g[r] * spring;
+            }
+            a.q0 + spring
+        } else {
+            a.q0
+        };
+        for i in 0..n {
+            w.rhs[i] += f * phi[i];
+        }
+    }
+    // x0 = D⁻¹ r.
+    for i in 0..n {
+        w.rhs[i] *= w.dinv[i];
+    }
+    for (vi, v) in m.vehicles.iter().enumerate() {
+        let inv = &w.block_inv[vi];
+        for r in 0..v.ndof {
+            w.vx0[v.start + r] = (0..v.ndof).map(|s| inv[r][s] * w.vrhs[v.start + s]).sum();
+        }
+    }
+    // Woodbury: capacitance C_pq = δ + r_p·D⁻¹g_q, right side r_p·x0.
+    let ns = w.sprung.len();
+    for p in 0..ns {
+        let j = w.sprung[p];
+        let (phi, dphi) = (&w.phi[j * n..(j + 1) * n], &w.dphi[j * n..(j + 1) * n]);
+        let (mut px, mut dx) = (0.0, 0.0);
+        for i in 0..n {
+            px += phi[i] * w.rhs[i];
+            dx += dphi[i] * w.rhs[i];
+        }
+        w.phi_x0[p] = px;
+        w.dphi_x0[p] = dx;
+    }
+    for p in 0..ns {
+        let jp = w.sprung[p];
+        let ap = &m.axles[on[jp]];
+        let vp = &m.vehicles[ap.vehicle];
+        let mu = (1.0 - af) * (h_gamma * ap.c + hh_beta * ap.k);
+        let nu = (1.0 - af) * hh_beta * ap.c;
+        let mut g_x0 = -w.phi_x0[p];
+        for r in 0..vp.ndof {
+            g_x0 += ap.g[r] * w.vx0[vp.start + r];
+        }
+        w.lambda[p] = mu * g_x0 + nu * (-vchi * w.dphi_x0[p]);
+        let (phi_p, dphi_p) = (&w.phi[jp * n..(jp + 1) * n], &w.dphi[jp * n..(jp + 1) * n]);
+        for qq in 0..ns {
+            let jq = w.sprung[qq];
+            let aq_i = on[jq];
+            let phi_q = &w.phi[jq * n..(jq + 1) * n];
+            let (mut pp, mut dp) = (0.0, 0.0);
+            for i in 0..n {
+                let t = phi_q[i] * w.dinv[i];
+                pp += phi_p[i] * t;
+                dp += dphi_p[i] * t;
+            }
+            let mut g_g = pp;
+            if m.axles[aq_i].vehicle == ap.vehicle {
+                let dg = &w.dinv_g[aq_i];
+                for r in 0..vp.ndof {
+                    g_g += ap.g[r] * dg[r];
+                }
+            }
+            let identity = if p == qq { 1.0 } else { 0.0 };
+            w.cap[(p, qq)] = identity + mu * g_g + nu * vchi * dp;
+        }
+    }
+    if ns > 0 && !solve_dense(&mut w.cap, ns, &mut w.lambda[..ns], &mut w.pivot) {
+        return Err(SimError::NonFinite { time: from.t });
+    }
+    if !w.lambda[..ns].iter().all(|l| l.is_finite()) {
+        return Err(SimError::NonFinite { time: from.t });
+    }
+    // a = x0 − D⁻¹ G λ (the beam part of g is −φ).
+    for p in 0..ns {
+        let j = w.sprung[p];
+        let l = w.lambda[p];
+        let phi = &w.phi[j * n..(j + 1) * n];
+        for i in 0..n {
+            w.rhs[i] += l * phi[i] * w.dinv[i];
+        }
+        let ai = on[j];
+        let v = &m.vehicles[m.axles[ai].vehicle];
+        let dg = &w.dinv_g[ai];
+        for r in 0..v.ndof {
+            w.vx0[v.start + r] -= l * dg[r];
+        }
+    }
+    let mut sum = 0.0;
+    for i in 0..n {
+        let acc = w.rhs[i];
+        to.q_acc[i] = acc;
+        to.q[i] = from.q[i] + h * from.q_rate[i] + pred_acc * from.q_acc[i] + hh_beta * acc;
+        to.q_rate[i] = from.q_rate[i] + pred_rate * from.q_acc[i] + h_gamma * acc;
+        sum += to.q[i];
+    }
+    for k in 0..m.ndof {
+        let acc = w.vx0[k];
+        to.y_acc[k] = acc;
+        to.y[k] = w.y_pred[k] + hh_beta * acc;
+        to.y_rate[k] = w.v_pred[k] + h_gamma * acc;
+        sum += to.y[k] + to.y_rate[k];
+    }
+    to.t = t_new;
+    if !sum.is_finite() {
+        return Err(SimError::NonFinite { time: t_new });
+    }
+    Ok(())
+}
+
+/// Cubic Hermite basis on one grid interval (as in [`super::simulation`]).
+struct Hermite {
+    h00: f64,
+    h10: f64,
+    h01: f64,
+    h11: f64,
+    d00: f64,
+    d10: f64,
+    d01: f64,
+    d11: f64,
+}
+
+impl Hermite {
+    fn new(tau: f64, span: f64) -> Hermite {
+        let (t2, t3) = (tau * tau, tau * tau * tau);
+        let inv = if span > 0.0 { 1.0 / span } else { 0.0 };
+        Hermite {
+            h00: 2.0 * t3 - 3.0 * t2 + 1.0,
+            h10: (t3 - 2.0 * t2 + tau) * span,
+            h01: -2.0 * t3 + 3.0 * t2,
+            h11: (t3 - t2) * span,
+            d00: (6.0 * t2 - 6.0 * tau) * inv,
+            d10: 3.0 * t2 - 4.0 * tau + 1.0,
+            d01: (-6.0 * t2 + 6.0 * tau) * inv,
+            d11: 3.0 * t2 - 2.0 * tau,
+        }
+    }
+    fn value(&self, y0: f64, v0: f64, y1: f64, v1: f64) -> f64 {
+        self.h00 * y0 + self.h10 * v0 + self.h01 * y1 + self.h11 * v1
+    }
+    fn rate(&self, y0: f64, v0: f64, y1: f64, v1: f64) -> f64 {
+        self.d00 * y0 + self.d10 * v0 + self.d01 * y1 + self.d11 * v1
+    }
+}
+
+/// A running simulation of a train crossing the beam.
+#[derive(Clone, Debug)]
+pub struct TrainSimulation {
+    params: Params,
+    train: Train,
+    model: Model,
+    state: TrainState,
+    work: Workspace,
+}
+
+impl TrainSimulation {
+    /// Validates both and sets up t = 0: the leading axle at x = 0, every vehicle in static
+    /// equilibrium on rigid rails, the beam at rest. `params` gives the beam, g, the contact
+    /// formulation, the solver and the speed (`vehicle.speed`); its other vehicle values are
+    /// not used.
+    pub fn new(params: Params, train: Train) -> Result<TrainSimulation, TrainSetupError> {
+        params.validate().map_err(TrainSetupError::Params)?;
+        train.validate().map_err(TrainSetupError::Train)?;
+        let model = Model::new(&params, &train);
+        let work = Workspace::new(&model);
+        let g = model.initial_point();
+        let mut sim = TrainSimulation {
+            state: TrainState {
+                time: 0.0,
+                segment: 0,
+                step_in_segment: 0,
+                prev: g.clone(),
+                next: g,
+            },
+            params,
+            train,
+            model,
+            work,
+        };
+        sim.make_acceleration_consistent().map_err(|e| {
+            TrainSetupError::Train(TrainError {
+                vehicle: 0,
+                key: "vehicles",
+                message: e.to_string(),
+            })
+        })?;
+        sim.state.prev = sim.state.next.clone();
+        Ok(sim)
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    pub fn train(&self) -> &Train {
+        &self.train
+    }
+
+    /// Current output time [s].
+    pub fn time(&self) -> f64 {
+        self.state.time
+    }
+
+    /// Internal step h [s].
+    pub fn step_size(&self) -> f64 {
+        self.model.step
+    }
+
+    /// Number of axles.
+    pub fn axle_count(&self) -> usize {
+        self.model.axles.len()
+    }
+
+    /// Segment boundaries: 0, every distinct entry/exit time, +∞ [s].
+    pub fn boundaries(&self) -> &[f64] {
+        &self.model.boundaries
+    }
+
+    /// Number of axles on the beam in the current segment.
+    pub fn axles_on_beam(&self) -> usize {
+        self.model.on_beam[self.state.segment].len()
+    }
+
+    /// Integrates so that the outputs refer to `target` [s] (≥ the current time).
+    pub fn advance_to(&mut self, target: f64) -> Result<(), SimError> {
+        if !target.is_finite() {
+            return Err(SimError::BadTime { target });
+        }
+        if target < self.state.time {
+            return Err(SimError::Backwards {
+                time: self.state.time,
+                target,
+            });
+        }
+        while self.state.next.t < target {
+            self.take_step()?;
+        }
+        self.state.time = target;
+        Ok(())
+    }
+
+    /// Back to t = 0.
+    pub fn reset(&mut self) {
+        let g = self.model.initial_point();
+        self.state = TrainState {
+            time: 0.0,
+            segment: 0,
+            step_in_segment: 0,
+            prev: g.clone(),
+            next: g,
+        };
+        // Succeeded at construction with the same data.
+        let _ = self.make_acceleration_consistent();
+        self.state.prev = self.state.next.clone();
+    }
+
+    /// A copy of the current state.
+    pub fn state(&self) -> TrainState {
+        self.state.clone()
+    }
+
+    /// Continues from a state of a simulation with the same parameters and train.
+    pub fn restore(&mut self, state: &TrainState) -> Result<(), SimError> {
+        let (n, nv) = (self.model.n, self.model.ndof);
+        let ok = |g: &TrainGridPoint| {
+            g.q.len() == n
+                && g.q_rate.len() == n
+                && g.q_acc.len() == n
+                && g.y.len() == nv
+                && g.y_rate.len() == nv
+                && g.y_acc.len() == nv
+        };
+        if !ok(&state.prev) || !ok(&state.next) {
+            return Err(SimError::StateMismatch(format!(
+                "expected {n} modes and {nv} vehicle DOFs"
+            )));
+        }
+        if state.segment >= self.model.on_beam.len() {
+            return Err(SimError::StateMismatch(format!(
+                "segment {} out of range",
+                state.segment
+            )));
+        }
+        let times_ok = state.prev.t.is_finite()
+            && state.next.t.is_finite()
+            && state.prev.t <= state.time
+            && state.time <= state.next.t;
+        if !times_ok {
+            return Err(SimError::StateMismatch(format!(
+                "inconsistent times: prev {} time {} next {}",
+                state.prev.t, state.time, state.next.t
+            )));
+        }
+        let (start, end) = (
+            self.model.boundaries[state.segment],
+            self.model.boundaries[state.segment + 1],
+        );
+        let j = state.step_in_segment;
+        let expected = if j == 0 {
+            start
+        } else {
+            self.grid_time(start, end, j)
+        };
+        if expected != state.next.t {
+            return Err(SimError::StateMismatch(format!(
+                "grid point {j} of segment {} should be at t = {expected}, not {}",
+                state.segment, state.next.t
+            )));
+        }
+        self.state.clone_from(state);
+        Ok(())
+    }
+
+    /// As `Simulation::grid_time`: start + j·h, or the segment's end (absorbing a sliver
+    /// shorter than 1e-6·h).
+    fn grid_time(&self, start: f64, end: f64, j: u64) -> f64 {
+        let h = self.model.step;
+        let t = start + j as f64 * h;
+        if t >= end - 1e-6 * h {
+            end
+        } else {
+            t
+        }
+    }
+
+    fn make_acceleration_consistent(&mut self) -> Result<(), SimError> {
+        let TrainState { next, segment, .. } = &mut self.state;
+        let mut from = std::mem::replace(&mut self.work.scratch, self.model.initial_point_empty());
+        from.copy_from(next);
+        let co = Coefs {
+            am: 0.0,
+            af: 0.0,
+            gamma: 0.5,
+            beta: 0.25,
+            h: 0.0,
+        };
+        let r = step(
+            &self.model,
+            &mut self.work,
+            &from,
+            next,
+            from.t,
+            *segment,
+            co,
+        );
+        self.work.scratch = from;
+        r
+    }
+
+    fn take_step(&mut self) -> Result<(), SimError> {
+        let seg_end = self.model.boundaries[self.state.segment + 1];
+        if self.state.next.t >= seg_end {
+            self.state.segment += 1;
+            self.state.step_in_segment = 0;
+            self.make_acceleration_consistent()?;
+        }
+        let seg_start = self.model.boundaries[self.state.segment];
+        let seg_end = self.model.boundaries[self.state.segment + 1];
+        let j = self
+            .state
+            .step_in_segment
+            .checked_add(1)
+            .ok_or_else(|| SimError::StateMismatch("step counter overflow".to_string()))?;
+        let t_new = self.grid_time(seg_start, seg_end, j);
+        let h = if t_new == seg_end {
+            seg_end - self.state.next.t
+        } else {
+            self.model.step
+        };
+        let ga = self.model.ga;
+        let co = Coefs {
+            am: ga.alpha_m,
+            af: ga.alpha_f,
+            gamma: ga.gamma,
+            beta: ga.beta,
+            h,
+        };
+        std::mem::swap(&mut self.state.prev, &mut self.state.next);
+        let TrainState {
+            prev,
+            next,
+            segment,
+            ..
+        } = &mut self.state;
+        step(&self.model, &mut self.work, prev, next, t_new, *segment, co)?;
+        self.state.step_in_segment = j;
+        Ok(())
+    }
+
+    /// All outputs at the current time (allocates the vectors; see [`Self::outputs_into`]).
+    pub fn outputs(&self) -> TrainOutputs {
+        let mut out = TrainOutputs::default();
+        self.outputs_into(&mut out);
+        out
+    }
+
+    /// All outputs at the current time into `out`, reusing its vectors (no allocation once
+    /// they have the right length).
+    pub fn outputs_into(&self, out: &mut TrainOutputs) {
+        let m = &self.model;
+        let na = m.axles.len();
+        out.forces.resize(na, 0.0);
+        out.positions.resize(na, 0.0);
+        out.body_acc.resize(m.vehicles.len(), 0.0);
+        let (g0, g1) = (&self.state.prev, &self.state.next);
+        let t = self.state.time;
+        let span = g1.t - g0.t;
+        let tau = if span > 0.0 { (t - g0.t) / span } else { 1.0 };
+        let he = Hermite::new(tau, span);
+        let x_mid = 0.5 * m.length;
+        let kx = PI / m.length;
+        let flags = &m.on_flag[self.state.segment];
+
+        // Section at mid-span.
+        let (mut w, mut w_rate, mut internal, mut curvature, mut third) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let (s1, c1) = (kx * x_mid).sin_cos();
+        let (mut s, mut c) = (s1, c1);
+        for i in 0..m.n {
+            let kn = (i as f64 + 1.0) * kx;
+            let q = he.value(g0.q[i], g0.q_rate[i], g1.q[i], g1.q_rate[i]);
+            let qd = he.rate(g0.q[i], g0.q_rate[i], g1.q[i], g1.q_rate[i]);
+            w += s * q;
+            w_rate += s * qd;
+            internal += s * (m.beam_damping[i] * qd + m.beam_stiffness[i] * q);
+            curvature -= kn * kn * s * q;
+            third -= kn * kn * kn * c * q;
+            (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
+        }
+        let mut load = 0.0;
+        let vy = |k: usize| he.value(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k]);
+        let vyr = |k: usize| he.rate(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k]);
+        for (ai, a) in m.axles.iter().enumerate() {
+            let x = m.speed * t - a.offset;
+            out.positions[ai] = x;
+            let (mut wa, mut wr, mut ws, mut kern) = (0.0, 0.0, 0.0, 0.0);
+            if flags[ai] {
+                let (sa1, ca1) = (kx * x).sin_cos();
+                let (mut sa, mut ca) = (sa1, ca1);
+                let (mut sx, mut cx) = (s1, c1);
+                for i in 0..m.n {
+                    let kn = (i as f64 + 1.0) * kx;
+                    if a.sprung {
+                        let q = he.value(g0.q[i], g0.q_rate[i], g1.q[i], g1.q_rate[i]);
+                        let qd = he.rate(g0.q[i], g0.q_rate[i], g1.q[i], g1.q_rate[i]);
+                        wa += sa * q;
+                        wr += sa * qd;
+                        ws += kn * ca * q;
+                    }
+                    kern += sx * sa;
+                    (sa, ca) = (sa * ca1 + ca * sa1, ca * ca1 - sa * sa1);
+                    (sx, cx) = (sx * c1 + cx * s1, cx * c1 - sx * s1);
+                }
+            }
+            let f = if a.sprung {
+                let v = &m.vehicles[a.vehicle];
+                let (mut z, mut zr) = (0.0, 0.0);
+                for r in 0..v.ndof {
+                    z += a.g[r] * vy(v.start + r);
+                    zr += a.g[r] * vyr(v.start + r);
+                }
+                a.q0 + a.k * (z - wa) + a.c * (zr - wr - m.chi * m.speed * ws)
+            } else {
+                a.q0
+            };
+            out.forces[ai] = f;
+            load += f * kern;
+        }
+        for (vi, v) in m.vehicles.iter().enumerate() {
+            out.body_acc[vi] = if v.ndof == 0 {
+                0.0
+            } else {
+                let mut f = v.f[0];
+                for s in 0..v.ndof {
+                    f -= v.c[0][s] * vyr(v.start + s) + v.k[0][s] * vy(v.start + s);
+                }
+                for ai in v.axles.clone() {
+                    f -= m.axles[ai].g[0] * (out.forces[ai] - m.axles[ai].q0);
+                }
+                f / v.mass[0]
+            };
+        }
+        out.time = t;
+        out.w_mid = w;
+        out.w_mid_rate = w_rate;
+        out.a_mid = (load - internal) / m.modal_mass;
+        out.m_mid = -m.ei * curvature;
+        out.shear_mid = -m.ei * third;
+    }
+
+    /// Vehicle DOFs interpolated at the current time (train order) [m, rad].
+    pub fn vehicle_dofs(&self) -> Vec<f64> {
+        let (g0, g1) = (&self.state.prev, &self.state.next);
+        let span = g1.t - g0.t;
+        let tau = if span > 0.0 {
+            (self.state.time - g0.t) / span
+        } else {
+            1.0
+        };
+        let he = Hermite::new(tau, span);
+        (0..self.model.ndof)
+            .map(|k| he.value(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k]))
+            .collect()
+    }
+}
+
+impl Model {
+    /// A grid point with empty vectors (a placeholder while the scratch one is borrowed).
+    fn initial_point_empty(&self) -> TrainGridPoint {
+        TrainGridPoint {
+            t: 0.0,
+            q: Vec::new(),
+            q_rate: Vec::new(),
+            q_acc: Vec::new(),
+            y: Vec::new(),
+            y_rate: Vec::new(),
+            y_acc: Vec::new(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bogie() -> VehicleModel {
+        VehicleModel::Bogie {
+            body_mass: 40_000.0,
+            body_inertia: 2.0e6,
+            bogie_mass: 3_000.0,
+            bogie_inertia: 3_000.0,
+            wheelset_mass: 1_500.0,
+            secondary_stiffness: 6.0e5,
+            secondary_damping: 2.0e4,
+            primary_stiffness: 1.2e6,
+            primary_damping: 1.0e4,
+            bogie_distance: 17.5,
+            axle_distance: 2.5,
+        }
+    }
+
+    fn bogie_train(cars: usize) -> Train {
+        Train {
+            name: "bogies".into(),
+            vehicles: (0..cars)
+                .map(|i| VehicleSpec {
+                    offset: i as f64 * 25.0,
+                    model: bogie(),
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn validation_names_the_vehicle_and_the_key() {
+        let mut t = bogie_train(2);
+        if let VehicleModel::Bogie {
+            primary_stiffness, ..
+        } = &mut t.vehicles[1].model
+        {
+            *primary_stiffness = -1.0;
+        }
+        let e = t.validate().unwrap_err();
+        assert_eq!((e.vehicle, e.key), (2, "primary_stiffness"));
+        assert!(
+            e.to_string().contains("vehicle 2: primary_stiffness"),
+            "{e}"
+        );
+
+        let mut t = bogie_train(2);
+        t.vehicles[1].offset = 10.0;
+        let e = t.validate().unwrap_err();
+        assert_eq!((e.vehicle, e.key), (2, "offset"));
+
+        let t = Train {
+            name: "f".into(),
+            vehicles: vec![VehicleSpec {
+                offset: 0.0,
+                model: VehicleModel::Force {
+                    axles: vec![0.0, 3.0, 3.0],
+                    loads: vec![1.0; 3],
+                },
+            }],
+        };
+        assert_eq!(t.validate().unwrap_err().key, "axles");
+        let t = Train {
+            name: "f".into(),
+            vehicles: vec![VehicleSpec {
+                offset: 0.0,
+                model: VehicleModel::Force {
+                    axles: vec![0.0, 3.0],
+                    loads: vec![1.0, f64::NAN],
+                },
+            }],
+        };
+        assert_eq!(t.validate().unwrap_err().key, "loads");
+        assert!(bogie_train(3).validate().is_ok());
+    }
+
+    #[test]
+    fn bogie_static_equilibrium_has_zero_acceleration() {
+        // On rigid rails the initial state is static equilibrium: the consistent
+        // accelerations vanish to rounding, and the contact forces are the static loads.
+        let p = Params::preset("train-bridge").unwrap();
+        let t = bogie_train(1);
+        let sim = TrainSimulation::new(p.clone(), t.clone()).unwrap();
+        for a in &sim.state.next.y_acc {
+            assert!(a.abs() < 1e-9, "acc {a}");
+        }
+        let out = sim.outputs();
+        let expected = t.vehicles[0].model.static_loads(p.gravity);
+        for (f, e) in out.forces.iter().zip(&expected) {
+            assert!((f - e).abs() < 1e-9 * e, "{f} vs {e}");
+        }
+    }
+
+    #[test]
+    fn bogie_frequencies_are_the_rigid_rail_eigenvalues() {
+        // Bounce of the bogie on its two primaries (body fixed by the much softer secondary
+        // approximately): the largest frequency is near √((2k_p + k_s)/m_b).
+        let f = suspension_frequencies(&bogie());
+        assert_eq!(f.len(), 6);
+        let max = f.iter().cloned().fold(0.0, f64::max);
+        let approx = ((2.0f64 * 1.2e6 * 1.25 * 1.25) / 3000.0).sqrt();
+        assert!((max / approx - 1.0).abs() < 0.05, "{max} vs {approx}");
+    }
+
+    #[test]
+    fn restored_state_continues_bit_for_bit() {
+        let p = Params::preset("train-bridge").unwrap();
+        let t = bogie_train(3);
+        let mut a = TrainSimulation::new(p.clone(), t.clone()).unwrap();
+        a.advance_to(0.37).unwrap();
+        let saved = a.state();
+        // postcard stores the f64 bits (serde_json's default parser may be 1 ulp off).
+        let bytes = postcard::to_allocvec(&saved).unwrap();
+        a.advance_to(1.9).unwrap();
+        let mut b = TrainSimulation::new(p, t).unwrap();
+        b.advance_to(0.9).unwrap();
+        let back: TrainState = postcard::from_bytes(&bytes).unwrap();
+        b.restore(&back).unwrap();
+        b.advance_to(1.9).unwrap();
+        assert_eq!(a.outputs(), b.outputs());
+        assert_eq!(a.state(), b.state());
+    }
+}

@@ -1,0 +1,399 @@
+//! The train solver (`vbi::physics::train`) against today's one-car `Simulation`, closed forms
+//! and limits. Every test prints its measured figure (`cargo test --release --test
+//! train_validation -- --nocapture`).
+//!
+//! Closed form (Frýba, *Vibration of solids and structures under moving loads*, ch. 1): a
+//! constant force P entering an undamped simply supported beam at t = 0 at speed v gives,
+//! while 0 ≤ t ≤ L/v,
+//!
+//!   qₙ(t) = 2P / (ρAL (ωₙ² − Ωₙ²)) · [sin Ωₙt − (Ωₙ/ωₙ) sin ωₙt],   Ωₙ = nπv/L,
+//!
+//! and free vibration afterwards; several forces superpose with their entry delays.
+
+use std::f64::consts::PI;
+use vbi::physics::train::{Train, TrainSimulation, VehicleModel, VehicleSpec};
+use vbi::physics::{Params, Simulation};
+
+fn fryba_mode(p: &Params, force: f64, n: usize, t: f64) -> f64 {
+    if t <= 0.0 {
+        return 0.0;
+    }
+    let (l, v) = (p.beam.length, p.vehicle.speed);
+    let rho_a = p.mass_per_length();
+    let omega = (n as f64 * PI / l).powi(2) * (p.beam.ei / rho_a).sqrt();
+    let big_omega = n as f64 * PI * v / l;
+    let amp = 2.0 * force / (rho_a * l * (omega * omega - big_omega * big_omega));
+    let forced = |t: f64| amp * ((big_omega * t).sin() - big_omega / omega * (omega * t).sin());
+    let forced_rate = |t: f64| amp * big_omega * ((big_omega * t).cos() - (omega * t).cos());
+    let t_exit = l / v;
+    if t <= t_exit {
+        forced(t)
+    } else {
+        let (q, qd) = (forced(t_exit), forced_rate(t_exit));
+        let dt = t - t_exit;
+        q * (omega * dt).cos() + qd / omega * (omega * dt).sin()
+    }
+}
+
+/// Mid-span deflection of forces (P, entry delay) by the N-mode Frýba sum.
+fn fryba_mid(p: &Params, forces: &[(f64, f64)], t: f64) -> f64 {
+    let mut w = 0.0;
+    for n in 1..=p.beam.modes as usize {
+        let shape = (n as f64 * PI / 2.0).sin();
+        for &(force, delay) in forces {
+            w += shape * fryba_mode(p, force, n, t - delay);
+        }
+    }
+    w
+}
+
+fn force_train(axles: &[f64], loads: &[f64]) -> Train {
+    Train {
+        name: "forces".into(),
+        vehicles: vec![VehicleSpec {
+            offset: 0.0,
+            model: VehicleModel::Force {
+                axles: axles.to_vec(),
+                loads: loads.to_vec(),
+            },
+        }],
+    }
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)
+}
+
+/// Test 1: A one-vehicle two-dof train is today's `Simulation`: same grid, same step, same
+/// algorithm, so only rounding may differ (the train solver puts an axle off the beam into the
+/// vehicle block instead of the Woodbury term, evaluates mode shapes per axle with `sin_cos`
+/// instead of the phase rotation, and sums in another order). Tolerance 1e-9 relative on the
+/// peaks of w_mid, Q1, Q2 and on every sample of their histories (relative to the peak).
+#[test]
+fn one_two_dof_car_equals_todays_simulation() {
+    for name in ["thesis-appendix", "train-bridge", "hyperloop-tube"] {
+        let p = Params::preset(name).unwrap();
+        let mut old = Simulation::new(p.clone()).unwrap();
+        let mut new = TrainSimulation::new(p.clone(), Train::two_dof(&p)).unwrap();
+        assert_eq!(old.step_size(), new.step_size(), "{name}: step");
+        let t_end = p.default_end_time();
+        let samples = 3000;
+        let (mut hist_w, mut hist_q) = (0.0f64, 0.0f64);
+        let (mut peak_old, mut peak_new) = ([0.0f64; 3], [0.0f64; 3]);
+        let weight = 0.5 * p.vehicle.mass * p.gravity;
+        let mut rows = Vec::new();
+        for i in 1..=samples {
+            let t = t_end * i as f64 / samples as f64;
+            old.advance_to(t).unwrap();
+            new.advance_to(t).unwrap();
+            let (o, n) = (old.outputs(), new.outputs());
+            // Train axle order is front to rear: forces[0] = Q2, forces[1] = Q1.
+            let a = [o.w_mid, o.q1, o.q2];
+            let b = [n.w_mid, n.forces[1], n.forces[0]];
+            for k in 0..3 {
+                peak_old[k] = peak_old[k].max(a[k]);
+                peak_new[k] = peak_new[k].max(b[k]);
+            }
+            rows.push((a, b));
+        }
+        for (a, b) in &rows {
+            hist_w = hist_w.max((a[0] - b[0]).abs() / peak_old[0]);
+            hist_q = hist_q
+                .max((a[1] - b[1]).abs() / weight)
+                .max((a[2] - b[2]).abs() / weight);
+        }
+        let peaks: Vec<f64> = (0..3).map(|k| rel(peak_new[k], peak_old[k])).collect();
+        eprintln!(
+            "{name}: peak rel. diff w {:.1e} Q1 {:.1e} Q2 {:.1e}; history w {hist_w:.1e}, Q {hist_q:.1e}",
+            peaks[0], peaks[1], peaks[2]
+        );
+        for d in peaks.iter().chain([&hist_w, &hist_q]) {
+            assert!(*d <= 1e-9, "{name}: {d:e}");
+        }
+    }
+}
+
+/// Largest |w_mid − Frýba| over the run relative to the largest |Frýba|.
+fn force_train_error(p: &Params, train: &Train, t_end: f64, samples: usize) -> f64 {
+    let mut sim = TrainSimulation::new(p.clone(), train.clone()).unwrap();
+    let VehicleModel::Force { axles, loads } = &train.vehicles[0].model else {
+        unreachable!()
+    };
+    let forces: Vec<(f64, f64)> = axles
+        .iter()
+        .zip(loads)
+        .map(|(&d, &f)| (f, d / p.vehicle.speed))
+        .collect();
+    let (mut err, mut scale) = (0.0f64, 0.0f64);
+    for i in 1..=samples {
+        let t = t_end * i as f64 / samples as f64;
+        sim.advance_to(t).unwrap();
+        let exact = fryba_mid(p, &forces, t);
+        err = err.max((sim.outputs().w_mid - exact).abs());
+        scale = scale.max(exact.abs());
+    }
+    err / scale
+}
+
+fn undamped_train_bridge(speed: f64) -> Params {
+    let mut p = Params::preset("train-bridge").unwrap();
+    p.beam.damping_ratio = 0.0;
+    p.vehicle.speed = speed;
+    p
+}
+
+/// Test 2: Moving constant forces against the superposed Frýba closed form (exact for the N-mode
+/// model): the error is the integrator's alone, so it must fall as h² (observed order > 1.9
+/// over h = 5e-4 … 6.25e-5 s, the asymptotic range for mode 5 as in physics_validation.rs),
+/// for 4 axles of varied loads and spacing, and for the first 7 axles of HSLM-A1 (EN 1991-2
+/// Annex E, P = 170 kN) on a 15 m span.
+#[test]
+fn force_trains_match_fryba_at_second_order() {
+    let four = force_train(&[0.0, 2.5, 19.0, 21.5], &[1.2e5, 1.6e5, 0.9e5, 1.4e5]);
+    let hslm = force_train(
+        &[0.0, 3.0, 14.0, 17.0, 20.525, 22.525, 35.7625],
+        &[1.7e5; 7],
+    );
+    let mut short = undamped_train_bridge(80.0);
+    short.beam.length = 15.0;
+    short.beam.area = 8.0;
+    short.beam.ei = 2.0e10;
+    for (label, p, train, hs) in [
+        (
+            "4 axles, 105 m",
+            undamped_train_bridge(80.0),
+            four,
+            [5e-4, 2.5e-4, 1.25e-4, 6.25e-5],
+        ),
+        // ω₅ = 1120 rad/s: ω₅h ≤ 0.11 from h = 1e-4 s.
+        (
+            "HSLM-A1 head, 15 m",
+            short,
+            hslm,
+            [1e-4, 5e-5, 2.5e-5, 1.25e-5],
+        ),
+    ] {
+        let mut p = p;
+        let t_end = (p.beam.length + train.length()) / p.vehicle.speed + 0.3;
+        let errors: Vec<f64> = hs
+            .iter()
+            .map(|&h| {
+                p.solver.step = h;
+                force_train_error(&p, &train, t_end, 600)
+            })
+            .collect();
+        let orders: Vec<f64> = errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
+        eprintln!("{label}: errors {errors:?}, orders {orders:.3?}");
+        for o in &orders {
+            assert!(*o > 1.9, "{label}: orders {orders:?} errors {errors:?}");
+        }
+        assert!(errors[3] < 1e-5, "{label}: {errors:?}");
+    }
+}
+
+fn stiff_bogie(scale: f64) -> VehicleModel {
+    VehicleModel::Bogie {
+        body_mass: 40_000.0,
+        body_inertia: 2.0e6,
+        bogie_mass: 300.0 / scale,
+        bogie_inertia: 300.0 / scale,
+        wheelset_mass: 1_500.0,
+        secondary_stiffness: 1.0e9 * scale,
+        secondary_damping: 1.0e5,
+        primary_stiffness: 2.0e9 * scale,
+        primary_damping: 1.0e5,
+        bogie_distance: 17.5,
+        axle_distance: 2.5,
+    }
+}
+
+/// Test 3: A bogie car with very stiff suspensions (k_p = 2e9, k_s = 1e9 N/m) and light bogies
+/// (300 kg) on a very heavy, stiff beam is four moving forces of its static axle loads. What
+/// remains is the vehicle's inertia riding on the vibrating beam, first order in the mass
+/// ratio (car ÷ span): with the beam 10× heavier and 10× stiffer (same frequencies, 1/10 the
+/// deflection) the deviation must fall about tenfold. Compared on w_mid (relative to its peak)
+/// against the force train at the same step h = 2e-5 s (ω_bogie·h = 0.07); tolerance 2e-4 for
+/// the heavier beam (mass ratio 3.3e-4), and a ratio > 5 between the two.
+#[test]
+fn stiff_bogie_on_heavy_beam_is_four_moving_forces() {
+    let mut p = Params::preset("train-bridge").unwrap();
+    p.beam.length = 30.0;
+    p.beam.modes = 10;
+    p.beam.damping_ratio = 0.02;
+    p.vehicle.speed = 60.0;
+    p.solver.step = 2e-5;
+    let car = stiff_bogie(1.0);
+    let loads = car.static_loads(p.gravity);
+    let axles = car.axle_distances();
+    let bogie = Train {
+        name: "bogie".into(),
+        vehicles: vec![VehicleSpec {
+            offset: 0.0,
+            model: car,
+        }],
+    };
+    let forces = force_train(&axles, &loads);
+    let mut devs = Vec::new();
+    for heavy in [1.0, 10.0] {
+        // ρA = 4.8e5 or 4.8e6 kg/m: the car is 1/300 or 1/3000 of the span's mass.
+        p.beam.area = 200.0 * heavy;
+        p.beam.ei = 1.0e13 * heavy;
+        let mut a = TrainSimulation::new(p.clone(), bogie.clone()).unwrap();
+        let mut b = TrainSimulation::new(p.clone(), forces.clone()).unwrap();
+        let t_end = (p.beam.length + bogie.length()) / p.vehicle.speed + 0.2;
+        let (mut err, mut scale_w, mut force_dev) = (0.0f64, 0.0f64, 0.0f64);
+        for i in 1..=2000 {
+            let t = t_end * i as f64 / 2000.0;
+            a.advance_to(t).unwrap();
+            b.advance_to(t).unwrap();
+            let (oa, ob) = (a.outputs(), b.outputs());
+            err = err.max((oa.w_mid - ob.w_mid).abs());
+            scale_w = scale_w.max(ob.w_mid.abs());
+            for (fa, fb) in oa.forces.iter().zip(&ob.forces) {
+                force_dev = force_dev.max((fa - fb).abs() / fb);
+            }
+        }
+        let dev = err / scale_w;
+        eprintln!(
+            "bogie vs 4 forces, beam mass ×{heavy}: w_mid {dev:.2e}, max |Q − P|/P {force_dev:.2e}"
+        );
+        devs.push(dev);
+    }
+    assert!(devs[1] < 2e-4, "{devs:?}");
+    assert!(devs[0] / devs[1] > 5.0, "{devs:?}");
+}
+
+fn car(mass: f64) -> VehicleModel {
+    let p = Params::preset("train-bridge").unwrap();
+    VehicleModel::TwoDof {
+        mass,
+        inertia: p.vehicle.inertia * mass / p.vehicle.mass,
+        stiffness: p.vehicle.stiffness,
+        damping: p.vehicle.damping,
+        wheelbase: p.vehicle.wheelbase,
+    }
+}
+
+/// Test 4: Two cars far apart (gap 3000 m ≫ L = 105 m, so one car on the beam at a time, ζ = 0.05
+/// so the first car's free vibration decays by e^{−ζω₁t} ≈ 1e-12 before the second enters).
+/// (a) Until the second car enters, the train run equals a one-car run of the first car bit
+/// for bit: the waiting car sits in the vehicle block on rigid rails, outside the Woodbury
+/// set, the grid is the same. (b) The second car's crossing equals a one-car run of it shifted
+/// by its entry time; the difference is the leftover free vibration and the rounding of the
+/// shifted grid times; tolerance 1e-9 of the peak.
+#[test]
+fn far_apart_cars_superpose_in_time() {
+    let mut p = Params::preset("train-bridge").unwrap();
+    p.beam.damping_ratio = 0.05;
+    p.solver.step = 2.0e-4;
+    let gap = 3000.0;
+    let train = Train {
+        name: "two".into(),
+        vehicles: vec![
+            VehicleSpec {
+                offset: 0.0,
+                model: car(28_950.0),
+            },
+            VehicleSpec {
+                offset: gap,
+                model: car(45_000.0),
+            },
+        ],
+    };
+    let one = |m: VehicleModel| Train {
+        name: "one".into(),
+        vehicles: vec![VehicleSpec {
+            offset: 0.0,
+            model: m,
+        }],
+    };
+    let mut both = TrainSimulation::new(p.clone(), train).unwrap();
+    let mut first = TrainSimulation::new(p.clone(), one(car(28_950.0))).unwrap();
+    let mut second = TrainSimulation::new(p.clone(), one(car(45_000.0))).unwrap();
+    let v = p.vehicle.speed;
+    let t2 = gap / v;
+    let window = (p.beam.length + 12.6) / v + 1.0;
+    for i in 1..=1000 {
+        let t = window * i as f64 / 1000.0;
+        both.advance_to(t).unwrap();
+        first.advance_to(t).unwrap();
+        let (a, b) = (both.outputs(), first.outputs());
+        assert_eq!(a.w_mid, b.w_mid, "t = {t}");
+        assert_eq!(a.forces[..2], b.forces[..], "t = {t}");
+    }
+    // Second window: outputs at t2 + τ against the single run at τ.
+    let (mut err, mut peak, mut ferr) = (0.0f64, 0.0f64, 0.0f64);
+    for i in 1..=1000 {
+        let tau = window * i as f64 / 1000.0;
+        both.advance_to(t2 + tau).unwrap();
+        second.advance_to(tau).unwrap();
+        let (a, b) = (both.outputs(), second.outputs());
+        err = err.max((a.w_mid - b.w_mid).abs());
+        peak = peak.max(b.w_mid.abs());
+        ferr = ferr
+            .max((a.forces[2] - b.forces[0]).abs() / b.forces[0])
+            .max((a.forces[3] - b.forces[1]).abs() / b.forces[1]);
+    }
+    eprintln!(
+        "second car vs its own run: w_mid {:.2e} of peak, forces {ferr:.2e}",
+        err / peak
+    );
+    assert!(
+        err / peak < 1e-9 && ferr < 1e-9,
+        "{:e} {ferr:e}",
+        err / peak
+    );
+}
+
+/// Test 5: Quasi-static crossing (v = 0.1 m/s over 20 m, ζ = 0.05): with the bogie car's centre at
+/// mid-span every contact force equals its static axle load (to 1e-6; the dynamic part is of
+/// order (Ω₁/ω₁)² plus the slope-rate term c·v·∂w/∂x) and w_mid equals the static deflection
+/// under the four loads, Σ P·b(3L² − 4b²)/(48EI), b = min(x, L − x), to the modal truncation
+/// of N = 40 modes (static series error ∝ N⁻³, below 1e-5) plus the same dynamic term.
+#[test]
+fn quasi_static_crossing_gives_static_loads_and_deflection() {
+    let mut p = Params::preset("thesis-appendix").unwrap();
+    p.vehicle.speed = 0.1;
+    p.beam.modes = 40;
+    p.beam.damping_ratio = 0.05;
+    p.beam.ei = 2.0e10;
+    p.beam.area = 3.0;
+    p.solver.step = 2e-3;
+    let model = VehicleModel::Bogie {
+        body_mass: 20_000.0,
+        body_inertia: 5.0e5,
+        bogie_mass: 2_000.0,
+        bogie_inertia: 1_500.0,
+        wheelset_mass: 1_000.0,
+        secondary_stiffness: 4.0e5,
+        secondary_damping: 3.0e4,
+        primary_stiffness: 1.0e6,
+        primary_damping: 2.0e4,
+        bogie_distance: 10.0,
+        axle_distance: 2.0,
+    };
+    let loads = model.static_loads(p.gravity);
+    let d = model.axle_distances();
+    let train = Train {
+        name: "slow".into(),
+        vehicles: vec![VehicleSpec { offset: 0.0, model }],
+    };
+    let mut sim = TrainSimulation::new(p.clone(), train).unwrap();
+    let (l, ei) = (p.beam.length, p.beam.ei);
+    // Body centre (6 m behind the front axle) at mid-span.
+    let t = (0.5 * l + 6.0) / p.vehicle.speed;
+    sim.advance_to(t).unwrap();
+    let o = sim.outputs();
+    let mut w_static = 0.0;
+    let mut force_dev = 0.0f64;
+    for k in 0..4 {
+        let x = p.vehicle.speed * t - d[k];
+        let b = x.min(l - x);
+        w_static += loads[k] * b * (3.0 * l * l - 4.0 * b * b) / (48.0 * ei);
+        force_dev = force_dev.max(rel(o.forces[k], loads[k]));
+    }
+    let w_dev = rel(o.w_mid, w_static);
+    eprintln!("quasi-static: |Q − P|/P {force_dev:.2e}, w_mid vs static {w_dev:.2e}");
+    assert!(force_dev < 1e-6, "{force_dev:e}");
+    assert!(w_dev < 2e-5, "{w_dev:e}");
+}
