@@ -1,5 +1,7 @@
 //! Cost of the coupled stepper: ns per internal step for N = 5, 50, 500, and a full converged
-//! `train-bridge` crossing (automatic step) for the same N.
+//! `train-bridge` crossing (automatic step) for the same N; and of the train solver: per step
+//! and per crossing for an HSLM-A1 force train (50 axles, 15 m span) and a 7-car bogie train,
+//! and per step against the number of sprung axles on the beam.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use std::hint::black_box;
@@ -55,4 +57,175 @@ fn crossing(c: &mut Criterion) {
 }
 
 criterion_group!(benches, per_step, crossing);
-criterion_main!(benches);
+
+// ---- Trains (`vbi::physics::train`) ----
+
+use vbi::physics::train::{Train, TrainSimulation, VehicleModel, VehicleSpec};
+
+/// HSLM-A1 (EN 1991-2 Annex E: N = 18 coaches, D = 18 m, d = 2.0 m, P = 170 kN): 50 axles,
+/// the power cars' four at 0, 3, 14, 17 m, the end coaches' outer bogies, 19 articulated
+/// bogies D apart, mirrored at the rear (last axle 397.525 m).
+fn hslm_a1() -> Train {
+    let mut axles = vec![0.0, 3.0, 14.0, 17.0, 20.525, 22.525];
+    for i in 0..19 {
+        let centre = 36.7625 + 18.0 * i as f64;
+        axles.extend([centre - 1.0, centre + 1.0]);
+    }
+    let total = 397.525;
+    let mirrored: Vec<f64> = [0.0, 3.0, 14.0, 17.0, 20.525, 22.525]
+        .iter()
+        .rev()
+        .map(|x| total - x)
+        .collect();
+    axles.extend(mirrored);
+    Train {
+        name: "HSLM-A1".into(),
+        vehicles: vec![VehicleSpec {
+            offset: 0.0,
+            model: VehicleModel::Force {
+                loads: vec![1.7e5; axles.len()],
+                axles,
+            },
+        }],
+    }
+}
+
+fn bogie_car() -> VehicleModel {
+    VehicleModel::Bogie {
+        body_mass: 40_000.0,
+        body_inertia: 2.0e6,
+        bogie_mass: 3_000.0,
+        bogie_inertia: 3_000.0,
+        wheelset_mass: 1_500.0,
+        secondary_stiffness: 6.0e5,
+        secondary_damping: 2.0e4,
+        primary_stiffness: 1.2e6,
+        primary_damping: 1.0e4,
+        bogie_distance: 17.5,
+        axle_distance: 2.5,
+    }
+}
+
+fn cars(count: usize, spacing: f64, model: VehicleModel) -> Train {
+    Train {
+        name: format!("{count} cars"),
+        vehicles: (0..count)
+            .map(|i| VehicleSpec {
+                offset: i as f64 * spacing,
+                model: model.clone(),
+            })
+            .collect(),
+    }
+}
+
+fn short_span() -> Params {
+    let mut p = train(5);
+    p.beam.length = 15.0;
+    p.beam.area = 8.0;
+    p.beam.ei = 2.0e10;
+    p.vehicle.speed = 80.0;
+    p
+}
+
+/// A time at which the most axles are on the beam (scanned on a 1 ms grid).
+fn busiest_time(p: &Params, t: &Train) -> f64 {
+    let offsets: Vec<f64> = t
+        .vehicles
+        .iter()
+        .flat_map(|v| {
+            v.model
+                .axle_distances()
+                .into_iter()
+                .map(move |d| v.offset + d)
+        })
+        .collect();
+    let t_end = (p.beam.length + t.length()) / p.vehicle.speed;
+    let count = |time: f64| {
+        offsets
+            .iter()
+            .filter(|&&o| {
+                let x = p.vehicle.speed * time - o;
+                0.0 < x && x < p.beam.length
+            })
+            .count()
+    };
+    let mut best = (0, 0.0);
+    for i in 0..(t_end * 1000.0) as usize {
+        let time = i as f64 * 1e-3;
+        if count(time) > best.0 {
+            best = (count(time), time);
+        }
+    }
+    best.1
+}
+
+fn train_per_step(c: &mut Criterion) {
+    let mut group = c.benchmark_group("train_step");
+    let mut cases: Vec<(String, Params, Train, f64)> = vec![
+        ("HSLM-A1 15 m".into(), short_span(), hslm_a1(), 2.0),
+        (
+            "7 bogie cars 105 m".into(),
+            train(5),
+            cars(7, 26.0, bogie_car()),
+            2.0,
+        ),
+    ];
+    // Cost against the number of sprung axles on the beam: 2-DOF cars 3 m apart, all on
+    // the 105 m span at the timed instant.
+    for k in [1, 4, 16, 32] {
+        let model = VehicleModel::TwoDof {
+            mass: 28_950.0,
+            inertia: 60_312.5,
+            stiffness: 880_000.0,
+            damping: 60_000.0,
+            wheelbase: 2.0,
+        };
+        let t = cars(k, 3.0, model);
+        let t0 = (t.length() + 0.5 * (105.0 - t.length())) / 55.6;
+        cases.push((format!("{} sprung axles on 105 m", 2 * k), train(5), t, t0));
+    }
+    for (label, p, t, t0) in cases {
+        let t0 = if label.starts_with("HSLM") {
+            busiest_time(&p, &t)
+        } else {
+            t0.min((p.beam.length + t.length()) / p.vehicle.speed)
+        };
+        let mut start = TrainSimulation::new(p, t).unwrap();
+        start.advance_to(t0).unwrap();
+        let h = start.step_size();
+        let on = start.axles_on_beam();
+        group.bench_function(format!("{label} ({on} on beam) x{STEPS}"), |b| {
+            b.iter_batched_ref(
+                || start.clone(),
+                |sim| {
+                    sim.advance_to(t0 + STEPS as f64 * h).unwrap();
+                    black_box(sim.time())
+                },
+                BatchSize::SmallInput,
+            )
+        });
+    }
+    group.finish();
+}
+
+fn train_crossing(c: &mut Criterion) {
+    let mut group = c.benchmark_group("train_crossing");
+    group.sample_size(10);
+    for (label, p, t) in [
+        ("HSLM-A1 15 m", short_span(), hslm_a1()),
+        ("7 bogie cars 105 m", train(5), cars(7, 26.0, bogie_car())),
+    ] {
+        let t_end = (p.beam.length + t.length()) / p.vehicle.speed;
+        group.bench_function(label, |b| {
+            b.iter(|| {
+                let mut sim = TrainSimulation::new(p.clone(), t.clone()).unwrap();
+                sim.advance_to(t_end).unwrap();
+                black_box(sim.time())
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(trains, train_per_step, train_crossing);
+criterion_main!(benches, trains);
