@@ -397,3 +397,99 @@ fn quasi_static_crossing_gives_static_loads_and_deflection() {
     assert!(force_dev < 1e-6, "{force_dev:e}");
     assert!(w_dev < 2e-5, "{w_dev:e}");
 }
+
+/// Test 7: energy balance of an undamped mixed train (ζ = 0, c = 0, total derivative): the
+/// system is conservative but for the work of whatever keeps v constant, so
+/// E(t) − E(0) = ∫ −v Σ Qₖ ∂w/∂x(xₖ) dt exactly (docs/model.md for the two-dof car). This
+/// checks every term of the bogie equations (secondary and primary springs, pitch arms, the
+/// wheelset weight on the rail) and the force axles against each other. Integral by the
+/// trapezoidal rule on 20 000 samples plus every entry/exit time. Tolerance 1e-6 of the largest
+/// |E − E(0)| at h = 1e-4 and 5e-5 s: measured 2.4e-8 and 2.3e-8, i.e. the quadrature's
+/// error, not the integrator's (a suspension term inconsistent between two equations, e.g. a
+/// wrong sign or arm in one of them, would break the balance).
+#[test]
+fn undamped_mixed_train_keeps_the_energy_balance() {
+    let mut p = Params::preset("train-bridge").unwrap();
+    p.beam.damping_ratio = 0.0;
+    p.solver.step = 5e-5;
+    let bogie = VehicleModel::Bogie {
+        body_mass: 40_000.0,
+        body_inertia: 2.0e6,
+        bogie_mass: 3_000.0,
+        bogie_inertia: 3_000.0,
+        wheelset_mass: 1_500.0,
+        secondary_stiffness: 6.0e5,
+        secondary_damping: 0.0,
+        primary_stiffness: 1.2e6,
+        primary_damping: 0.0,
+        bogie_distance: 17.5,
+        axle_distance: 2.5,
+    };
+    let mut two = car(30_000.0);
+    if let VehicleModel::TwoDof { damping, .. } = &mut two {
+        *damping = 0.0;
+    }
+    let train = Train {
+        name: "mixed".into(),
+        vehicles: vec![
+            VehicleSpec {
+                offset: 0.0,
+                model: bogie.clone(),
+            },
+            VehicleSpec {
+                offset: 25.0,
+                model: two,
+            },
+            VehicleSpec {
+                offset: 40.0,
+                model: VehicleModel::Force {
+                    axles: vec![0.0, 3.0],
+                    loads: vec![1.2e5, 0.8e5],
+                },
+            },
+            VehicleSpec {
+                offset: 50.0,
+                model: bogie,
+            },
+        ],
+    };
+    let t_end = (p.beam.length + train.length()) / p.vehicle.speed + 0.5;
+    let balance = |h: f64| {
+        let mut p = p.clone();
+        p.solver.step = h;
+        let mut sim = TrainSimulation::new(p, train.clone()).unwrap();
+        let e0 = sim.energy();
+        let (mut work, mut last_power, mut last_t) = (0.0, sim.power_input(), 0.0);
+        let (mut err, mut scale) = (0.0f64, 0.0f64);
+        // The power jumps where an axle enters or leaves (Q·∂w/∂x at a support): sample
+        // exactly there and restart the trapezoid from the right limit (1 ns later).
+        let boundaries: Vec<f64> = sim.boundaries()[1..]
+            .iter()
+            .copied()
+            .filter(|&b| b < t_end)
+            .collect();
+        let samples = 20_000;
+        let mut times: Vec<(f64, bool)> = (1..=samples)
+            .map(|i| (t_end * i as f64 / samples as f64, false))
+            .chain(boundaries.iter().map(|&b| (b, true)))
+            .collect();
+        times.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (t, jump) in times {
+            sim.advance_to(t).unwrap();
+            let power = sim.power_input();
+            work += 0.5 * (power + last_power) * (t - last_t);
+            (last_power, last_t) = (power, t);
+            let de = sim.energy() - e0;
+            err = err.max((de - work).abs());
+            scale = scale.max(de.abs());
+            if jump {
+                sim.advance_to(t + 1e-9).unwrap();
+                last_power = sim.power_input();
+            }
+        }
+        err / scale
+    };
+    let (coarse, fine) = (balance(1e-4), balance(5e-5));
+    eprintln!("mixed train energy balance: {coarse:.2e} (h = 1e-4 s), {fine:.2e} (5e-5 s)");
+    assert!(coarse < 1e-6 && fine < 1e-6, "{coarse:e} {fine:e}");
+}

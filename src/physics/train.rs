@@ -58,7 +58,7 @@
 use super::integrator::GenAlpha;
 use super::modes::{natural_frequencies, shapes_and_slopes};
 use super::params::{ParamError, Params};
-use super::simulation::{SimError, RESOLVED_FREQUENCY, RESOLVED_MODES, STEPS_PER_PERIOD};
+use super::simulation::{Section, SimError, RESOLVED_FREQUENCY, RESOLVED_MODES, STEPS_PER_PERIOD};
 use nalgebra::{DMatrix, SymmetricEigen};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -451,7 +451,8 @@ pub struct TrainState {
 pub struct TrainOutputs {
     /// Time [s].
     pub time: f64,
-    /// Mid-span deflection [m], its rate [m/s] and acceleration [m/s²].
+    /// Mid-span deflection [m], its rate [m/s] and acceleration [m/s²] (a_mid from the
+    /// modal equations at the interpolated state, as in `Simulation`).
     pub w_mid: f64,
     pub w_mid_rate: f64,
     pub a_mid: f64,
@@ -1518,6 +1519,40 @@ impl TrainSimulation {
     /// All outputs at the current time into `out`, reusing its vectors (no allocation once
     /// they have the right length).
     pub fn outputs_into(&self, out: &mut TrainOutputs) {
+        self.evaluate_into(0.5 * self.model.length, out);
+    }
+
+    /// Beam response at section x ∈ [0, L] [m] at the current time.
+    pub fn section(&self, x: f64) -> Section {
+        let mut out = TrainOutputs::default();
+        self.evaluate_into(x, &mut out);
+        Section {
+            w: out.w_mid,
+            w_rate: out.w_mid_rate,
+            w_acc: out.a_mid,
+            moment: out.m_mid,
+            shear: out.shear_mid,
+        }
+    }
+
+    /// Mechanical energy at the current time [J]: beam kinetic + strain energy, the vehicles'
+    /// kinetic energy ½ẏᵀMẏ, gravity −fᵀy, suspension springs ½yᵀK_v y + Σ ½k·s², and the
+    /// potential −Q₀·w(x) of each constant axle load on the beam (force axles, wheelset weight).
+    pub fn energy(&self) -> f64 {
+        let mut out = TrainOutputs::default();
+        self.evaluate_into(0.0, &mut out).0
+    }
+
+    /// Power fed in by whatever keeps v constant, −v·Σ Qₖ·∂w/∂x(xₖ) over the axles on the
+    /// beam [W]; with no damping and the total derivative dE/dt equals it exactly.
+    pub fn power_input(&self) -> f64 {
+        let mut out = TrainOutputs::default();
+        self.evaluate_into(0.0, &mut out).1
+    }
+
+    /// Interpolates the state at the current time; fills `out` with the section at `x_sec`
+    /// (in the `*_mid` fields) and returns (energy, power input).
+    fn evaluate_into(&self, x_sec: f64, out: &mut TrainOutputs) -> (f64, f64) {
         let m = &self.model;
         let na = m.axles.len();
         out.forces.resize(na, 0.0);
@@ -1528,11 +1563,13 @@ impl TrainSimulation {
         let span = g1.t - g0.t;
         let tau = if span > 0.0 { (t - g0.t) / span } else { 1.0 };
         let he = Hermite::new(tau, span);
-        let x_mid = 0.5 * m.length;
+        let x_mid = x_sec;
         let kx = PI / m.length;
         let flags = &m.on_flag[self.state.segment];
+        let mut energy = 0.0;
+        let mut power = 0.0;
 
-        // Section at mid-span.
+        // The section.
         let (mut w, mut w_rate, mut internal, mut curvature, mut third) = (0.0, 0.0, 0.0, 0.0, 0.0);
         let (s1, c1) = (kx * x_mid).sin_cos();
         let (mut s, mut c) = (s1, c1);
@@ -1545,6 +1582,7 @@ impl TrainSimulation {
             internal += s * (m.beam_damping[i] * qd + m.beam_stiffness[i] * q);
             curvature -= kn * kn * s * q;
             third -= kn * kn * kn * c * q;
+            energy += 0.5 * (m.modal_mass * qd * qd + m.beam_stiffness[i] * q * q);
             (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
         }
         let mut load = 0.0;
@@ -1560,13 +1598,11 @@ impl TrainSimulation {
                 let (mut sx, mut cx) = (s1, c1);
                 for i in 0..m.n {
                     let kn = (i as f64 + 1.0) * kx;
-                    if a.sprung {
-                        let q = he.value(g0.q[i], g0.q_rate[i], g1.q[i], g1.q_rate[i]);
-                        let qd = he.rate(g0.q[i], g0.q_rate[i], g1.q[i], g1.q_rate[i]);
-                        wa += sa * q;
-                        wr += sa * qd;
-                        ws += kn * ca * q;
-                    }
+                    let q = he.value(g0.q[i], g0.q_rate[i], g1.q[i], g1.q_rate[i]);
+                    let qd = he.rate(g0.q[i], g0.q_rate[i], g1.q[i], g1.q_rate[i]);
+                    wa += sa * q;
+                    wr += sa * qd;
+                    ws += kn * ca * q;
                     kern += sx * sa;
                     (sa, ca) = (sa * ca1 + ca * sa1, ca * ca1 - sa * sa1);
                     (sx, cx) = (sx * c1 + cx * s1, cx * c1 - sx * s1);
@@ -1579,12 +1615,15 @@ impl TrainSimulation {
                     z += a.g[r] * vy(v.start + r);
                     zr += a.g[r] * vyr(v.start + r);
                 }
+                energy += 0.5 * a.k * (z - wa) * (z - wa);
                 a.q0 + a.k * (z - wa) + a.c * (zr - wr - m.chi * m.speed * ws)
             } else {
                 a.q0
             };
             out.forces[ai] = f;
             load += f * kern;
+            energy -= a.q0 * wa;
+            power -= m.speed * f * ws;
         }
         for (vi, v) in m.vehicles.iter().enumerate() {
             out.body_acc[vi] = if v.ndof == 0 {
@@ -1599,6 +1638,13 @@ impl TrainSimulation {
                 }
                 f / v.mass[0]
             };
+            for r in 0..v.ndof {
+                let (y, yr) = (vy(v.start + r), vyr(v.start + r));
+                energy += 0.5 * v.mass[r] * yr * yr - v.f[r] * y;
+                for c in 0..v.ndof {
+                    energy += 0.5 * y * v.k[r][c] * vy(v.start + c);
+                }
+            }
         }
         out.time = t;
         out.w_mid = w;
@@ -1606,6 +1652,7 @@ impl TrainSimulation {
         out.a_mid = (load - internal) / m.modal_mass;
         out.m_mid = -m.ei * curvature;
         out.shear_mid = -m.ei * third;
+        (energy, power)
     }
 
     /// Vehicle DOFs interpolated at the current time (train order) [m, rad].
