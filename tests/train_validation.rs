@@ -68,18 +68,23 @@ fn rel(a: f64, b: f64) -> f64 {
 /// algorithm, so only rounding may differ (the train solver puts an axle off the beam into the
 /// vehicle block instead of the Woodbury term, evaluates mode shapes per axle with `sin_cos`
 /// instead of the phase rotation, and sums in another order). Tolerance 1e-9 relative on the
-/// peaks of w_mid, Q1, Q2 and on every sample of their histories (relative to the peak).
+/// peaks of w_mid, Q1, Q2 and on every sample of their histories (relative to the peak, Q to
+/// Mg/2), and on the a_mid and M_mid histories; both contact formulations (χ = 1 and 0).
 #[test]
 fn one_two_dof_car_equals_todays_simulation() {
-    for name in ["thesis-appendix", "train-bridge", "hyperloop-tube"] {
-        let p = Params::preset(name).unwrap();
+    for (name, total) in ["thesis-appendix", "train-bridge", "hyperloop-tube"]
+        .into_iter()
+        .flat_map(|n| [(n, true), (n, false)])
+    {
+        let mut p = Params::preset(name).unwrap();
+        p.contact.total_derivative = total;
         let mut old = Simulation::new(p.clone()).unwrap();
         let mut new = TrainSimulation::new(p.clone(), Train::two_dof(&p)).unwrap();
         assert_eq!(old.step_size(), new.step_size(), "{name}: step");
         let t_end = p.default_end_time();
         let samples = 3000;
-        let (mut hist_w, mut hist_q) = (0.0f64, 0.0f64);
-        let (mut peak_old, mut peak_new) = ([0.0f64; 3], [0.0f64; 3]);
+        let (mut hist_w, mut hist_q, mut hist_a) = (0.0f64, 0.0f64, 0.0f64);
+        let (mut peak_old, mut peak_new) = ([0.0f64; 5], [0.0f64; 5]);
         let weight = 0.5 * p.vehicle.mass * p.gravity;
         let mut rows = Vec::new();
         for i in 1..=samples {
@@ -88,11 +93,11 @@ fn one_two_dof_car_equals_todays_simulation() {
             new.advance_to(t).unwrap();
             let (o, n) = (old.outputs(), new.outputs());
             // Train axle order is front to rear: forces[0] = Q2, forces[1] = Q1.
-            let a = [o.w_mid, o.q1, o.q2];
-            let b = [n.w_mid, n.forces[1], n.forces[0]];
-            for k in 0..3 {
-                peak_old[k] = peak_old[k].max(a[k]);
-                peak_new[k] = peak_new[k].max(b[k]);
+            let a = [o.w_mid, o.q1, o.q2, o.a_mid, o.m_mid];
+            let b = [n.w_mid, n.forces[1], n.forces[0], n.a_mid, n.m_mid];
+            for k in 0..5 {
+                peak_old[k] = peak_old[k].max(a[k].abs());
+                peak_new[k] = peak_new[k].max(b[k].abs());
             }
             rows.push((a, b));
         }
@@ -101,13 +106,17 @@ fn one_two_dof_car_equals_todays_simulation() {
             hist_q = hist_q
                 .max((a[1] - b[1]).abs() / weight)
                 .max((a[2] - b[2]).abs() / weight);
+            hist_a = hist_a
+                .max((a[3] - b[3]).abs() / peak_old[3])
+                .max((a[4] - b[4]).abs() / peak_old[4]);
         }
         let peaks: Vec<f64> = (0..3).map(|k| rel(peak_new[k], peak_old[k])).collect();
         eprintln!(
-            "{name}: peak rel. diff w {:.1e} Q1 {:.1e} Q2 {:.1e}; history w {hist_w:.1e}, Q {hist_q:.1e}",
+            "{name} (total derivative {total}): peak rel. diff w {:.1e} Q1 {:.1e} Q2 {:.1e}; \
+             history w {hist_w:.1e}, Q {hist_q:.1e}, a_mid and M_mid {hist_a:.1e}",
             peaks[0], peaks[1], peaks[2]
         );
-        for d in peaks.iter().chain([&hist_w, &hist_q]) {
+        for d in peaks.iter().chain([&hist_w, &hist_q, &hist_a]) {
             assert!(*d <= 1e-9, "{name}: {d:e}");
         }
     }
