@@ -84,6 +84,7 @@ fn one_two_dof_car_equals_todays_simulation() {
         let t_end = p.default_end_time();
         let samples = 3000;
         let (mut hist_w, mut hist_q, mut hist_a) = (0.0f64, 0.0f64, 0.0f64);
+        let mut hist_body = 0.0f64;
         let (mut peak_old, mut peak_new) = ([0.0f64; 5], [0.0f64; 5]);
         let weight = 0.5 * p.vehicle.mass * p.gravity;
         let mut rows = Vec::new();
@@ -95,6 +96,12 @@ fn one_two_dof_car_equals_todays_simulation() {
             // Train axle order is front to rear: forces[0] = Q2, forces[1] = Q1.
             let a = [o.w_mid, o.q1, o.q2, o.a_mid, o.m_mid];
             let b = [n.w_mid, n.forces[1], n.forces[0], n.a_mid, n.m_mid];
+            // Body bounce u, and the pitch as the displacement (W/2)·θ it gives at an axle,
+            // relative to u.
+            let (y, _) = new.vehicle_dofs();
+            hist_body = hist_body
+                .max(rel(y[0], o.u))
+                .max(0.5 * p.vehicle.wheelbase * (y[1] - o.theta).abs() / o.u.abs());
             for k in 0..5 {
                 peak_old[k] = peak_old[k].max(a[k].abs());
                 peak_new[k] = peak_new[k].max(b[k].abs());
@@ -113,10 +120,10 @@ fn one_two_dof_car_equals_todays_simulation() {
         let peaks: Vec<f64> = (0..3).map(|k| rel(peak_new[k], peak_old[k])).collect();
         eprintln!(
             "{name} (total derivative {total}): peak rel. diff w {:.1e} Q1 {:.1e} Q2 {:.1e}; \
-             history w {hist_w:.1e}, Q {hist_q:.1e}, a_mid and M_mid {hist_a:.1e}",
+             history w {hist_w:.1e}, Q {hist_q:.1e}, a_mid and M_mid {hist_a:.1e}, body {hist_body:.1e}",
             peaks[0], peaks[1], peaks[2]
         );
-        for d in peaks.iter().chain([&hist_w, &hist_q, &hist_a]) {
+        for d in peaks.iter().chain([&hist_w, &hist_q, &hist_a, &hist_body]) {
             assert!(*d <= 1e-9, "{name}: {d:e}");
         }
     }

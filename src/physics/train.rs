@@ -924,14 +924,18 @@ fn invert_small(a: &[[f64; MAX_DOF]; MAX_DOF], n: usize) -> [[f64; MAX_DOF]; MAX
     inv
 }
 
-/// Solves the leading `s × s` system of `cap` in place (LU with partial pivoting), the right
+/// Solves the leading `s × s` system of `cap` in place (LU with partial pivoting, eliminated
+/// column by column so the inner loops run down nalgebra's column-major storage), the right
 /// side in `x[..s]` overwritten by the solution. Returns false if singular.
 fn solve_dense(cap: &mut DMatrix<f64>, s: usize, x: &mut [f64], pivot: &mut [usize]) -> bool {
+    let ld = cap.nrows();
+    let a = cap.as_mut_slice();
     for k in 0..s {
+        let col_k = k * ld;
         let mut p = k;
-        let mut best = cap[(k, k)].abs();
+        let mut best = a[col_k + k].abs();
         for r in k + 1..s {
-            let v = cap[(r, k)].abs();
+            let v = a[col_k + r].abs();
             if v > best {
                 best = v;
                 p = r;
@@ -942,30 +946,38 @@ fn solve_dense(cap: &mut DMatrix<f64>, s: usize, x: &mut [f64], pivot: &mut [usi
         }
         pivot[k] = p;
         if p != k {
-            cap.swap_rows(k, p);
+            for c in 0..s {
+                a.swap(c * ld + k, c * ld + p);
+            }
             x.swap(k, p);
         }
-        let d = 1.0 / cap[(k, k)];
+        let d = 1.0 / a[col_k + k];
         for r in k + 1..s {
-            let f = cap[(r, k)] * d;
-            if f != 0.0 {
-                cap[(r, k)] = f;
-                for c in k + 1..s {
-                    let u = cap[(k, c)];
-                    cap[(r, c)] -= f * u;
+            a[col_k + r] *= d;
+        }
+        let (head, tail) = a.split_at_mut((k + 1) * ld);
+        let l = &head[col_k + k + 1..col_k + s];
+        for c in 0..s - k - 1 {
+            let col = &mut tail[c * ld..c * ld + s];
+            let u = col[k];
+            if u != 0.0 {
+                for (dst, &lr) in col[k + 1..s].iter_mut().zip(l) {
+                    *dst -= lr * u;
                 }
-                x[r] -= f * x[k];
-            } else {
-                cap[(r, k)] = 0.0;
             }
+        }
+        let xk = x[k];
+        for (xr, &lr) in x[k + 1..s].iter_mut().zip(l) {
+            *xr -= lr * xk;
         }
     }
     for k in (0..s).rev() {
-        let mut v = x[k];
-        for c in k + 1..s {
-            v -= cap[(k, c)] * x[c];
+        let xk = x[k] / a[k * ld + k];
+        x[k] = xk;
+        let col = &a[k * ld..k * ld + k];
+        for (xr, &u) in x[..k].iter_mut().zip(col) {
+            *xr -= u * xk;
         }
-        x[k] = v / cap[(k, k)];
     }
     true
 }
@@ -1655,8 +1667,9 @@ impl TrainSimulation {
         (energy, power)
     }
 
-    /// Vehicle DOFs interpolated at the current time (train order) [m, rad].
-    pub fn vehicle_dofs(&self) -> Vec<f64> {
+    /// Vehicle DOFs and their rates interpolated at the current time, train order (two-dof:
+    /// u, θ; bogie: z_c, θ_c, z_b1, θ_b1, z_b2, θ_b2) [m, rad] and [m/s, rad/s].
+    pub fn vehicle_dofs(&self) -> (Vec<f64>, Vec<f64>) {
         let (g0, g1) = (&self.state.prev, &self.state.next);
         let span = g1.t - g0.t;
         let tau = if span > 0.0 {
@@ -1666,8 +1679,13 @@ impl TrainSimulation {
         };
         let he = Hermite::new(tau, span);
         (0..self.model.ndof)
-            .map(|k| he.value(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k]))
-            .collect()
+            .map(|k| {
+                (
+                    he.value(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k]),
+                    he.rate(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k]),
+                )
+            })
+            .unzip()
     }
 }
 
@@ -1790,6 +1808,32 @@ mod tests {
         let max = f.iter().cloned().fold(0.0, f64::max);
         let approx = ((2.0f64 * 1.2e6 * 1.25 * 1.25) / 3000.0).sqrt();
         assert!((max / approx - 1.0).abs() < 0.05, "{max} vs {approx}");
+    }
+
+    #[test]
+    fn dense_solve_matches_nalgebra_lu() {
+        // A non-symmetric, pivoting-requiring system in a larger preallocated matrix.
+        let s = 7;
+        let mut cap = DMatrix::<f64>::zeros(9, 9);
+        let mut full = DMatrix::<f64>::zeros(s, s);
+        for r in 0..s {
+            for c in 0..s {
+                let v = ((r * 7 + c * 3) % 11) as f64 - 5.0 + if r == c { 0.0 } else { 0.3 };
+                cap[(r, c)] = v;
+                full[(r, c)] = v;
+            }
+        }
+        let rhs: Vec<f64> = (0..s).map(|i| i as f64 - 2.5).collect();
+        let mut x = rhs.clone();
+        let mut pivot = vec![0; 9];
+        assert!(solve_dense(&mut cap, s, &mut x, &mut pivot));
+        let reference = full.lu().solve(&nalgebra::DVector::from_vec(rhs)).unwrap();
+        for i in 0..s {
+            assert!(
+                (x[i] - reference[i]).abs() < 1e-12 * reference.amax(),
+                "{i}"
+            );
+        }
     }
 
     #[test]
