@@ -1811,6 +1811,24 @@ mod tests {
     }
 
     #[test]
+    fn trains_round_trip_through_toml_with_the_snake_case_keys() {
+        let mut t = bogie_train(2);
+        t.vehicles.push(VehicleSpec {
+            offset: 60.0,
+            model: VehicleModel::Force {
+                axles: vec![0.0, 3.0],
+                loads: vec![1.7e5, 1.7e5],
+            },
+        });
+        let text = toml::to_string(&t).unwrap();
+        assert!(text.contains("type = \"bogie\"") && text.contains("secondary_stiffness"));
+        let back: Train = toml::from_str(&text).unwrap();
+        assert_eq!(back, t);
+        let bad = text.replace("axle_distance", "axle_distanse");
+        assert!(toml::from_str::<Train>(&bad).is_err());
+    }
+
+    #[test]
     fn dense_solve_matches_nalgebra_lu() {
         // A non-symmetric, pivoting-requiring system in a larger preallocated matrix.
         let s = 7;
