@@ -48,7 +48,10 @@
 //! D = beam diagonal ⊕ per-vehicle blocks (factored once per segment and step size), and
 //! Woodbury reduces it to an A×A dense solve (A = sprung axles on the beam) plus passes over
 //! the modes: O(N·A²) for the capacitance matrix, O(A³) for its LU, O(vehicle DOFs) for the
-//! blocks. No allocation per step. Steps end exactly at every axle's entry (offsetₖ/v) and
+//! blocks. When more sprung axles than modes are on the beam (A > N, long trains on short
+//! spans) the vehicle DOFs are eliminated instead and the N×N Schur complement on the modes is
+//! solved, O(N²·A + N³) (see `schur_solve`; [`DenseSolver`] forces either). No allocation
+//! per step. Steps end exactly at every axle's entry (offsetₖ/v) and
 //! exit ((offsetₖ + L)/v); there the acceleration is made consistent again.
 
 // The small dense loops index several arrays with the same (mode, DOF) indices, as the
@@ -177,6 +180,19 @@ impl VehicleModel {
             VehicleModel::Bogie { .. } => "bogie",
         }
     }
+}
+
+/// How each step's coupled system is reduced to a dense solve. Both are exact; they differ in
+/// rounding and cost.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DenseSolver {
+    /// Woodbury while the sprung axles on the beam are at most the modes, Schur beyond.
+    #[default]
+    Auto,
+    /// Woodbury: an A×A capacitance matrix, O(N·A² + A³).
+    Woodbury,
+    /// Schur complement on the modes: an N×N matrix, O(N²·A + N³).
+    Schur,
 }
 
 /// A train that cannot be simulated: which vehicle (1-based), which key, and why.
@@ -516,6 +532,7 @@ struct Model {
     max_on: usize,
     initial_y: Vec<f64>,
     ga: GenAlpha,
+    dense: DenseSolver,
 }
 
 fn build_vehicles(train: &Train, gravity: f64) -> (Vec<VehicleDyn>, Vec<AxleDyn>, Vec<f64>) {
@@ -800,6 +817,7 @@ impl Model {
             max_on,
             initial_y,
             ga: GenAlpha::new(p.solver.rho_infinity),
+            dense: DenseSolver::Auto,
         }
     }
 
@@ -857,6 +875,15 @@ struct Workspace {
     lambda: Vec<f64>,
     pivot: Vec<usize>,
     scratch: TrainGridPoint,
+    /// The Schur path: vehicle blocks with every axle's contact spring, S_vv⁻¹ĝ per axle, the
+    /// N×N matrix Z (0×0 unless some segment has more sprung axles on the beam than modes),
+    /// ψ and the pivots.
+    all_inv: Vec<[[f64; MAX_DOF]; MAX_DOF]>,
+    all_g: Vec<[f64; MAX_DOF]>,
+    all_key: Option<(u64, u64, u64, u64)>,
+    z: DMatrix<f64>,
+    psi: Vec<f64>,
+    zpivot: Vec<usize>,
 }
 
 impl Workspace {
@@ -886,6 +913,16 @@ impl Workspace {
             lambda: vec![0.0; a],
             pivot: vec![0; a],
             scratch: m.initial_point(),
+            all_inv: vec![[[0.0; MAX_DOF]; MAX_DOF]; m.vehicles.len()],
+            all_g: vec![[0.0; MAX_DOF]; m.axles.len()],
+            all_key: None,
+            z: if m.max_on > n || m.dense == DenseSolver::Schur {
+                DMatrix::zeros(n, n)
+            } else {
+                DMatrix::zeros(0, 0)
+            },
+            psi: vec![0.0; n],
+            zpivot: vec![0; n],
         }
     }
 }
@@ -1143,81 +1180,90 @@ fn step(
             w.rhs[i] += f * phi[i];
         }
     }
-    // x0 = D⁻¹ r.
-    for i in 0..n {
-        w.rhs[i] *= w.dinv[i];
-    }
-    for (vi, v) in m.vehicles.iter().enumerate() {
-        let inv = &w.block_inv[vi];
-        for r in 0..v.ndof {
-            w.vx0[v.start + r] = (0..v.ndof).map(|s| inv[r][s] * w.vrhs[v.start + s]).sum();
-        }
-    }
-    // Woodbury: capacitance C_pq = δ + r_p·D⁻¹g_q, right side r_p·x0.
     let ns = w.sprung.len();
-    for p in 0..ns {
-        let j = w.sprung[p];
-        let (phi, dphi) = (&w.phi[j * n..(j + 1) * n], &w.dphi[j * n..(j + 1) * n]);
-        let (mut px, mut dx) = (0.0, 0.0);
+    let use_schur = match m.dense {
+        DenseSolver::Auto => ns > n && w.z.nrows() == n,
+        DenseSolver::Woodbury => false,
+        DenseSolver::Schur => true,
+    };
+    if use_schur {
+        schur_solve(m, w, on, (af, am, h_gamma, hh_beta), from.t)?;
+    } else {
+        // x0 = D⁻¹ r.
         for i in 0..n {
-            px += phi[i] * w.rhs[i];
-            dx += dphi[i] * w.rhs[i];
+            w.rhs[i] *= w.dinv[i];
         }
-        w.phi_x0[p] = px;
-        w.dphi_x0[p] = dx;
-    }
-    for p in 0..ns {
-        let jp = w.sprung[p];
-        let ap = &m.axles[on[jp]];
-        let vp = &m.vehicles[ap.vehicle];
-        let mu = (1.0 - af) * (h_gamma * ap.c + hh_beta * ap.k);
-        let nu = (1.0 - af) * hh_beta * ap.c;
-        let mut g_x0 = -w.phi_x0[p];
-        for r in 0..vp.ndof {
-            g_x0 += ap.g[r] * w.vx0[vp.start + r];
+        for (vi, v) in m.vehicles.iter().enumerate() {
+            let inv = &w.block_inv[vi];
+            for r in 0..v.ndof {
+                w.vx0[v.start + r] = (0..v.ndof).map(|s| inv[r][s] * w.vrhs[v.start + s]).sum();
+            }
         }
-        w.lambda[p] = mu * g_x0 + nu * (-vchi * w.dphi_x0[p]);
-        let (phi_p, dphi_p) = (&w.phi[jp * n..(jp + 1) * n], &w.dphi[jp * n..(jp + 1) * n]);
-        for qq in 0..ns {
-            let jq = w.sprung[qq];
-            let aq_i = on[jq];
-            let phi_q = &w.phi[jq * n..(jq + 1) * n];
-            let (mut pp, mut dp) = (0.0, 0.0);
+        // Woodbury: capacitance C_pq = δ + r_p·D⁻¹g_q, right side r_p·x0.
+        for p in 0..ns {
+            let j = w.sprung[p];
+            let (phi, dphi) = (&w.phi[j * n..(j + 1) * n], &w.dphi[j * n..(j + 1) * n]);
+            let (mut px, mut dx) = (0.0, 0.0);
             for i in 0..n {
-                let t = phi_q[i] * w.dinv[i];
-                pp += phi_p[i] * t;
-                dp += dphi_p[i] * t;
+                px += phi[i] * w.rhs[i];
+                dx += dphi[i] * w.rhs[i];
             }
-            let mut g_g = pp;
-            if m.axles[aq_i].vehicle == ap.vehicle {
-                let dg = &w.dinv_g[aq_i];
-                for r in 0..vp.ndof {
-                    g_g += ap.g[r] * dg[r];
+            w.phi_x0[p] = px;
+            w.dphi_x0[p] = dx;
+        }
+        for p in 0..ns {
+            let jp = w.sprung[p];
+            let ap = &m.axles[on[jp]];
+            let vp = &m.vehicles[ap.vehicle];
+            let mu = (1.0 - af) * (h_gamma * ap.c + hh_beta * ap.k);
+            let nu = (1.0 - af) * hh_beta * ap.c;
+            let mut g_x0 = -w.phi_x0[p];
+            for r in 0..vp.ndof {
+                g_x0 += ap.g[r] * w.vx0[vp.start + r];
+            }
+            w.lambda[p] = mu * g_x0 + nu * (-vchi * w.dphi_x0[p]);
+            let (phi_p, dphi_p) = (&w.phi[jp * n..(jp + 1) * n], &w.dphi[jp * n..(jp + 1) * n]);
+            for qq in 0..ns {
+                let jq = w.sprung[qq];
+                let aq_i = on[jq];
+                let phi_q = &w.phi[jq * n..(jq + 1) * n];
+                let (mut pp, mut dp) = (0.0, 0.0);
+                for i in 0..n {
+                    let t = phi_q[i] * w.dinv[i];
+                    pp += phi_p[i] * t;
+                    dp += dphi_p[i] * t;
                 }
+                let mut g_g = pp;
+                if m.axles[aq_i].vehicle == ap.vehicle {
+                    let dg = &w.dinv_g[aq_i];
+                    for r in 0..vp.ndof {
+                        g_g += ap.g[r] * dg[r];
+                    }
+                }
+                let identity = if p == qq { 1.0 } else { 0.0 };
+                w.cap[(p, qq)] = identity + mu * g_g + nu * vchi * dp;
             }
-            let identity = if p == qq { 1.0 } else { 0.0 };
-            w.cap[(p, qq)] = identity + mu * g_g + nu * vchi * dp;
         }
-    }
-    if ns > 0 && !solve_dense(&mut w.cap, ns, &mut w.lambda[..ns], &mut w.pivot) {
-        return Err(SimError::NonFinite { time: from.t });
-    }
-    if !w.lambda[..ns].iter().all(|l| l.is_finite()) {
-        return Err(SimError::NonFinite { time: from.t });
-    }
-    // a = x0 − D⁻¹ G λ (the beam part of g is −φ).
-    for p in 0..ns {
-        let j = w.sprung[p];
-        let l = w.lambda[p];
-        let phi = &w.phi[j * n..(j + 1) * n];
-        for i in 0..n {
-            w.rhs[i] += l * phi[i] * w.dinv[i];
+        if ns > 0 && !solve_dense(&mut w.cap, ns, &mut w.lambda[..ns], &mut w.pivot) {
+            return Err(SimError::NonFinite { time: from.t });
         }
-        let ai = on[j];
-        let v = &m.vehicles[m.axles[ai].vehicle];
-        let dg = &w.dinv_g[ai];
-        for r in 0..v.ndof {
-            w.vx0[v.start + r] -= l * dg[r];
+        if !w.lambda[..ns].iter().all(|l| l.is_finite()) {
+            return Err(SimError::NonFinite { time: from.t });
+        }
+        // a = x0 − D⁻¹ G λ (the beam part of g is −φ).
+        for p in 0..ns {
+            let j = w.sprung[p];
+            let l = w.lambda[p];
+            let phi = &w.phi[j * n..(j + 1) * n];
+            for i in 0..n {
+                w.rhs[i] += l * phi[i] * w.dinv[i];
+            }
+            let ai = on[j];
+            let v = &m.vehicles[m.axles[ai].vehicle];
+            let dg = &w.dinv_g[ai];
+            for r in 0..v.ndof {
+                w.vx0[v.start + r] -= l * dg[r];
+            }
         }
     }
     let mut sum = 0.0;
@@ -1238,6 +1284,156 @@ fn step(
     to.t = t_new;
     if !sum.is_finite() {
         return Err(SimError::NonFinite { time: t_new });
+    }
+    Ok(())
+}
+
+/// The other reduction, cheaper when the sprung axles on the beam outnumber the modes
+/// (A > N): eliminate the vehicle DOFs (their blocks with every axle's contact spring, S_vv)
+/// and solve the N×N Schur complement for the modal accelerations,
+///
+///   Z = D_b + Σ_q ψ_q ρ_qᵀ,  ρ_q = μ_q φ_q + ν_q χ v φ′_q,  ψ_q = φ_q − Σ_p μ_p (ĝ_p·S_vv⁻¹ĝ_q) φ_p
+///
+/// (p over the axles on the beam of q's vehicle), right side r_b + Σ_p μ_p φ_p (ĝ_p·S_vv⁻¹r_v);
+/// then a_v = S_vv⁻¹r_v + Σ_p (ρ_p·a_b) S_vv⁻¹ĝ_p. Cost O(N²·A + N³ + vehicle DOFs). On entry
+/// `w.rhs` and `w.vrhs` hold the residuals; on exit `w.rhs` and `w.vx0` the accelerations.
+fn schur_solve(
+    m: &Model,
+    w: &mut Workspace,
+    on: &[usize],
+    (af, am, h_gamma, hh_beta): (f64, f64, f64, f64),
+    t: f64,
+) -> Result<(), SimError> {
+    let n = m.n;
+    let vchi = m.chi * m.speed;
+    let key = (
+        h_gamma.to_bits(),
+        hh_beta.to_bits(),
+        am.to_bits(),
+        af.to_bits(),
+    );
+    if w.all_key != Some(key) {
+        for (vi, v) in m.vehicles.iter().enumerate() {
+            if v.ndof == 0 {
+                continue;
+            }
+            let mut b = [[0.0; MAX_DOF]; MAX_DOF];
+            for r in 0..v.ndof {
+                for s in 0..v.ndof {
+                    b[r][s] = (1.0 - af) * (h_gamma * v.c[r][s] + hh_beta * v.k[r][s]);
+                }
+                b[r][r] += (1.0 - am) * v.mass[r];
+            }
+            for ai in v.axles.clone() {
+                let a = &m.axles[ai];
+                let mu = (1.0 - af) * (h_gamma * a.c + hh_beta * a.k);
+                for r in 0..v.ndof {
+                    for s in 0..v.ndof {
+                        b[r][s] += mu * a.g[r] * a.g[s];
+                    }
+                }
+            }
+            let inv = invert_small(&b, v.ndof);
+            w.all_inv[vi] = inv;
+            for ai in v.axles.clone() {
+                let g = &m.axles[ai].g;
+                let mut out = [0.0; MAX_DOF];
+                for r in 0..v.ndof {
+                    out[r] = (0..v.ndof).map(|s| inv[r][s] * g[s]).sum();
+                }
+                w.all_g[ai] = out;
+            }
+        }
+        w.all_key = Some(key);
+    }
+    // S_vv⁻¹ r_v.
+    for (vi, v) in m.vehicles.iter().enumerate() {
+        let inv = &w.all_inv[vi];
+        for r in 0..v.ndof {
+            w.vx0[v.start + r] = (0..v.ndof).map(|s| inv[r][s] * w.vrhs[v.start + s]).sum();
+        }
+    }
+    let ns = w.sprung.len();
+    let mu_of = |a: &AxleDyn| (1.0 - af) * (h_gamma * a.c + hh_beta * a.k);
+    let nu_of = |a: &AxleDyn| (1.0 - af) * hh_beta * a.c;
+    // Right side and Z's diagonal part.
+    let ld = w.z.nrows();
+    {
+        let z = w.z.as_mut_slice();
+        for col in 0..n {
+            for r in 0..n {
+                z[col * ld + r] = 0.0;
+            }
+            z[col * ld + col] = 1.0 / w.dinv[col];
+        }
+    }
+    for p in 0..ns {
+        let j = w.sprung[p];
+        let a = &m.axles[on[j]];
+        let v = &m.vehicles[a.vehicle];
+        let mut g_x = 0.0;
+        for r in 0..v.ndof {
+            g_x += a.g[r] * w.vx0[v.start + r];
+        }
+        let c = mu_of(a) * g_x;
+        let phi = &w.phi[j * n..(j + 1) * n];
+        for i in 0..n {
+            w.rhs[i] += c * phi[i];
+        }
+    }
+    for q in 0..ns {
+        let jq = w.sprung[q];
+        let aq = &m.axles[on[jq]];
+        let (mu_q, nu_q) = (mu_of(aq), nu_of(aq));
+        // ψ_q.
+        w.psi[..n].copy_from_slice(&w.phi[jq * n..(jq + 1) * n]);
+        for p in 0..ns {
+            let jp = w.sprung[p];
+            let ap = &m.axles[on[jp]];
+            if ap.vehicle != aq.vehicle {
+                continue;
+            }
+            let v = &m.vehicles[ap.vehicle];
+            let dg = &w.all_g[on[jq]];
+            let mut gpq = 0.0;
+            for r in 0..v.ndof {
+                gpq += ap.g[r] * dg[r];
+            }
+            let c = mu_of(ap) * gpq;
+            for i in 0..n {
+                w.psi[i] -= c * w.phi[jp * n + i];
+            }
+        }
+        let (phi_q, dphi_q) = (&w.phi[jq * n..(jq + 1) * n], &w.dphi[jq * n..(jq + 1) * n]);
+        let z = w.z.as_mut_slice();
+        for col in 0..n {
+            let rho = mu_q * phi_q[col] + nu_q * vchi * dphi_q[col];
+            if rho != 0.0 {
+                for (zr, &ps) in z[col * ld..col * ld + n].iter_mut().zip(&w.psi[..n]) {
+                    *zr += ps * rho;
+                }
+            }
+        }
+    }
+    if !solve_dense(&mut w.z, n, &mut w.rhs[..n], &mut w.zpivot) {
+        return Err(SimError::NonFinite { time: t });
+    }
+    // a_v = S_vv⁻¹ r_v + Σ_p (ρ_p·a_b) S_vv⁻¹ ĝ_p.
+    for p in 0..ns {
+        let j = w.sprung[p];
+        let ai = on[j];
+        let a = &m.axles[ai];
+        let (mu, nu) = (mu_of(a), nu_of(a));
+        let (phi, dphi) = (&w.phi[j * n..(j + 1) * n], &w.dphi[j * n..(j + 1) * n]);
+        let mut rho_a = 0.0;
+        for i in 0..n {
+            rho_a += (mu * phi[i] + nu * vchi * dphi[i]) * w.rhs[i];
+        }
+        let v = &m.vehicles[a.vehicle];
+        let dg = &w.all_g[ai];
+        for r in 0..v.ndof {
+            w.vx0[v.start + r] += rho_a * dg[r];
+        }
     }
     Ok(())
 }
@@ -1348,6 +1544,15 @@ impl TrainSimulation {
     /// Segment boundaries: 0, every distinct entry/exit time, +∞ [s].
     pub fn boundaries(&self) -> &[f64] {
         &self.model.boundaries
+    }
+
+    /// Chooses the dense reduction (for tests and benchmarks; the default picks the cheaper).
+    pub fn set_dense_solver(&mut self, dense: DenseSolver) {
+        self.model.dense = dense;
+        if dense != DenseSolver::Woodbury && self.work.z.nrows() != self.model.n {
+            let n = self.model.n;
+            self.work.z = DMatrix::zeros(n, n);
+        }
     }
 
     /// Number of axles on the beam in the current segment.
@@ -1826,6 +2031,55 @@ mod tests {
         assert_eq!(back, t);
         let bad = text.replace("axle_distance", "axle_distanse");
         assert!(toml::from_str::<Train>(&bad).is_err());
+    }
+
+    #[test]
+    fn woodbury_and_schur_agree() {
+        // The same steps reduced both ways: N = 5 with up to 16 sprung axles on the beam
+        // (Auto picks Schur there), and N = 30 (Auto picks Woodbury), mixed vehicles, the
+        // total derivative on. Exact algebra both: rounding only, 1e-9 of the peaks.
+        for modes in [5, 30] {
+            let mut p = Params::preset("train-bridge").unwrap();
+            p.beam.modes = modes;
+            p.beam.damping_ratio = 0.01;
+            let mut t = bogie_train(4);
+            t.vehicles.push(VehicleSpec {
+                offset: 101.0,
+                model: VehicleModel::TwoDof {
+                    mass: 3.0e4,
+                    inertia: 6.0e4,
+                    stiffness: 9.0e5,
+                    damping: 6.0e4,
+                    wheelbase: 3.0,
+                },
+            });
+            let mut a = TrainSimulation::new(p.clone(), t.clone()).unwrap();
+            let mut b = TrainSimulation::new(p.clone(), t.clone()).unwrap();
+            a.set_dense_solver(DenseSolver::Woodbury);
+            b.set_dense_solver(DenseSolver::Schur);
+            let t_end = (p.beam.length + t.length()) / p.vehicle.speed;
+            let (mut dw, mut dq, mut pw) = (0.0f64, 0.0f64, 0.0f64);
+            for i in 1..=400 {
+                let time = t_end * i as f64 / 400.0;
+                a.advance_to(time).unwrap();
+                b.advance_to(time).unwrap();
+                let (oa, ob) = (a.outputs(), b.outputs());
+                dw = dw.max((oa.w_mid - ob.w_mid).abs());
+                pw = pw.max(oa.w_mid.abs());
+                for (x, y) in oa.forces.iter().zip(&ob.forces) {
+                    dq = dq.max((x - y).abs() / x.abs());
+                }
+            }
+            eprintln!(
+                "N = {modes}: Woodbury vs Schur w_mid {:.1e}, forces {dq:.1e}",
+                dw / pw
+            );
+            assert!(
+                dw / pw < 1e-9 && dq < 1e-9,
+                "N = {modes}: {:e} {dq:e}",
+                dw / pw
+            );
+        }
     }
 
     #[test]
