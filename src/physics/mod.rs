@@ -15,6 +15,7 @@ pub mod modes;
 pub mod params;
 pub mod simulation;
 pub mod train;
+pub mod train_file;
 pub mod vehicle;
 
 pub use params::{ParamError, ParamId, ParamKind, ParamValue, Params};
