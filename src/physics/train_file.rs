@@ -314,10 +314,13 @@ pub fn parse_csv(text: &str, file: &str, name: &str) -> Result<Train, TrainFileE
 /// EN 1991-2:2003 Annex E, Table E.1: (N intermediate coaches, coach length D [m], bogie axle
 /// spacing d [m], point force P [kN]) of HSLM-A1 … A10.
 ///
-/// Verified against the published axle lists of the HSLM trains in CALDINTAV
-/// (SoftwareImpacts/SIMPAC-2024-175, `caldintav/trains/a01.def` … `a10.def`; A1, A2, A4, A8
-/// and A10 checked: every axle by the rule below, spot checks in the unit tests) and against a DIN EN 1990/NA parameter register listing Table E.1
-/// (A1: 18, 18 m, 2 m, 170 kN; A2: 17, 19 m, 3.5 m, 200 kN; A10: 11, 27 m, 2 m, 210 kN).
+/// The standard itself was not at hand; the table is verified against two independent
+/// transcriptions: the HSLM axle lists of CALDINTAV (SoftwareImpacts/SIMPAC-2024-175,
+/// `caldintav/trains/a01.def` … `a10.def`; all ten agree with this table and the rule of
+/// [`hslm`] in P, the first Jacobs axle, the second end coach and the last axle, A1 axle by
+/// axle; spot checks in the unit tests) and a DIN EN 1990/NA parameter register listing
+/// Table E.1 (A1: 18, 18 m, 2 m, 170 kN; A2: 17, 19 m, 3.5 m, 200 kN; A10: 11, 27 m, 2 m,
+/// 210 kN). No value differs from the table given in the trains issue.
 pub const HSLM_TABLE: [(usize, f64, f64, f64); 10] = [
     (18, 18.0, 2.0, 170.0),
     (17, 19.0, 3.5, 200.0),
