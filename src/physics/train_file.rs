@@ -837,4 +837,81 @@ axle_distance = 2.5
         assert!((s[0].length - 397.525).abs() < 1e-9);
         assert_eq!(s[10].name, "ICE3-Velaro-E");
     }
+
+    /// HSLM-A1 over an undamped 15 m span at the first resonance v = f₁·D (one coach per
+    /// period): the mid-span deflection builds up coach after coach and follows the superposed
+    /// Frýba closed form (see tests/train_validation.rs) over the whole crossing.
+    #[test]
+    fn hslm_a1_resonance_builds_up_as_fryba() {
+        use crate::physics::train::TrainSimulation;
+        use crate::physics::Params;
+        use std::f64::consts::PI;
+        let mut p = Params::preset("train-bridge").unwrap();
+        p.beam.damping_ratio = 0.0;
+        p.beam.length = 15.0;
+        p.beam.area = 8.0;
+        p.beam.ei = 2.0e10;
+        let (l, rho_a) = (p.beam.length, p.mass_per_length());
+        let omega = |n: usize| (n as f64 * PI / l).powi(2) * (p.beam.ei / rho_a).sqrt();
+        let f1 = omega(1) / (2.0 * PI);
+        p.vehicle.speed = f1 * 18.0;
+        p.solver.step = 5e-5;
+        let v = p.vehicle.speed;
+        let train = Train::builtin("HSLM-A1").unwrap();
+        let VehicleModel::Force { axles, loads } = &train.vehicles[0].model else {
+            unreachable!()
+        };
+        let fryba = |t: f64| -> f64 {
+            let mut w = 0.0;
+            for n in 1..=p.beam.modes as usize {
+                let (om, big) = (omega(n), n as f64 * PI * v / l);
+                for (&x, &force) in axles.iter().zip(loads) {
+                    let t = t - x / v;
+                    if t <= 0.0 {
+                        continue;
+                    }
+                    let amp = 2.0 * force / (rho_a * l * (om * om - big * big));
+                    let q = |t: f64| amp * ((big * t).sin() - big / om * (om * t).sin());
+                    let qd = |t: f64| amp * big * ((big * t).cos() - (om * t).cos());
+                    let te = l / v;
+                    let qn = if t <= te {
+                        q(t)
+                    } else {
+                        let dt = t - te;
+                        q(te) * (om * dt).cos() + qd(te) / om * (om * dt).sin()
+                    };
+                    w += (n as f64 * PI / 2.0).sin() * qn;
+                }
+            }
+            w
+        };
+        let mut sim = TrainSimulation::new(p.clone(), train.clone()).unwrap();
+        let t_end = (l + train.length()) / v;
+        let samples = 2000;
+        let (mut err, mut scale) = (0.0f64, 0.0f64);
+        let (mut early, mut late) = (0.0f64, 0.0f64);
+        for i in 1..=samples {
+            let t = t_end * i as f64 / samples as f64;
+            sim.advance_to(t).unwrap();
+            let (w, exact) = (sim.outputs().w_mid, fryba(t));
+            err = err.max((w - exact).abs());
+            scale = scale.max(exact.abs());
+            // Under the first two coaches vs under the last two intermediate coaches.
+            let front = v * t;
+            if (36.0..72.0).contains(&front) {
+                early = early.max(w.abs());
+            }
+            if (324.0..360.0).contains(&front) {
+                late = late.max(w.abs());
+            }
+        }
+        eprintln!(
+            "HSLM-A1, 15 m, v = {v:.2} m/s (f1 = {f1:.3} Hz): max |w_mid| {early:.3e} m early, \
+             {late:.3e} m late (×{:.1}); vs Frýba {:.2e}",
+            late / early,
+            err / scale
+        );
+        assert!(late > 4.0 * early, "no build-up: {early:e} → {late:e}");
+        assert!(err / scale < 1e-3, "vs Frýba: {:e}", err / scale);
+    }
 }
