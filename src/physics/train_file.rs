@@ -914,4 +914,25 @@ axle_distance = 2.5
         assert!(late > 4.0 * early, "no build-up: {early:e} → {late:e}");
         assert!(err / scale < 1e-3, "vs Frýba: {:e}", err / scale);
     }
+
+    /// The ICE preset runs: the train-bridge preset's beam, 0.5 s after entry, the forces of the
+    /// axles still off the beam are their static loads and the deflection is finite.
+    #[test]
+    fn ice3_runs_on_the_train_bridge_preset() {
+        use crate::physics::train::TrainSimulation;
+        use crate::physics::Params;
+        let p = Params::preset("train-bridge").unwrap();
+        let train = Train::builtin("ICE3-Velaro-E").unwrap();
+        let g = p.gravity;
+        let mut sim = TrainSimulation::new(p, train.clone()).unwrap();
+        sim.advance_to(0.5).unwrap();
+        let out = sim.outputs();
+        assert!(out.w_mid.is_finite() && out.w_mid > 0.0, "{}", out.w_mid);
+        let last = *out.forces.last().unwrap();
+        let static_last = *train.vehicles[7].model.static_loads(g).last().unwrap();
+        assert!(
+            (last - static_last).abs() < 1e-6 * static_last,
+            "{last} vs {static_last}"
+        );
+    }
 }
