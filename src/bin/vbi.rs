@@ -40,7 +40,39 @@ struct ModelArgs {
     set: Vec<String>,
 }
 
+/// `--set` name of the train's speed [m/s] (with `--train` only; VehicleBridge's own name
+/// for it stays `vehicle.speed`).
+const TRAIN_SPEED: &str = "train.speed";
+
 impl ModelArgs {
+    /// The parameters, and with a train the `--set train.speed=V` overrides (they set
+    /// `vehicle.speed`, the speed the solvers read).
+    fn params_with_train(&self, train: bool) -> Result<Params, String> {
+        let (speed, rest): (Vec<&String>, Vec<&String>) = self.set.iter().partition(|s| {
+            s.split_once('=')
+                .is_some_and(|(n, _)| n.trim() == TRAIN_SPEED)
+        });
+        if !train && !speed.is_empty() {
+            return Err(format!(
+                "{TRAIN_SPEED} applies to a train (--train NAME|FILE); the car's speed is vehicle.speed"
+            ));
+        }
+        let args = ModelArgs {
+            preset: self.preset.clone(),
+            config: self.config.clone(),
+            set: rest
+                .into_iter()
+                .cloned()
+                .chain(speed.into_iter().map(|s| {
+                    let value = s.split_once('=').map_or("", |(_, v)| v);
+                    format!("vehicle.speed={value}")
+                }))
+                .collect(),
+        };
+        args.params()
+            .map_err(|e| e.replace("vehicle.speed", "train.speed (vehicle.speed)"))
+    }
+
     fn params(&self) -> Result<Params, String> {
         let name = self.preset.as_deref().unwrap_or("train-bridge");
         let mut p = Params::preset(name).map_err(|e| e.to_string())?;
@@ -81,12 +113,19 @@ enum Command {
         /// Output interval [s]; default: the internal step.
         #[arg(long, value_parser = positive_seconds, allow_hyphen_values = true)]
         output_interval: Option<f64>,
+        /// Run a train instead of the preset's car: a built-in name (`vbi trains`) or a train
+        /// file (TOML or CSV `position,load`); its speed is `--set train.speed=V` [m/s], by
+        /// default the preset's vehicle.speed.
+        #[arg(long, value_name = "NAME|FILE")]
+        train: Option<String>,
         /// Output CSV file.
         #[arg(long)]
         out: PathBuf,
     },
     /// List the presets and their parameter values.
     Presets,
+    /// List the built-in trains: name, vehicles, axles, length, total load.
+    Trains,
     /// One simulation per speed (in parallel): extremes over the crossing plus free vibration.
     ///
     /// Each speed is simulated to t_end = (L+W)/v + FREE_VIBRATION and sampled at every
@@ -443,6 +482,81 @@ fn write_csv_row(w: &mut impl Write, o: &Outputs) -> std::io::Result<()> {
     )
 }
 
+/// `vbi simulate --train`: the beam of the preset under a train.
+fn train_command(
+    model: ModelArgs,
+    limit: WorkLimit,
+    max_rows: f64,
+    t_end: Option<f64>,
+    output_interval: Option<f64>,
+    train_name: &str,
+    out: PathBuf,
+) -> Result<(), CliError> {
+    use vbi::physics::train::{automatic_step, default_end_time, simulate_train_each, Train};
+    let train = Train::lookup(train_name).map_err(|e| e.to_string())?;
+    let p = model.params_with_train(true)?;
+    let t_end = t_end.unwrap_or_else(|| default_end_time(&p, &train));
+    let h = if p.solver.step > 0.0 {
+        p.solver.step
+    } else {
+        automatic_step(&p, &train)
+    };
+    let interval = output_interval.unwrap_or(h);
+    let axles = train.axle_count();
+    let vehicles = train.vehicles.len();
+    // Each step is O(N·A + A³) for A axles on the beam; bounded by all axles of the train.
+    let steps = (t_end / h).ceil() + 4.0 + 2.0 * axles as f64;
+    let per_step = p.beam.modes as f64 + 2.0 + (p.beam.modes as f64 + 1.0) * axles as f64;
+    let size = vbi::physics::simulation::RunSize {
+        steps,
+        rows: (t_end / interval * (1.0 + 1e-12)).floor() + 2.0,
+        work: steps * per_step,
+    };
+    if size.work > limit.max_work {
+        return Err(CliError::usage(format!(
+            "this run needs about {steps:.3e} internal steps of h = {h:.3e} s with {} modes and {axles} axles, {:.3e} work units, more than --max-work {:e}; lower it with a shorter --t-end, a larger solver.step or fewer beam.modes, or raise --max-work",
+            p.beam.modes, size.work, limit.max_work
+        )));
+    }
+    check_rows(&size, t_end, interval, max_rows)?;
+    let file =
+        std::fs::File::create(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 16, file);
+    let io = |e: std::io::Error| format!("writing {}: {e}", out.display());
+    let mut header = String::from("time,w_mid,w_mid_rate,a_mid,M_mid,V_mid");
+    for i in 1..=axles {
+        header.push_str(&format!(",axle[{i}].force"));
+    }
+    for j in 1..=vehicles {
+        header.push_str(&format!(",vehicle[{j}].acceleration"));
+    }
+    writeln!(w, "{header}").map_err(io)?;
+    let rows = simulate_train_each(&p, &train, t_end, interval, |o| {
+        (|| {
+            write!(
+                w,
+                "{:.9e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e}",
+                o.time, o.w_mid, o.w_mid_rate, o.a_mid, o.m_mid, o.shear_mid
+            )?;
+            for x in o.forces.iter().chain(&o.body_acc) {
+                write!(w, ",{x:.12e}")?;
+            }
+            writeln!(w)
+        })()
+        .map_err(io)
+    })?;
+    w.flush().map_err(io)?;
+    eprintln!(
+        "wrote {rows} rows to {} ({}: {vehicles} vehicles, {axles} axles, speed {} m/s; t_end {} s, internal step {} s)",
+        out.display(),
+        train.name,
+        display_number(p.vehicle.speed),
+        display_number(t_end),
+        display_number(h)
+    );
+    Ok(())
+}
+
 fn simulate_command(
     model: ModelArgs,
     limit: WorkLimit,
@@ -451,7 +565,7 @@ fn simulate_command(
     output_interval: Option<f64>,
     out: PathBuf,
 ) -> Result<(), CliError> {
-    let p = model.params()?;
+    let p = model.params_with_train(false)?;
     let t_end = t_end.unwrap_or_else(|| p.default_end_time());
     let sim = Simulation::new(p.clone()).map_err(|e| e.to_string())?;
     let interval = output_interval.unwrap_or_else(|| sim.step_size());
@@ -484,8 +598,35 @@ fn run(cli: Cli) -> Result<(), CliError> {
             max_rows,
             t_end,
             output_interval,
+            train: Some(train),
+            out,
+        } => train_command(model, limit, max_rows, t_end, output_interval, &train, out),
+        Command::Simulate {
+            model,
+            limit,
+            max_rows,
+            t_end,
+            output_interval,
+            train: None,
             out,
         } => simulate_command(model, limit, max_rows, t_end, output_interval, out),
+        Command::Trains => {
+            let g = Params::preset("train-bridge")
+                .map_err(|e| e.to_string())?
+                .gravity;
+            println!("name,vehicles,axles,length_m,total_load_kN");
+            for t in vbi::physics::train_file::builtin_summaries(g) {
+                println!(
+                    "{},{},{},{},{}",
+                    t.name,
+                    t.vehicles,
+                    t.axles,
+                    display_number(t.length),
+                    display_number(t.total_load / 1e3)
+                );
+            }
+            Ok(())
+        }
         Command::Presets => {
             for name in PRESET_NAMES {
                 let p = Params::preset(name).map_err(|e| e.to_string())?;

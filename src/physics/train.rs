@@ -1909,6 +1909,53 @@ impl Model {
     }
 }
 
+/// Default end time of a train run [s]: the last axle's exit, (L + length)/v, plus two periods
+/// of the first beam mode.
+pub fn default_end_time(params: &Params, train: &Train) -> f64 {
+    let f1 = params.first_beam_frequency() / (2.0 * std::f64::consts::PI);
+    (params.beam.length + train.length()) / params.vehicle.speed + 2.0 / f1
+}
+
+/// Runs `train` over the beam of `params` (speed `vehicle.speed`) from 0 to `t_end` [s] and
+/// hands the outputs every `interval` [s] (times i·interval without accumulated rounding,
+/// plus `t_end`) to `sink` as they are computed: memory does not depend on the run length.
+/// Returns the number of rows.
+pub fn simulate_train_each(
+    params: &Params,
+    train: &Train,
+    t_end: f64,
+    interval: f64,
+    mut sink: impl FnMut(&TrainOutputs) -> Result<(), String>,
+) -> Result<u64, String> {
+    if !(t_end.is_finite() && t_end > 0.0) {
+        return Err(format!("end time must be positive and finite, got {t_end}"));
+    }
+    if !(interval.is_finite() && interval > 0.0) {
+        return Err(format!(
+            "output interval must be positive and finite, got {interval}"
+        ));
+    }
+    let mut sim = TrainSimulation::new(params.clone(), train.clone()).map_err(|e| e.to_string())?;
+    let mut out = sim.outputs();
+    let count = (t_end / interval * (1.0 + 1e-12)).floor() as u64;
+    sink(&out)?;
+    let mut rows = 1;
+    for i in 1..=count {
+        let t = (i as f64 * interval).min(t_end);
+        sim.advance_to(t).map_err(|e| e.to_string())?;
+        sim.outputs_into(&mut out);
+        sink(&out)?;
+        rows += 1;
+    }
+    if sim.time() < t_end {
+        sim.advance_to(t_end).map_err(|e| e.to_string())?;
+        sim.outputs_into(&mut out);
+        sink(&out)?;
+        rows += 1;
+    }
+    Ok(rows)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,0 +1,179 @@
+//! `vbi trains` and `vbi simulate --train`: the listing, the CSV layout, and a one-car
+//! `two-dof` train file reproducing `vbi simulate` of the same car.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const VBI: &str = env!("CARGO_BIN_EXE_vbi");
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("train-cli-{name}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn vbi(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(VBI).args(args).output().expect("run vbi");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Header and rows of a CSV of numbers.
+fn read(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn trains_lists_the_built_in_trains() {
+    let (ok, out, err) = vbi(&["trains"]);
+    assert!(ok, "{err}");
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines[0], "name,vehicles,axles,length_m,total_load_kN");
+    for i in 1..=10 {
+        assert!(
+            lines
+                .iter()
+                .any(|l| l.starts_with(&format!("HSLM-A{i},1,"))),
+            "HSLM-A{i}"
+        );
+    }
+    // EN 1991-2 Annex E: HSLM-A1 has 50 axles of 170 kN, the last at 397.525 m.
+    assert!(lines.contains(&"HSLM-A1,1,50,397.525,8500"), "{out}");
+}
+
+/// A one-car train of the preset's own car gives `vbi simulate`'s deflection and forces (the
+/// same algorithm on the same grid: rounding only); axle 1 is the front axle (Q2).
+#[test]
+fn a_one_car_train_file_reproduces_simulate() {
+    let dir = scratch("one-car");
+    let p = vbi::physics::Params::preset("train-bridge").unwrap();
+    let v = &p.vehicle;
+    let file = dir.join("car.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "name = \"one car\"\n[[vehicle]]\nmodel = \"two-dof\"\noffset = 0\nmass = {:?}\ninertia = {:?}\nstiffness = {:?}\ndamping = {:?}\nwheelbase = {:?}\n",
+            v.mass, v.inertia, v.stiffness, v.damping, v.wheelbase
+        ),
+    )
+    .unwrap();
+    let (car, train) = (dir.join("car.csv"), dir.join("train.csv"));
+    let t_end = "2.5";
+    let (ok, _, err) = vbi(&[
+        "simulate",
+        "--t-end",
+        t_end,
+        "--output-interval",
+        "1e-3",
+        "--out",
+        car.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let (ok, _, err) = vbi(&[
+        "simulate",
+        "--train",
+        file.to_str().unwrap(),
+        "--t-end",
+        t_end,
+        "--output-interval",
+        "1e-3",
+        "--out",
+        train.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let (hc, car) = read(&car);
+    let (ht, train) = read(&train);
+    assert_eq!(
+        ht,
+        [
+            "time",
+            "w_mid",
+            "w_mid_rate",
+            "a_mid",
+            "M_mid",
+            "V_mid",
+            "axle[1].force",
+            "axle[2].force",
+            "vehicle[1].acceleration"
+        ]
+    );
+    assert_eq!(car.len(), train.len());
+    let col = |h: &[String], n: &str| h.iter().position(|x| x == n).unwrap();
+    let pairs = [
+        ("w_mid", "w_mid"),
+        ("Q2", "axle[1].force"),
+        ("Q1", "axle[2].force"),
+        ("M_mid", "M_mid"),
+    ];
+    for (a, b) in pairs {
+        let (i, j) = (col(&hc, a), col(&ht, b));
+        let max = car.iter().map(|r| r[i].abs()).fold(0.0, f64::max);
+        let diff = car
+            .iter()
+            .zip(&train)
+            .map(|(r, s)| (r[i] - s[j]).abs())
+            .fold(0.0, f64::max);
+        assert!(diff <= 1e-9 * max, "{a} vs {b}: {diff:e} of {max:e}");
+    }
+}
+
+#[test]
+fn train_speed_sets_the_speed_and_is_refused_without_a_train() {
+    let dir = scratch("speed");
+    let out = dir.join("a.csv");
+    let (ok, _, err) = vbi(&[
+        "simulate",
+        "--train",
+        "HSLM-A1",
+        "--set",
+        "beam.length=15",
+        "--set",
+        "train.speed=100",
+        "--t-end",
+        "0.05",
+        "--output-interval",
+        "0.01",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        err.contains("speed 100 m/s") && err.contains("50 axles"),
+        "{err}"
+    );
+    let (hdr, rows) = read(&out);
+    assert_eq!(hdr.len(), 6 + 50 + 1);
+    // Axles still off the beam carry their static load, 170 kN.
+    assert!(
+        (rows[0][6 + 49] - 170e3).abs() < 1e-6,
+        "{}",
+        rows[0][6 + 49]
+    );
+    let (ok, _, err) = vbi(&[
+        "simulate",
+        "--set",
+        "train.speed=100",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(err.contains("train.speed applies to a train"), "{err}");
+    let (ok, _, err) = vbi(&[
+        "simulate",
+        "--train",
+        "HSLM-A99",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(err.contains("HSLM-A99"), "{err}");
+}
