@@ -177,3 +177,105 @@ fn train_speed_sets_the_speed_and_is_refused_without_a_train() {
     assert!(!ok);
     assert!(err.contains("HSLM-A99"), "{err}");
 }
+
+/// Three axles as a CSV train (the `position,load` format).
+fn three_axles(dir: &Path) -> PathBuf {
+    let file = dir.join("three.csv");
+    std::fs::write(&file, "position,load\n0,100000\n3,150000\n20,120000\n").unwrap();
+    file
+}
+
+/// A sweep row is the extremes of `vbi simulate --train` at that speed over the same interval,
+/// sampled the same way (every internal step).
+#[test]
+fn a_train_sweep_row_equals_a_simulate_run() {
+    let dir = scratch("sweep-row");
+    let train = three_axles(&dir);
+    let sweep = dir.join("s.csv");
+    let (ok, _, err) = vbi(&[
+        "sweep",
+        "--train",
+        train.to_str().unwrap(),
+        "--speeds",
+        "50:50:1",
+        "--free-vibration",
+        "0.5",
+        "--out",
+        sweep.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let (h, rows) = read(&sweep);
+    assert_eq!(
+        h.join(","),
+        "speed,max_w_mid,min_w_mid,max_abs_a_mid,max_M_mid,max_axle_force,min_axle_force,daf,step,t_end"
+    );
+    let row = &rows[0];
+    let t_end = row[9];
+    assert!(
+        (t_end - ((105.0 + 20.0) / 50.0 + 0.5)).abs() < 1e-12,
+        "{t_end}"
+    );
+    let sim = dir.join("sim.csv");
+    let (ok, _, err) = vbi(&[
+        "simulate",
+        "--train",
+        train.to_str().unwrap(),
+        "--set",
+        "train.speed=50",
+        "--t-end",
+        &format!("{t_end:e}"),
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let (_, hist) = read(&sim);
+    let max_w = hist.iter().map(|r| r[1]).fold(f64::MIN, f64::max);
+    let min_w = hist.iter().map(|r| r[1]).fold(f64::MAX, f64::min);
+    let max_f = hist
+        .iter()
+        .flat_map(|r| r[6..9].iter().copied())
+        .fold(f64::MIN, f64::max);
+    // The CSV prints 13 significant digits.
+    assert!(
+        (max_w - row[1]).abs() <= 1e-11 * row[1].abs(),
+        "{max_w} vs {}",
+        row[1]
+    );
+    assert!(
+        (min_w - row[2]).abs() <= 1e-11 * row[1].abs(),
+        "{min_w} vs {}",
+        row[2]
+    );
+    assert_eq!(max_f, 150e3);
+    assert_eq!(row[5], 150e3);
+}
+
+/// At a crawl the response is quasi-static: the DAF tends to 1 as v falls (the dynamic increment
+/// grows with α = v/(2·f₁·L), 0.0033 at 1 m/s on the train-bridge span; measured DAF 1.0127 at
+/// 4 m/s, 1.0015 at 1 m/s, 1.0005 at 0.5 m/s). The quasi-static maximum is the exact influence
+/// line, from which 5 modes differ by 7e-4 at most.
+#[test]
+fn a_crawling_train_has_a_daf_of_one() {
+    let dir = scratch("crawl");
+    let train = three_axles(&dir);
+    let sweep = dir.join("s.csv");
+    let (ok, _, err) = vbi(&[
+        "sweep",
+        "--train",
+        train.to_str().unwrap(),
+        "--speeds",
+        "1:4:3",
+        "--free-vibration",
+        "0",
+        "--out",
+        sweep.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let (_, rows) = read(&sweep);
+    let (slow, fast) = (rows[0][7], rows[1][7]);
+    assert!((slow - 1.0).abs() < 3e-3, "DAF at 1 m/s: {slow}");
+    assert!(
+        fast - 1.0 > 2.0 * (slow - 1.0).abs(),
+        "DAF at 4 m/s {fast}, at 1 m/s {slow}"
+    );
+}

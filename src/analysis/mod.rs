@@ -9,3 +9,4 @@
 
 pub mod context;
 pub mod sweep;
+pub mod train_sweep;

@@ -145,6 +145,11 @@ enum Command {
         /// Free-vibration time after the rear axle leaves the beam [s].
         #[arg(long, value_name = "S", default_value_t = DEFAULT_FREE_VIBRATION, value_parser = non_negative_seconds, allow_hyphen_values = true)]
         free_vibration: f64,
+        /// Sweep a train instead of the preset's car (a built-in name or a train file); writes
+        /// speed,max_w_mid,min_w_mid,max_abs_a_mid,max_M_mid,max_axle_force,min_axle_force,daf,step,t_end
+        /// with daf = max w_mid / the train's quasi-static maximum of w_mid.
+        #[arg(long, value_name = "NAME|FILE")]
+        train: Option<String>,
         /// Output CSV file.
         #[arg(long)]
         out: PathBuf,
@@ -358,6 +363,65 @@ fn check_sweep_work(
     )))
 }
 
+/// `vbi sweep --train`.
+fn train_sweep_command(
+    model: ModelArgs,
+    limit: WorkLimit,
+    speeds: SpeedRange,
+    free_vibration: f64,
+    train_name: &str,
+    out: PathBuf,
+    jobs: Option<usize>,
+) -> Result<(), CliError> {
+    use vbi::analysis::train_sweep::{run_train_sweep, TRAIN_SWEEP_CSV_HEADER};
+    use vbi::physics::train::{automatic_step, Train};
+    let train = Train::lookup(train_name).map_err(|e| e.to_string())?;
+    let p = model.params_with_train(true)?;
+    let list = speeds.speeds();
+    let axles = train.axle_count() as f64;
+    let mut work = 0.0;
+    for &v in &list {
+        let pv = vbi::analysis::sweep::params_at_speed(&p, v)?;
+        let h = if pv.solver.step > 0.0 {
+            pv.solver.step
+        } else {
+            automatic_step(&pv, &train)
+        };
+        let steps = ((pv.beam.length + train.length()) / v + free_vibration) / h + 4.0;
+        work += steps * (pv.beam.modes as f64 + 2.0 + (pv.beam.modes as f64 + 1.0) * axles);
+    }
+    if work > limit.max_work {
+        return Err(CliError::usage(format!(
+            "this sweep needs about {work:.3e} work units over {} speeds, more than --max-work {:e}; sweep fewer speeds, a shorter --free-vibration or fewer beam.modes, or raise --max-work",
+            list.len(),
+            limit.max_work
+        )));
+    }
+    let start = std::time::Instant::now();
+    let rows = match jobs {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .map_err(|e| e.to_string())?
+            .install(|| run_train_sweep(&p, &train, &list, free_vibration, &|| ())),
+        None => run_train_sweep(&p, &train, &list, free_vibration, &|| ()),
+    }?;
+    let mut text = format!("{TRAIN_SWEEP_CSV_HEADER}\n");
+    for r in &rows {
+        text.push_str(&r.csv_line());
+        text.push('\n');
+    }
+    write_text(&out, &text)?;
+    eprintln!(
+        "wrote {} speeds of {} to {} in {:.2} s",
+        rows.len(),
+        train.name,
+        out.display(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
 fn sweep_command(
     model: ModelArgs,
     limit: WorkLimit,
@@ -367,7 +431,7 @@ fn sweep_command(
     plot: Option<PathBuf>,
     jobs: Option<usize>,
 ) -> Result<(), CliError> {
-    let p = model.params()?;
+    let p = model.params_with_train(false)?;
     let list = speeds.speeds();
     check_sweep_work(&p, &list, free_vibration, &limit)?;
     let bar = if std::io::stderr().is_terminal() {
@@ -653,6 +717,17 @@ fn run(cli: Cli) -> Result<(), CliError> {
             limit,
             speeds,
             free_vibration,
+            train: Some(train),
+            out,
+            plot: _,
+            jobs,
+        } => train_sweep_command(model, limit, speeds, free_vibration, &train, out, jobs),
+        Command::Sweep {
+            model,
+            limit,
+            speeds,
+            free_vibration,
+            train: None,
             out,
             plot,
             jobs,
