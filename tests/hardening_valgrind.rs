@@ -246,7 +246,8 @@ fn memcheck(child: &str) {
         eprintln!("valgrind not installed: skipped");
         return;
     }
-    common::packed(); // build the .so outside valgrind
+    // Build and pack the .so outside valgrind; the child takes it from PACKED_DIR_ENV.
+    let packed_dir = common::packed().fmu.parent().unwrap().to_path_buf();
     let exe = std::env::current_exe().unwrap();
     let t0 = std::time::Instant::now();
     let out = Command::new("valgrind")
@@ -259,6 +260,7 @@ fn memcheck(child: &str) {
             "--num-callers=30",
         ])
         .arg(&exe)
+        .env(common::PACKED_DIR_ENV, &packed_dir)
         .args([
             "--ignored",
             "--exact",

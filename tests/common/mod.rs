@@ -59,10 +59,28 @@ fn build_cdylib() -> PathBuf {
     lib.expect("no cdylib artifact reported by cargo")
 }
 
-/// Builds the cdylib and packs the FMU (once per test binary).
+/// Set by a test for a child process it starts (the valgrind tests): the directory where
+/// [`packed`] packed the FMU, which the child then uses as it is instead of building and packing
+/// again (under valgrind, deflating the 40 MB debug library took minutes per child).
+pub const PACKED_DIR_ENV: &str = "VBI_TEST_PACKED_DIR";
+
+/// Builds the cdylib and packs the FMU (once per test binary), or takes the FMU a parent
+/// process packed ([`PACKED_DIR_ENV`]).
 pub fn packed() -> &'static Packed {
     static PACKED: OnceLock<Packed> = OnceLock::new();
     PACKED.get_or_init(|| {
+        if let Some(dir) = std::env::var_os(PACKED_DIR_ENV) {
+            let dir = PathBuf::from(dir);
+            let packed = Packed {
+                fmu: dir.join("VehicleBridge.fmu"),
+                so: dir.join("unpacked/binaries/linux64/VehicleBridge.so"),
+            };
+            assert!(
+                packed.fmu.is_file() && packed.so.is_file(),
+                "{PACKED_DIR_ENV}={dir:?}: no packed FMU"
+            );
+            return packed;
+        }
         let so = build_cdylib();
         let exe = std::env::current_exe().unwrap();
         let stem = exe.file_stem().unwrap().to_string_lossy().to_string();
@@ -77,7 +95,10 @@ pub fn packed() -> &'static Packed {
 
         let fmu = dir.join("VehicleBridge.fmu");
         let mut zip = zip::ZipWriter::new(std::fs::File::create(&fmu).unwrap());
-        let opts = zip::write::SimpleFileOptions::default();
+        // Stored, not deflated: deflating the 40 MB debug library took ~5 s of CPU in every
+        // test binary (a debug build of the compressor).
+        let opts = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Stored);
         zip.start_file("modelDescription.xml", opts).unwrap();
         zip.write_all(xml.as_bytes()).unwrap();
         zip.start_file("binaries/linux64/VehicleBridge.so", opts)
@@ -421,12 +442,23 @@ pub fn guid_of(kind: ModelKind) -> CString {
 
 /// Value reference of a variable of `kind` (Bridge or Vehicle2DOF), from its table.
 pub fn vr_of(kind: ModelKind, name: &str) -> u32 {
-    vbi::fmi2::part::part_table(kind)
-        .unwrap()
+    // `part_table` builds the table on each call; the tests look names up at every step
+    // (hardening_threads: most of its time in a debug build), so keep one copy per model.
+    static TABLES: [OnceLock<Vec<(String, u32)>>; 3] =
+        [OnceLock::new(), OnceLock::new(), OnceLock::new()];
+    let k = ModelKind::ALL.iter().position(|&m| m == kind).unwrap();
+    TABLES[k]
+        .get_or_init(|| {
+            vbi::fmi2::part::part_table(kind)
+                .unwrap()
+                .into_iter()
+                .map(|v| (v.name, v.vr))
+                .collect()
+        })
         .iter()
-        .find(|v| v.name == name)
+        .find(|(n, _)| n == name)
         .unwrap_or_else(|| panic!("no variable {name} in {kind:?}"))
-        .vr
+        .1
 }
 
 impl Raw {
