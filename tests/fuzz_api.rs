@@ -28,8 +28,12 @@
 //!   derivatives; Vehicle2DOF: rail inputs set each step) gives outputs bit-identical to those
 //!   of a fresh instance of the model.
 //!
-//! Budget: `VBI_FUZZ_SECONDS` (default 60 when `CI` is set, 10 otherwise) for all three models
-//! together (they take turns: case `n` fuzzes `ModelKind::ALL[n % 3]`); `VBI_FUZZ_SEED` fixes
+//! Budget: `VBI_FUZZ_SECONDS` (default 10; `make test` 5, `make soak` 60; `CI` does not change
+//! it) for all three models together (they take turns: case `n` fuzzes `ModelKind::ALL[n % 3]`),
+//! but at least `VBI_FUZZ_MIN_CASES` cases (default 0; `make test` 900, `make soak` 0), so
+//! that a short run covers the same cases `0..VBI_FUZZ_MIN_CASES` on any machine: with a fixed
+//! `VBI_FUZZ_SEED` that prefix is deterministic, and the same cases open the longer runs with
+//! that seed. `VBI_FUZZ_SEED` fixes
 //! the base seed (printed at the start), `VBI_FUZZ_CASE` replays one sequence with its trace
 //! printed, `VBI_FUZZ_KIND` (`VehicleBridge`, `Bridge` or `Vehicle2DOF`) runs only that
 //! model's cases. Run by hand with e.g.
@@ -1939,17 +1943,21 @@ impl Driver {
     }
 }
 
+/// `VBI_FUZZ_SECONDS`, default 10 s (the same with or without `CI`).
 fn budget() -> Duration {
-    let default = if std::env::var_os("CI").is_some() {
-        60.0
-    } else {
-        10.0
-    };
     let secs = std::env::var("VBI_FUZZ_SECONDS")
         .ok()
         .and_then(|s| s.parse::<f64>().ok())
-        .unwrap_or(default);
+        .unwrap_or(10.0);
     Duration::from_secs_f64(secs.max(0.0))
+}
+
+/// `VBI_FUZZ_MIN_CASES`, default 0: the cases run even when the budget is spent.
+fn min_cases() -> u64 {
+    std::env::var("VBI_FUZZ_MIN_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0)
 }
 
 /// The model fuzzed by case `case`: they take turns.
@@ -1984,7 +1992,8 @@ fn random_call_sequences_keep_every_invariant() {
             .unwrap_or_else(|| panic!("VBI_FUZZ_KIND={name}: not a model of this library"))
     });
     let budget = budget();
-    println!("fuzz: base seed {base}, budget {budget:?} (VBI_FUZZ_SEED={base} reproduces)");
+    let min_cases = min_cases();
+    println!("fuzz: base seed {base}, budget {budget:?}, at least {min_cases} cases (VBI_FUZZ_SEED={base} reproduces)");
     let mut stats = Stats::default();
     let t0 = Instant::now();
     let mut case = only.unwrap_or(0);
@@ -2003,7 +2012,10 @@ fn random_call_sequences_keep_every_invariant() {
                 "case {case} (VBI_FUZZ_SEED={base} VBI_FUZZ_CASE={case}): {f}"
             ));
         }
-        if only.is_some() || failures.len() >= 3 || t0.elapsed() >= budget {
+        if only.is_some()
+            || failures.len() >= 3
+            || (t0.elapsed() >= budget && case + 1 >= min_cases)
+        {
             break;
         }
         case += 1;

@@ -1,5 +1,9 @@
-//! Long runs: 10⁶ communication steps (10⁵ in a debug build, see [`steps`]) of the FMU (N = 5, h = 1 ms, so 1000 s: the crossing
+//! Long runs: `VBI_LONG_STEPS` communication steps of the FMU (N = 5, h = 1 ms: the crossing
 //! takes 2.1 s, then free vibration), the communication points computed as `start + i·h`.
+//! `make soak` runs 10⁶ steps (1000 s) in a release build
+//! (`VBI_LONG_STEPS=1000000 cargo test --release --test hardening_long_run`); `make test` runs
+//! 10⁵ (100 s) in the debug build. Unset: 10⁶ in a release build, 10⁵ in a debug one (see
+//! [`steps`]); `CI` does not change it.
 //!
 //! - Time: every `fmi2DoStep(start + i·h, h)` is accepted (its point matches the FMU's time
 //!   within the 1e-9 relative tolerance although `start + i·h + h` and `start + (i+1)·h` may
@@ -21,9 +25,8 @@ mod common;
 use common::{output_vrs, vr, Fmi2Status, Raw};
 use vbi::physics::{Params, Simulation};
 
-/// 10⁶ in a release test build (`cargo test --release --test hardening_long_run`), 10⁵ in a
-/// debug one (~1 min for 10⁶ steps in debug);
-/// `VBI_LONG_STEPS` overrides.
+/// `VBI_LONG_STEPS` (`make test`: 100000 in debug, `make soak`: 1000000 in release); unset, 10⁶
+/// in a release test build and 10⁵ in a debug one (~1 min for 10⁶ steps in debug).
 fn steps() -> u64 {
     std::env::var("VBI_LONG_STEPS")
         .ok()
@@ -91,7 +94,7 @@ fn fmu_run(rho: f64) -> Vec<f64> {
         Fmi2Status::Ok
     );
     // The FMU's time is the last target, start + (n-1)·h + h, which must be the exact value
-    // start + n·h within one ulp (here both are exactly 1000.0).
+    // start + n·h within one ulp (with 10⁶ steps both are exactly 1000.0).
     assert_eq!(t, START + (n - 1) as f64 * H + H);
     assert_eq!(t, stop, "final time {t} differs from start + n·h = {stop}");
     // One more step would pass stopTime: refused.
@@ -204,7 +207,7 @@ fn changes(kind: ModelKind, rho: f64, energies: &[f64]) -> (f64, f64) {
 }
 
 /// Bridge: one undamped 100 kN load crossing at 55.6 m/s (position set each step, with its
-/// derivative; load 2 stays off the beam), then 10⁶ steps in total of free vibration; the modal energy
+/// derivative; load 2 stays off the beam), then free vibration, `steps()` in total; the modal energy
 /// Σ ½ m_b (q̇ₙ² + ωₙ² qₙ²) from the FMU state.
 fn bridge(rho: f64) -> (f64, f64) {
     let p = Params::preset("train-bridge").unwrap();

@@ -1,5 +1,5 @@
-//! Memory: 1000 instantiate / simulate / free cycles under valgrind memcheck, with zero
-//! errors and zero bytes definitely lost.
+//! Memory: instantiate / simulate / free cycles under valgrind memcheck, with zero errors and
+//! zero bytes definitely lost; and load / unload cycles of the library.
 //!
 //! The test re-runs this test binary under `valgrind --leak-check=full` with only the
 //! ignored `cycles_child` test, which loads the FMU's shared library and does the cycles.
@@ -8,8 +8,15 @@
 //! inputs with order-1 input derivatives), initialize, 3 steps (the halves: inputs set at every
 //! step), read outputs (the halves: and order-1 output derivatives), save, serialize,
 //! deserialize, restore and free an FMU state, refused calls, terminate, reset, free.
-//! `VBI_VALGRIND_CYCLES` changes the count. Without valgrind the test is skipped, except
-//! under CI (`CI` set), where it fails: CI must install valgrind.
+//!
+//! Sizes, from the environment (the Makefile sets both; see its header):
+//! - `VBI_VALGRIND_CYCLES`: cycles in total, default 90 (30 per model); `make test` 90,
+//!   `make soak` 1000 (334 + 333 + 333).
+//! - `VBI_VALGRIND_LOADS`: loads of the library in `load_unload_child`, each instantiating all
+//!   three models, default 2; `make test` 2, `make soak` 10.
+//!
+//! `CI` does not change the sizes. Without valgrind the test is skipped, except under CI
+//! (`CI` set), where it fails: CI must install valgrind.
 
 mod common;
 
@@ -19,11 +26,20 @@ use std::process::Command;
 use vbi::fmi2::part::{PartCausality, PartVar};
 use vbi::physics::ParamId;
 
+/// `VBI_VALGRIND_CYCLES`, default 90 (30 per model).
 fn cycles() -> usize {
     std::env::var("VBI_VALGRIND_CYCLES")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(1000)
+        .unwrap_or(90)
+}
+
+/// `VBI_VALGRIND_LOADS`, default 2 (a second load catches what survives an unload).
+fn loads() -> usize {
+    std::env::var("VBI_VALGRIND_LOADS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(2)
 }
 
 /// The halves' inputs at time `t` of cycle `i`: `(vrs, values, derivatives)`; the derivatives
@@ -193,7 +209,8 @@ fn cycles_child() {
 }
 
 /// Loads and unloads the library (as FMPy does for every run) with one instance of each of
-/// the three models per load, `VBI_VALGRIND_CYCLES / 100` times (a debug .so is slow to load under valgrind).
+/// the three models per load, `VBI_VALGRIND_LOADS` times (about 1 s of CPU per load of the
+/// debug .so under valgrind).
 /// Regression: the variable table cached in a static leaked 4 KiB per load.
 #[test]
 #[ignore = "run by valgrind_memcheck_of_load_unload_cycles"]
@@ -213,7 +230,7 @@ fn load_unload_child() {
     let log = Box::new(Log::default());
     let cb = common::recording_callbacks(&log);
     let guids: Vec<_> = ModelKind::ALL.into_iter().map(common::guid_of).collect();
-    let n = (cycles() / 100).max(1);
+    let n = loads().max(1);
     for _ in 0..n {
         unsafe {
             let lib = libloading::Library::new(&so).unwrap();

@@ -1,6 +1,6 @@
-"""1000 FMPy FMU2Slave cycles under valgrind memcheck, taking VehicleBridge.fmu, Bridge.fmu and
-Vehicle2DOF.fmu in turn (334 + 333 + 333, in one valgrind process): no error and no definitely
-lost block whose allocation stack passes through the FMUs' shared library.
+"""FMPy FMU2Slave cycles under valgrind memcheck, taking VehicleBridge.fmu, Bridge.fmu and
+Vehicle2DOF.fmu in turn (cycle i runs model i % 3, in one valgrind process): no error and no
+definitely lost block whose allocation stack passes through the FMUs' shared library.
 
 Python itself reports "possibly lost" and a few definitely lost blocks of its own, so the
 valgrind output is parsed and only records with a frame in VehicleBridge.so, Bridge.so or
@@ -8,8 +8,9 @@ Vehicle2DOF.so (the same library under the three FMUs' names), or a ``vbi::`` sy
 code right below the allocator (the unloaded library) count. This found
 a 4 KiB leak per load of the library (the cached variable table), fixed in
 src/fmi2/variables.rs (``guid``). ``PYTHONMALLOC=malloc`` makes Python's allocations visible to valgrind.
-``VBI_VALGRIND_CYCLES`` changes the total number of cycles. Skipped without valgrind unless ``CI``
-is set (CI must install valgrind).
+``VBI_VALGRIND_CYCLES`` is the total number of cycles: default 90 (30 per model), ``make test``
+90, ``make soak`` 1000 (334 + 333 + 333); ``CI`` does not change it. Skipped without valgrind
+unless ``CI`` is set (CI must install valgrind).
 """
 
 from __future__ import annotations
@@ -96,7 +97,7 @@ def test_fmpy_cycles_under_valgrind(all_fmus, tmp_path):
         if os.environ.get("CI"):
             pytest.fail("valgrind is not installed (apt-get install valgrind)")
         pytest.skip("valgrind not installed")
-    cycles = int(os.environ.get("VBI_VALGRIND_CYCLES", "1000"))
+    cycles = int(os.environ.get("VBI_VALGRIND_CYCLES", "90"))
     log = tmp_path / "valgrind.log"
     env = dict(os.environ, PYTHONMALLOC="malloc")
     t0 = time.monotonic()
