@@ -16,6 +16,26 @@ fn committed_model_descriptions_equal_generated() {
     }
 }
 
+/// modelDescription/ holds exactly one file per model of the registry (the Python validators
+/// take their list of FMUs from it).
+#[test]
+fn the_committed_model_descriptions_are_the_registry() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("modelDescription");
+    let mut files: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| {
+            format!(
+                "modelDescription/{}",
+                e.unwrap().file_name().to_string_lossy()
+            )
+        })
+        .collect();
+    files.sort();
+    let mut registry: Vec<String> = REGISTRY.iter().map(|m| m.committed_path()).collect();
+    registry.sort();
+    assert_eq!(files, registry);
+}
+
 /// The tests' per-model knowledge ([`common::ModelKind`]) covers every model of the registry,
 /// in registry order: a model added to the registry without it fails here.
 #[test]

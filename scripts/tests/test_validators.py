@@ -28,12 +28,14 @@ from fmpy.validation import validate_fmu
 from conftest import REPO_ROOT, venv_tool
 
 XSD = Path(fmpy.__file__).resolve().parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
-MODELS = ("VehicleBridge", "Bridge", "Vehicle2DOF")
+# Every model of the registry: fmu-build writes modelDescription/<Model>.xml for each, and
+# tests/fmu_model_description.rs checks that the folder holds exactly the registry's files.
+MODELS = tuple(sorted(p.stem for p in (REPO_ROOT / "modelDescription").glob("*.xml")))
 
 
 @pytest.fixture(params=MODELS)
 def model(request, fmu_path):
-    """(FMU path, committed model description) of each model; fmu-build writes all three."""
+    """(FMU path, committed model description) of each model; fmu-build writes them all."""
     name = request.param
     path = fmu_path.parent / f"{name}.fmu"
     assert path.exists(), path
