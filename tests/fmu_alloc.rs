@@ -1,0 +1,111 @@
+//! No allocation per `fmi2DoStep`, for every model of the registry, checked with a counting
+//! global allocator (this test binary only): after initialization and one warm-up step,
+//! 200 communication steps (the halves with moving, changing inputs extrapolated by their
+//! derivatives, so loads enter the beam and sub-steps are cut there) allocate nothing.
+
+#[path = "common/mod.rs"]
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::ffi::CString;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use vbi::fmi2::api::*;
+use vbi::fmi2::types::{Fmi2CallbackFunctions, Fmi2Status};
+use vbi::fmi2Instantiate;
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn do_step_allocates_nothing() {
+    use common::{vr_of, ModelKind};
+    for kind in ModelKind::ALL {
+        let log = Box::new(common::Log::default());
+        let callbacks = Box::new(Fmi2CallbackFunctions {
+            logger: Some(common::recording_logger()),
+            allocate_memory: None,
+            free_memory: None,
+            step_finished: None,
+            component_environment: &*log as *const common::Log as *mut _,
+        });
+        let name = CString::new("alloc").unwrap();
+        let guid = CString::new(kind.guid().unwrap()).unwrap();
+        let loc = CString::new("file:///tmp").unwrap();
+        let h = 1e-3;
+        // SAFETY: valid strings and callbacks that outlive the instance.
+        unsafe {
+            let c = fmi2Instantiate(
+                name.as_ptr(),
+                1,
+                guid.as_ptr(),
+                loc.as_ptr(),
+                &*callbacks,
+                0,
+                0,
+            );
+            assert!(!c.is_null());
+            assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), Fmi2Status::Ok);
+            assert_eq!(fmi2EnterInitializationMode(c), Fmi2Status::Ok);
+            let inputs: Vec<(u32, f64, f64)> = match kind {
+                // Two loads entering the beam at 55.6 m/s with growing forces.
+                ModelKind::Bridge => vec![
+                    (vr_of(kind, "load[1].position"), -0.05, 55.6),
+                    (vr_of(kind, "load[1].force"), 1.4e5, 1e3),
+                    (vr_of(kind, "load[2].position"), -0.01, 55.6),
+                    (vr_of(kind, "load[2].force"), 1.4e5, 1e3),
+                ],
+                ModelKind::Vehicle2DOF => vec![
+                    (vr_of(kind, "rail[1].deflection"), 0.0, 1e-3),
+                    (vr_of(kind, "rail[2].velocity"), 0.0, 1e-2),
+                ],
+                ModelKind::VehicleBridge => vec![],
+            };
+            for &(vr, x, _) in &inputs {
+                assert_eq!(fmi2SetReal(c, &vr, 1, &x), Fmi2Status::Ok);
+            }
+            assert_eq!(fmi2ExitInitializationMode(c), Fmi2Status::Ok);
+            for &(vr, _, d) in &inputs {
+                assert_eq!(
+                    fmi2SetRealInputDerivatives(c, &vr, 1, &1, &d),
+                    Fmi2Status::Ok
+                );
+            }
+            assert_eq!(fmi2DoStep(c, 0.0, h, 1), Fmi2Status::Ok);
+            let before = ALLOCATIONS.load(Ordering::Relaxed);
+            for i in 1..=200 {
+                assert_eq!(
+                    fmi2DoStep(c, i as f64 * h, h, 1),
+                    Fmi2Status::Ok,
+                    "{kind:?}"
+                );
+            }
+            let allocated = ALLOCATIONS.load(Ordering::Relaxed) - before;
+            assert_eq!(
+                allocated, 0,
+                "{kind:?}: {allocated} allocations in 200 fmi2DoStep"
+            );
+            fmi2FreeInstance(c);
+        }
+    }
+}
