@@ -48,8 +48,9 @@ fn model_kinds_cover_the_registry() {
     assert_eq!(kinds, registry);
 }
 
-/// No file of the FMI layer names a model of the registry, or reaches into `crate::models`
-/// outside a line marked as a test-only exception: the layer is generic over the trait.
+/// No file of the FMI layer names a model of the registry, or reaches into `crate::models` or
+/// `crate::physics` outside a line marked as a test-only exception: the layer is generic over
+/// the trait and has its own value types.
 #[test]
 fn the_fmi_layer_names_no_model() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/fmi2");
@@ -74,8 +75,10 @@ fn the_fmi_layer_names_no_model() {
                     ));
                 }
             }
-            if line.contains("models::") {
-                found.push(format!("{}:{}: models::", path.display(), n + 1));
+            for module in ["models::", "physics::"] {
+                if line.contains(module) {
+                    found.push(format!("{}:{}: {module}", path.display(), n + 1));
+                }
             }
         }
     }

@@ -133,6 +133,16 @@ const ORDERS: &[c_int] = &[1, 1, 1, 1, 1, 0, 2, -1];
 
 // ----- the models -----
 
+/// The driver's name for a variable's FMI type.
+fn param_kind(t: vbi::fmi2::model::VarType) -> ParamKind {
+    use vbi::fmi2::model::VarType;
+    match t {
+        VarType::Real => ParamKind::Real,
+        VarType::Integer => ParamKind::Integer,
+        VarType::Boolean => ParamKind::Boolean,
+    }
+}
+
 fn kind_index(kind: ModelKind) -> usize {
     ModelKind::ALL.iter().position(|&k| k == kind).unwrap()
 }
@@ -155,7 +165,7 @@ impl Model {
         for v in kind.table() {
             match v.causality {
                 Causality::Parameter | Causality::CalculatedParameter => {
-                    params.push((v.vr, v.kind, ParamId::from_name(&v.name).ok()))
+                    params.push((v.vr, param_kind(v.kind), ParamId::from_name(&v.name).ok()))
                 }
                 Causality::Input => inputs.push(v.vr),
                 Causality::Output => outputs.push(v.vr),

@@ -21,9 +21,9 @@ use super::erased::{find_by_guid, ModelType};
 use super::instance::Instance;
 use super::logging::{c_string, LogCategory, Logger};
 use super::machine::{CallResult, Failure, Func};
+use super::model::{Value, VarType};
 use super::state::{FmuStateBox, SavedState};
 use super::types::*;
-use crate::physics::{ParamKind, ParamValue};
 use std::ffi::{c_char, c_int, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::ptr;
@@ -520,9 +520,9 @@ pub unsafe extern "C" fn fmi2SetReal(
             let vrs = slice(vr, nvr, "vr[]")?;
             let values: Vec<_> = slice(value, nvr, "value[]")?
                 .iter()
-                .map(|&x| ParamValue::Real(x))
+                .map(|&x| Value::Real(x))
                 .collect();
-            inst.set(vrs, &values, ParamKind::Real)
+            inst.set(vrs, &values, VarType::Real)
         })
     }
 }
@@ -544,9 +544,9 @@ pub unsafe extern "C" fn fmi2SetInteger(
             let vrs = slice(vr, nvr, "vr[]")?;
             let values: Vec<_> = slice(value, nvr, "value[]")?
                 .iter()
-                .map(|&n| ParamValue::Integer(i64::from(n)))
+                .map(|&n| Value::Integer(i64::from(n)))
                 .collect();
-            inst.set(vrs, &values, ParamKind::Integer)
+            inst.set(vrs, &values, VarType::Integer)
         })
     }
 }
@@ -568,9 +568,9 @@ pub unsafe extern "C" fn fmi2SetBoolean(
             let vrs = slice(vr, nvr, "vr[]")?;
             let values: Vec<_> = slice(value, nvr, "value[]")?
                 .iter()
-                .map(|&b| ParamValue::Boolean(b != FMI2_FALSE))
+                .map(|&b| Value::Boolean(b != FMI2_FALSE))
                 .collect();
-            inst.set(vrs, &values, ParamKind::Boolean)
+            inst.set(vrs, &values, VarType::Boolean)
         })
     }
 }

@@ -5,9 +5,9 @@
 //! static side (variables, model description, documentation, state encoding) as plain
 //! function pointers, so that a registry is a `static` array of them.
 
+use super::model::Value;
 use super::model::{Budget, DefaultExperiment, Model, PhysicsExpected, StepError, Variable};
 use super::variables::{canonical_text, fnv1a128, format_guid, GUID_LEN};
-use crate::physics::ParamValue;
 use std::any::Any;
 use std::sync::OnceLock;
 
@@ -20,7 +20,7 @@ pub trait DynModel: Send {
     fn set(
         &mut self,
         vrs: &[u32],
-        values: &[ParamValue],
+        values: &[Value],
         warnings: &mut Vec<String>,
     ) -> Result<(), String>;
     fn exit_initialization(&mut self, budget: &Budget) -> Result<(), String>;
@@ -53,7 +53,7 @@ impl<M: Model> DynModel for M {
     fn set(
         &mut self,
         vrs: &[u32],
-        values: &[ParamValue],
+        values: &[Value],
         warnings: &mut Vec<String>,
     ) -> Result<(), String> {
         Model::set(self, vrs, values, warnings)

@@ -14,10 +14,10 @@ use super::erased::{DynModel, ModelType};
 use super::logging::{LogCategory, Logger};
 use super::machine::{times_match, CallResult, Failure, Func, Mode, TIME_REL_TOL};
 use super::model::{Budget, Causality, StepError, Variability};
+use super::model::{Value, VarType};
 use super::state::{SavedState, StateHeader};
 use super::types::Fmi2Status;
 use super::variables::{kind_name, VarIndex, VarInfo};
-use crate::physics::{ParamKind, ParamValue};
 use std::ffi::CString;
 
 /// Default of [`max_work_per_call`]: internal steps × work per step that one call may
@@ -277,7 +277,7 @@ impl Instance {
     // ----- values -----
 
     /// The variable `vr`, which must be of type `kind`.
-    fn resolve(&self, vr: u32, kind: ParamKind) -> CallResult<&VarInfo> {
+    fn resolve(&self, vr: u32, kind: VarType) -> CallResult<&VarInfo> {
         let v = self.resolve_any(vr)?;
         if v.kind != kind {
             return Err(Failure::error(format!(
@@ -299,7 +299,7 @@ impl Instance {
         })
     }
 
-    fn check_all(&self, vrs: &[u32], kind: ParamKind) -> CallResult {
+    fn check_all(&self, vrs: &[u32], kind: VarType) -> CallResult {
         for &vr in vrs {
             self.resolve(vr, kind)?;
         }
@@ -308,7 +308,7 @@ impl Instance {
 
     /// `fmi2GetReal`.
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> CallResult {
-        self.check_all(vrs, ParamKind::Real)?;
+        self.check_all(vrs, VarType::Real)?;
         self.model
             .get_real(vrs, out, &budget())
             .map_err(Failure::error)
@@ -316,7 +316,7 @@ impl Instance {
 
     /// `fmi2GetInteger`.
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> CallResult {
-        self.check_all(vrs, ParamKind::Integer)?;
+        self.check_all(vrs, VarType::Integer)?;
         let mut wide = vec![0i64; vrs.len()];
         self.model
             .get_integer(vrs, &mut wide)
@@ -330,7 +330,7 @@ impl Instance {
 
     /// `fmi2GetBoolean`.
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> CallResult {
-        self.check_all(vrs, ParamKind::Boolean)?;
+        self.check_all(vrs, VarType::Boolean)?;
         self.model.get_boolean(vrs, out).map_err(Failure::error)
     }
 
@@ -351,7 +351,7 @@ impl Instance {
 
     /// `fmi2SetReal`/`Integer`/`Boolean`; every value reference is checked before any value
     /// is written.
-    pub fn set(&mut self, vrs: &[u32], values: &[ParamValue], kind: ParamKind) -> CallResult {
+    pub fn set(&mut self, vrs: &[u32], values: &[Value], kind: VarType) -> CallResult {
         for (&vr, value) in vrs.iter().zip(values) {
             let v = self.resolve(vr, kind)?;
             match v.causality {
@@ -367,7 +367,7 @@ impl Instance {
                     }
                 }
                 Causality::Input => {
-                    if let ParamValue::Real(x) = value {
+                    if let Value::Real(x) = value {
                         if !x.is_finite() {
                             return Err(Failure::error(format!(
                                 "input {} (value reference {vr}) = {x} is not finite",

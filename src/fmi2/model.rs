@@ -11,9 +11,24 @@
 //! fixed parameters only before initialization) and, for inputs, the value is finite. A model
 //! answers with `Err(message)`; the layer logs it and returns `fmi2Error`.
 
-use crate::physics::{ParamKind, ParamValue};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
+
+/// The FMI type of a variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VarType {
+    Real,
+    Integer,
+    Boolean,
+}
+
+/// A value of a variable (Integer values are kept wide; the layer narrows to `fmi2Integer`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Value {
+    Real(f64),
+    Integer(i64),
+    Boolean(bool),
+}
 
 /// `causality` of a variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -59,16 +74,16 @@ impl Variability {
 pub struct Variable {
     pub name: String,
     pub vr: u32,
-    pub kind: ParamKind,
+    pub kind: VarType,
     pub causality: Causality,
     pub variability: Variability,
     /// `initial` attribute; `None` means the standard's default.
     pub initial: Option<&'static str>,
-    pub start: Option<ParamValue>,
+    pub start: Option<Value>,
     /// Unit name (declared in `UnitDefinitions`); empty for none.
     pub unit: &'static str,
-    pub min: Option<ParamValue>,
-    pub max: Option<ParamValue>,
+    pub min: Option<Value>,
+    pub max: Option<Value>,
     pub description: String,
     /// Outputs: the value references of the inputs with direct feed-through
     /// (`ModelStructure/Outputs/Unknown/@dependencies`); empty otherwise.
@@ -203,7 +218,7 @@ pub trait Model: Send + Sized + 'static {
     fn set(
         &mut self,
         vrs: &[u32],
-        values: &[ParamValue],
+        values: &[Value],
         warnings: &mut Vec<String>,
     ) -> Result<(), String>;
     /// Leaving initialization mode: validates the parameters and builds the physics.

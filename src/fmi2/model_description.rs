@@ -5,9 +5,9 @@
 
 use super::erased::ModelType;
 use super::logging::LogCategory;
-use super::model::{Causality, Variable};
+use super::model::VarType;
+use super::model::{Causality, Value, Variable};
 use super::variables::{format_value, kind_name};
-use crate::physics::ParamKind;
 
 /// How to regenerate the committed file.
 pub const REGENERATE_COMMAND: &str = "cargo run -p fmu-build -- --write-model-description";
@@ -148,7 +148,7 @@ fn scalar_variable_xml(index: usize, v: &Variable) -> String {
     }
     s.push_str(">\n      <");
     s.push_str(kind_name(v.kind));
-    if !v.unit.is_empty() && v.kind == ParamKind::Real {
+    if !v.unit.is_empty() && v.kind == VarType::Real {
         s.push_str(&format!(" unit=\"{}\"", escape(v.unit)));
     }
     for (attr, value) in [("min", v.min), ("max", v.max), ("start", v.start)] {
@@ -243,7 +243,7 @@ initializationMode and stepComplete.</p>\n",
         h.push_str("<p>The FMU provides no output derivatives.</p>\n");
     }
     h.push_str("<h2>Variables</h2>\n<table>\n<tr><th>Name</th><th>VR</th><th>Type</th><th>Causality</th><th>Variability</th><th>Start</th><th>Unit</th><th>Min</th><th>Max</th><th>Description</th></tr>\n");
-    let opt = |v: Option<crate::physics::ParamValue>| v.map(format_value).unwrap_or_default();
+    let opt = |v: Option<Value>| v.map(format_value).unwrap_or_default();
     for v in &table {
         h.push_str(&format!(
             "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",

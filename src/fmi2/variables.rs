@@ -3,32 +3,32 @@
 //! reference.
 
 use super::model::{Causality, Variability, Variable};
-use crate::physics::{ParamKind, ParamValue};
+use super::model::{Value, VarType};
 
 /// Length of a formatted GUID, `{xxxxxxxx-xxxx-xxxx-xxxx-xxxxxxxxxxxx}`.
 pub const GUID_LEN: usize = 38;
 
 /// The FMI name of a type (`Real`, `Integer`, `Boolean`).
-pub fn kind_name(kind: ParamKind) -> &'static str {
+pub fn kind_name(kind: VarType) -> &'static str {
     match kind {
-        ParamKind::Real => "Real",
-        ParamKind::Integer => "Integer",
-        ParamKind::Boolean => "Boolean",
+        VarType::Real => "Real",
+        VarType::Integer => "Integer",
+        VarType::Boolean => "Boolean",
     }
 }
 
 /// Formats a value as it appears in the XML (`xs:double`, `xs:int`, `xs:boolean`).
-pub fn format_value(v: ParamValue) -> String {
+pub fn format_value(v: Value) -> String {
     match v {
-        ParamValue::Real(x) => format!("{x:?}"),
-        ParamValue::Integer(n) => n.to_string(),
-        ParamValue::Boolean(b) => b.to_string(),
+        Value::Real(x) => format!("{x:?}"),
+        Value::Integer(n) => n.to_string(),
+        Value::Boolean(b) => b.to_string(),
     }
 }
 
 /// The canonical text of a model's table, one line per variable; its GUID is its hash.
 pub fn canonical_text(identifier: &str, table: &[Variable]) -> String {
-    let opt = |v: Option<ParamValue>| v.map(format_value).unwrap_or_default();
+    let opt = |v: Option<Value>| v.map(format_value).unwrap_or_default();
     let mut text = format!("{identifier};fmi2;CoSimulation\n");
     for v in table {
         text.push_str(&format!(
@@ -87,7 +87,7 @@ pub fn format_guid(h: u128) -> String {
 pub struct VarInfo {
     pub vr: u32,
     pub name: String,
-    pub kind: ParamKind,
+    pub kind: VarType,
     pub causality: Causality,
     pub variability: Variability,
 }

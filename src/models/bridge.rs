@@ -22,11 +22,12 @@ use super::common::{
     HALF_START_TIME, WIRING_HTML,
 };
 use crate::fmi2::model::{
-    Budget, Causality, DefaultExperiment, Model, PhysicsExpected, StepError, Variability, Variable,
+    Budget, Causality, DefaultExperiment, Model, PhysicsExpected, StepError, Value, VarType,
+    Variability, Variable,
 };
 use crate::physics::beam::{BeamState, LoadInput, LoadedBeam, MAX_LOADS};
 use crate::physics::modes::shapes_and_slopes;
-use crate::physics::{ParamId, ParamKind, ParamValue, Params};
+use crate::physics::{ParamId, Params};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -380,14 +381,14 @@ impl Model for Bridge {
                 Var::LoadsCount => Variable {
                     name: var.name(),
                     vr: var.vr(),
-                    kind: ParamKind::Integer,
+                    kind: VarType::Integer,
                     causality: Causality::Parameter,
                     variability: Variability::Fixed,
                     initial: Some("exact"),
-                    start: Some(ParamValue::Integer(DEFAULT_LOADS)),
+                    start: Some(Value::Integer(DEFAULT_LOADS)),
                     unit: "",
-                    min: Some(ParamValue::Integer(1)),
-                    max: Some(ParamValue::Integer(MAX_LOADS as i64)),
+                    min: Some(Value::Integer(1)),
+                    max: Some(Value::Integer(MAX_LOADS as i64)),
                     description: var.description(),
                     dependencies: Vec::new(),
                 },
@@ -464,7 +465,7 @@ impl Model for Bridge {
     fn set(
         &mut self,
         vrs: &[u32],
-        values: &[ParamValue],
+        values: &[Value],
         warnings: &mut Vec<String>,
     ) -> Result<(), String> {
         let targets = resolve_all(vrs, Var::from_vr)?;
@@ -479,7 +480,7 @@ impl Model for Bridge {
         for (var, &value) in targets.into_iter().zip(values) {
             match (var, value) {
                 (Var::Param(p), _) => set_param(&mut self.params, p, value, warnings)?,
-                (Var::LoadsCount, ParamValue::Integer(n)) => {
+                (Var::LoadsCount, Value::Integer(n)) => {
                     if !(1..=MAX_LOADS as i64).contains(&n) {
                         warnings.push(format!(
                             "parameter loads.count = {n} is invalid: allowed [1, {MAX_LOADS}]"
@@ -487,12 +488,12 @@ impl Model for Bridge {
                     }
                     self.loads_count = n;
                 }
-                (Var::LoadPosition(i), ParamValue::Real(x)) => {
+                (Var::LoadPosition(i), Value::Real(x)) => {
                     self.loads[i].position = x;
                     self.loads[i].position_rate = 0.0;
                     inputs_changed = true;
                 }
-                (Var::LoadForce(i), ParamValue::Real(x)) => {
+                (Var::LoadForce(i), Value::Real(x)) => {
                     self.loads[i].force = x;
                     self.loads[i].force_rate = 0.0;
                     inputs_changed = true;

@@ -1,7 +1,7 @@
 //! What the models share: parameter rows from the one parameter table
 //! ([`crate::physics::ParamId::ALL`]), the start values, the default experiment.
 
-use crate::fmi2::model::{Causality, DefaultExperiment, Variability, Variable};
+use crate::fmi2::model::{Causality, DefaultExperiment, Value, VarType, Variability, Variable};
 use crate::physics::{ParamId, ParamKind, ParamValue, Params};
 
 /// The preset whose values are the parameters' start values.
@@ -31,6 +31,33 @@ pub fn start_params() -> Result<Params, String> {
     Params::preset(START_PRESET).map_err(|e| format!("start values: {e}"))
 }
 
+/// The FMI type of a parameter kind.
+pub fn var_type(kind: ParamKind) -> VarType {
+    match kind {
+        ParamKind::Real => VarType::Real,
+        ParamKind::Integer => VarType::Integer,
+        ParamKind::Boolean => VarType::Boolean,
+    }
+}
+
+/// A parameter value as the FMI layer holds it.
+pub fn to_value(v: ParamValue) -> Value {
+    match v {
+        ParamValue::Real(x) => Value::Real(x),
+        ParamValue::Integer(n) => Value::Integer(n),
+        ParamValue::Boolean(b) => Value::Boolean(b),
+    }
+}
+
+/// An FMI value as a parameter value.
+pub fn to_param_value(v: Value) -> ParamValue {
+    match v {
+        Value::Real(x) => ParamValue::Real(x),
+        Value::Integer(n) => ParamValue::Integer(n),
+        Value::Boolean(b) => ParamValue::Boolean(b),
+    }
+}
+
 /// A parameter's value reference: its index in [`ParamId::ALL`], the same in every model.
 pub fn param_vr(p: ParamId) -> u32 {
     ParamId::ALL.iter().position(|&q| q == p).unwrap_or(0) as u32
@@ -43,13 +70,13 @@ pub fn param_of_vr(vr: u32, params: &[ParamId]) -> Option<ParamId> {
 }
 
 /// The `min` and `max` attributes of a parameter: its valid range (none for Booleans).
-pub fn param_bounds(p: ParamId) -> (Option<ParamValue>, Option<ParamValue>) {
+pub fn param_bounds(p: ParamId) -> (Option<Value>, Option<Value>) {
     let (lo, hi) = p.range();
     match p.kind() {
-        ParamKind::Real => (Some(ParamValue::Real(lo)), Some(ParamValue::Real(hi))),
+        ParamKind::Real => (Some(Value::Real(lo)), Some(Value::Real(hi))),
         ParamKind::Integer => (
-            Some(ParamValue::Integer(lo as i64)),
-            Some(ParamValue::Integer(hi as i64)),
+            Some(Value::Integer(lo as i64)),
+            Some(Value::Integer(hi as i64)),
         ),
         ParamKind::Boolean => (None, None),
     }
@@ -61,11 +88,11 @@ pub fn param_variable(p: ParamId, start: &Params) -> Variable {
     Variable {
         name: p.name().to_string(),
         vr: param_vr(p),
-        kind: p.kind(),
+        kind: var_type(p.kind()),
         causality: Causality::Parameter,
         variability: Variability::Fixed,
         initial: Some("exact"),
-        start: Some(start.get(p)),
+        start: Some(to_value(start.get(p))),
         unit: p.unit(),
         min,
         max,
@@ -84,7 +111,7 @@ pub fn input_variable(
 ) -> Variable {
     Variable {
         causality: Causality::Input,
-        start: Some(ParamValue::Real(start)),
+        start: Some(Value::Real(start)),
         ..output_variable(name, vr, unit, description)
     }
 }
@@ -94,7 +121,7 @@ pub fn output_variable(name: String, vr: u32, unit: &'static str, description: S
     Variable {
         name,
         vr,
-        kind: ParamKind::Real,
+        kind: VarType::Real,
         causality: Causality::Output,
         variability: Variability::Continuous,
         initial: None,
@@ -157,9 +184,10 @@ pub fn resolve_all<V>(vrs: &[u32], from_vr: impl Fn(u32) -> Option<V>) -> Result
 pub fn set_param(
     params: &mut Params,
     p: ParamId,
-    value: ParamValue,
+    value: Value,
     warnings: &mut Vec<String>,
 ) -> Result<(), String> {
+    let value = to_param_value(value);
     if let Err(e) = p.check(value) {
         warnings.push(e.to_string());
     }

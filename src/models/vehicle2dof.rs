@@ -15,10 +15,12 @@ use super::common::{
     param_variable, param_vr, real_param, resolve, resolve_all, set_param, start_params,
     HALF_START_TIME, WIRING_HTML,
 };
-use crate::fmi2::model::{Budget, DefaultExperiment, Model, PhysicsExpected, StepError, Variable};
+use crate::fmi2::model::{
+    Budget, DefaultExperiment, Model, PhysicsExpected, StepError, Value, Variable,
+};
 use crate::physics::beam::MAX_LOADS;
 use crate::physics::vehicle::{vehicle_step, RailInput, Vehicle, VehicleState};
-use crate::physics::{ParamId, ParamValue, Params};
+use crate::physics::{ParamId, Params};
 use serde::{Deserialize, Serialize};
 
 /// The parameters taken from [`ParamId::ALL`].
@@ -305,7 +307,7 @@ impl Model for Vehicle2Dof {
     fn set(
         &mut self,
         vrs: &[u32],
-        values: &[ParamValue],
+        values: &[Value],
         warnings: &mut Vec<String>,
     ) -> Result<(), String> {
         let targets = resolve_all(vrs, Var::from_vr)?;
@@ -315,12 +317,12 @@ impl Model for Vehicle2Dof {
         for (var, &value) in targets.into_iter().zip(values) {
             match (var, value) {
                 (Var::Param(p), _) => set_param(&mut self.params, p, value, warnings)?,
-                (Var::RailDeflection(a), ParamValue::Real(x)) => {
+                (Var::RailDeflection(a), Value::Real(x)) => {
                     self.rails[a].deflection = x;
                     self.rails[a].deflection_rate = 0.0;
                     inputs_changed = true;
                 }
-                (Var::RailVelocity(a), ParamValue::Real(x)) => {
+                (Var::RailVelocity(a), Value::Real(x)) => {
                     self.rails[a].velocity = x;
                     self.rails[a].velocity_rate = 0.0;
                     inputs_changed = true;

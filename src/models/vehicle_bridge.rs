@@ -13,7 +13,9 @@ use super::common::{
     default_experiment, int_param, output_variable, param_of_vr, param_variable, param_vr,
     real_param, set_param, start_params,
 };
-use crate::fmi2::model::{Budget, DefaultExperiment, Model, PhysicsExpected, StepError, Variable};
+use crate::fmi2::model::{
+    Budget, DefaultExperiment, Model, PhysicsExpected, StepError, Value, Variable,
+};
 use crate::physics::{Outputs, ParamId, ParamValue, Params, Simulation, State};
 use serde::{Deserialize, Serialize};
 
@@ -259,7 +261,7 @@ impl Model for VehicleBridge {
     fn set(
         &mut self,
         vrs: &[u32],
-        values: &[ParamValue],
+        values: &[Value],
         warnings: &mut Vec<String>,
     ) -> Result<(), String> {
         let targets = vrs
