@@ -6,33 +6,14 @@
 #[path = "common/mod.rs"]
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
+#[path = "common/counting.rs"]
+mod counting;
+
+use counting::{allocations, Counting};
 use std::ffi::CString;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use vbi::fmi2::api::*;
 use vbi::fmi2::types::{Fmi2CallbackFunctions, Fmi2Status};
 use vbi::fmi2Instantiate;
-
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
@@ -92,7 +73,7 @@ fn do_step_allocates_nothing() {
                 );
             }
             assert_eq!(fmi2DoStep(c, 0.0, h, 1), Fmi2Status::Ok);
-            let before = ALLOCATIONS.load(Ordering::Relaxed);
+            let before = allocations();
             for i in 1..=200 {
                 assert_eq!(
                     fmi2DoStep(c, i as f64 * h, h, 1),
@@ -100,7 +81,7 @@ fn do_step_allocates_nothing() {
                     "{kind:?}"
                 );
             }
-            let allocated = ALLOCATIONS.load(Ordering::Relaxed) - before;
+            let allocated = allocations() - before;
             assert_eq!(
                 allocated, 0,
                 "{kind:?}: {allocated} allocations in 200 fmi2DoStep"

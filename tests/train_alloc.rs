@@ -3,31 +3,12 @@
 //! every contact configuration (entries, exits, the consistent accelerations there) and
 //! reading the outputs into a reused `TrainOutputs` allocates nothing.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+#[path = "common/counting.rs"]
+mod counting;
+
+use counting::{allocations, Counting};
 use vbi::physics::train::{Train, TrainOutputs, TrainSimulation, VehicleModel, VehicleSpec};
 use vbi::physics::Params;
-
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
@@ -70,14 +51,14 @@ fn stepping_allocates_nothing() {
     let mut out = sim.outputs();
     let mut out2 = TrainOutputs::default();
     sim.outputs_into(&mut out2);
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     let mut peak = 0.0f64;
     for i in 1..=500 {
         sim.advance_to(t_end * i as f64 / 500.0).unwrap();
         sim.outputs_into(&mut out);
         peak = peak.max(out.w_mid);
     }
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    let after = allocations();
     assert!(peak > 0.0);
     assert_eq!(after - before, 0, "allocations while stepping");
 }
