@@ -914,8 +914,8 @@ struct Snapshot {
     power_input: f64,
 }
 
-/// Cubic Hermite basis on one grid interval.
-struct Hermite {
+/// Cubic Hermite basis on one grid interval (shared with [`super::train`]).
+pub(super) struct Hermite {
     h00: f64,
     h10: f64,
     h01: f64,
@@ -927,7 +927,7 @@ struct Hermite {
 }
 
 impl Hermite {
-    fn new(tau: f64, span: f64) -> Hermite {
+    pub(super) fn new(tau: f64, span: f64) -> Hermite {
         let (t2, t3) = (tau * tau, tau * tau * tau);
         let inv = if span > 0.0 { 1.0 / span } else { 0.0 };
         Hermite {
@@ -941,10 +941,10 @@ impl Hermite {
             d11: 3.0 * t2 - 2.0 * tau,
         }
     }
-    fn value(&self, y0: f64, v0: f64, y1: f64, v1: f64) -> f64 {
+    pub(super) fn value(&self, y0: f64, v0: f64, y1: f64, v1: f64) -> f64 {
         self.h00 * y0 + self.h10 * v0 + self.h01 * y1 + self.h11 * v1
     }
-    fn rate(&self, y0: f64, v0: f64, y1: f64, v1: f64) -> f64 {
+    pub(super) fn rate(&self, y0: f64, v0: f64, y1: f64, v1: f64) -> f64 {
         self.d00 * y0 + self.d10 * v0 + self.d01 * y1 + self.d11 * v1
     }
 }

@@ -61,7 +61,9 @@
 use super::integrator::GenAlpha;
 use super::modes::{natural_frequencies, shapes_and_slopes};
 use super::params::{ParamError, Params};
-use super::simulation::{Section, SimError, RESOLVED_FREQUENCY, RESOLVED_MODES, STEPS_PER_PERIOD};
+use super::simulation::{
+    Hermite, Section, SimError, RESOLVED_FREQUENCY, RESOLVED_MODES, STEPS_PER_PERIOD,
+};
 use nalgebra::{DMatrix, SymmetricEigen};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -1436,41 +1438,6 @@ fn schur_solve(
         }
     }
     Ok(())
-}
-
-/// Cubic Hermite basis on one grid interval (as in [`super::simulation`]).
-struct Hermite {
-    h00: f64,
-    h10: f64,
-    h01: f64,
-    h11: f64,
-    d00: f64,
-    d10: f64,
-    d01: f64,
-    d11: f64,
-}
-
-impl Hermite {
-    fn new(tau: f64, span: f64) -> Hermite {
-        let (t2, t3) = (tau * tau, tau * tau * tau);
-        let inv = if span > 0.0 { 1.0 / span } else { 0.0 };
-        Hermite {
-            h00: 2.0 * t3 - 3.0 * t2 + 1.0,
-            h10: (t3 - 2.0 * t2 + tau) * span,
-            h01: -2.0 * t3 + 3.0 * t2,
-            h11: (t3 - t2) * span,
-            d00: (6.0 * t2 - 6.0 * tau) * inv,
-            d10: 3.0 * t2 - 4.0 * tau + 1.0,
-            d01: (-6.0 * t2 + 6.0 * tau) * inv,
-            d11: 3.0 * t2 - 2.0 * tau,
-        }
-    }
-    fn value(&self, y0: f64, v0: f64, y1: f64, v1: f64) -> f64 {
-        self.h00 * y0 + self.h10 * v0 + self.h01 * y1 + self.h11 * v1
-    }
-    fn rate(&self, y0: f64, v0: f64, y1: f64, v1: f64) -> f64 {
-        self.d00 * y0 + self.d10 * v0 + self.d01 * y1 + self.d11 * v1
-    }
 }
 
 /// A running simulation of a train crossing the beam.
