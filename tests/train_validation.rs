@@ -10,42 +10,12 @@
 //!
 //! and free vibration afterwards; several forces superpose with their entry delays.
 
-use std::f64::consts::PI;
+#[path = "common/fryba.rs"]
+mod fryba;
+
+use fryba::fryba_mid;
 use vbi::physics::train::{Train, TrainSimulation, VehicleModel, VehicleSpec};
 use vbi::physics::{Params, Simulation};
-
-fn fryba_mode(p: &Params, force: f64, n: usize, t: f64) -> f64 {
-    if t <= 0.0 {
-        return 0.0;
-    }
-    let (l, v) = (p.beam.length, p.vehicle.speed);
-    let rho_a = p.mass_per_length();
-    let omega = (n as f64 * PI / l).powi(2) * (p.beam.ei / rho_a).sqrt();
-    let big_omega = n as f64 * PI * v / l;
-    let amp = 2.0 * force / (rho_a * l * (omega * omega - big_omega * big_omega));
-    let forced = |t: f64| amp * ((big_omega * t).sin() - big_omega / omega * (omega * t).sin());
-    let forced_rate = |t: f64| amp * big_omega * ((big_omega * t).cos() - (omega * t).cos());
-    let t_exit = l / v;
-    if t <= t_exit {
-        forced(t)
-    } else {
-        let (q, qd) = (forced(t_exit), forced_rate(t_exit));
-        let dt = t - t_exit;
-        q * (omega * dt).cos() + qd / omega * (omega * dt).sin()
-    }
-}
-
-/// Mid-span deflection of forces (P, entry delay) by the N-mode Frýba sum.
-fn fryba_mid(p: &Params, forces: &[(f64, f64)], t: f64) -> f64 {
-    let mut w = 0.0;
-    for n in 1..=p.beam.modes as usize {
-        let shape = (n as f64 * PI / 2.0).sin();
-        for &(force, delay) in forces {
-            w += shape * fryba_mode(p, force, n, t - delay);
-        }
-    }
-    w
-}
 
 fn force_train(axles: &[f64], loads: &[f64]) -> Train {
     Train {
