@@ -1718,8 +1718,8 @@ impl Driver {
                         what = format!("prev.t {r}");
                     }
                     _ => {
-                        sim.next.body_rate[0] = r;
-                        what = format!("body_rate {r}");
+                        sim.next.y_rate[0] = r;
+                        what = format!("y_rate[0] {r}");
                     }
                 }
             }

@@ -1,5 +1,5 @@
-//! The train solver (`vbi::physics::train`) against today's one-car `Simulation`, closed forms
-//! and limits. Every test prints its measured figure (`cargo test --release --test
+//! The train solver (`vbi::physics::train`) against a dense reference of the thesis' car,
+//! closed forms and limits. Every test prints its measured figure (`cargo test --release --test
 //! train_validation -- --nocapture`).
 //!
 //! Closed form (Frýba, *Vibration of solids and structures under moving loads*, ch. 1): a
@@ -14,6 +14,9 @@
 mod fryba;
 
 use fryba::fryba_mid;
+use nalgebra::{DMatrix, DVector};
+use std::f64::consts::PI;
+use vbi::physics::integrator::GenAlpha;
 use vbi::physics::train::{Train, TrainSimulation, VehicleModel, VehicleSpec};
 use vbi::physics::{Params, Simulation};
 
@@ -34,68 +37,191 @@ fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)
 }
 
-/// Test 1: A one-vehicle two-dof train is today's `Simulation`: same grid, same step, same
-/// algorithm, so only rounding may differ (the train solver puts an axle off the beam into the
-/// vehicle block instead of the Woodbury term, evaluates mode shapes per axle with `sin_cos`
-/// instead of the phase rotation, and sums in another order). Tolerance 1e-9 relative on the
-/// peaks of w_mid, Q1, Q2 and on every sample of their histories (relative to the peak, Q to
-/// Mg/2), and on the a_mid and M_mid histories; both contact formulations (χ = 1 and 0).
+/// The thesis' car on the beam assembled as dense matrices straight from the equations of
+/// `vbi::physics::simulation` (y = (q₁…q_N, u, θ), M ÿ + C(t) ẏ + K(t) y = F) and stepped by
+/// generalized-α with one dense LU per step: an independent check of the stepper's Woodbury
+/// reduction, its vehicle blocks, its phase rotation and its grid.
+struct DenseCar {
+    p: Params,
+    n: usize,
+    chi: f64,
+    modal_mass: f64,
+    omega: Vec<f64>,
+}
+
+impl DenseCar {
+    fn new(p: &Params) -> DenseCar {
+        let n = p.beam.modes as usize;
+        let rho_a = p.mass_per_length();
+        let l = p.beam.length;
+        DenseCar {
+            p: p.clone(),
+            n,
+            chi: if p.contact.total_derivative { 1.0 } else { 0.0 },
+            modal_mass: 0.5 * rho_a * l,
+            omega: (1..=n)
+                .map(|k| (k as f64 * PI / l).powi(2) * (p.beam.ei / rho_a).sqrt())
+                .collect(),
+        }
+    }
+
+    /// Axle a (0 rear at vt − W, σ = +1; 1 front at vt, σ = −1): gₐ and eₐ at time t.
+    fn contact_vectors(&self, t: f64, a: usize, on: bool) -> (DVector<f64>, DVector<f64>) {
+        let (n, v, wb, l) = (
+            self.n,
+            self.p.vehicle.speed,
+            self.p.vehicle.wheelbase,
+            self.p.beam.length,
+        );
+        let sigma = if a == 0 { 1.0 } else { -1.0 };
+        let x = v * t - if a == 0 { wb } else { 0.0 };
+        let mut g = DVector::zeros(n + 2);
+        let mut e = DVector::zeros(n + 2);
+        if on {
+            for k in 0..n {
+                let kn = (k + 1) as f64 * PI / l;
+                g[k] = -(kn * x).sin();
+                e[k] = -self.chi * v * kn * (kn * x).cos();
+            }
+        }
+        g[n] = 1.0;
+        g[n + 1] = sigma * 0.5 * wb;
+        (g, e)
+    }
+
+    /// M, C(t), K(t), F with the axles' contact status `on`.
+    fn matrices(&self, t: f64, on: [bool; 2]) -> [DMatrix<f64>; 3] {
+        let (n, pv) = (self.n, &self.p.vehicle);
+        let zeta = self.p.beam.damping_ratio;
+        let mut m = DMatrix::zeros(n + 2, n + 2);
+        let mut c = DMatrix::zeros(n + 2, n + 2);
+        let mut k = DMatrix::zeros(n + 2, n + 2);
+        for i in 0..n {
+            m[(i, i)] = self.modal_mass;
+            c[(i, i)] = 2.0 * zeta * self.omega[i] * self.modal_mass;
+            k[(i, i)] = self.omega[i].powi(2) * self.modal_mass;
+        }
+        m[(n, n)] = pv.mass;
+        m[(n + 1, n + 1)] = pv.inertia;
+        // Generalized force −Σ gₐ Qₐ with Qₐ = k gₐ·y + c (gₐ·ẏ + eₐ·y).
+        for (a, &on_beam) in on.iter().enumerate() {
+            let (g, e) = self.contact_vectors(t, a, on_beam);
+            c += &g * g.transpose() * pv.damping;
+            k += &g * g.transpose() * pv.stiffness + &g * e.transpose() * pv.damping;
+        }
+        [m, c, k]
+    }
+
+    fn gravity(&self) -> DVector<f64> {
+        let mut f = DVector::zeros(self.n + 2);
+        f[self.n] = self.p.vehicle.mass * self.p.gravity;
+        f
+    }
+
+    /// Grid points (t, y) from 0 to `t_end`: steps of h, each segment between axle entries
+    /// and exits ending exactly on its boundary, the acceleration made consistent at the start
+    /// of every segment.
+    fn run(&self, h: f64, t_end: f64) -> Vec<(f64, DVector<f64>)> {
+        let (v, wb, l) = (
+            self.p.vehicle.speed,
+            self.p.vehicle.wheelbase,
+            self.p.beam.length,
+        );
+        let mut bounds = vec![0.0, wb / v, l / v, (l + wb) / v];
+        bounds.sort_by(f64::total_cmp);
+        bounds.push(f64::INFINITY);
+        let ga = GenAlpha::new(self.p.solver.rho_infinity);
+        let (am, af, gamma, beta) = (ga.alpha_m, ga.alpha_f, ga.gamma, ga.beta);
+        let mut y = DVector::zeros(self.n + 2);
+        y[self.n] = self.p.vehicle.mass * self.p.gravity / (2.0 * self.p.vehicle.stiffness);
+        let mut yd = DVector::zeros(self.n + 2);
+        let mut out = vec![(0.0, y.clone())];
+        let mut t = 0.0;
+        for seg in bounds.windows(2) {
+            let (start, end) = (seg[0], seg[1]);
+            let mid = if end.is_finite() {
+                0.5 * (start + end)
+            } else {
+                start + 1.0
+            };
+            let on = [v * mid - wb, v * mid].map(|x| 0.0 < x && x < l);
+            let [m, c, k] = self.matrices(t, on);
+            let mut ydd = m
+                .lu()
+                .solve(&(self.gravity() - &c * &yd - &k * &y))
+                .unwrap();
+            for j in 1u64.. {
+                let grid = start + j as f64 * h;
+                let t_new = if grid >= end - 1e-6 * h { end } else { grid };
+                let hs = t_new - t;
+                let [m, c, k] = self.matrices(t + (1.0 - af) * hs, on);
+                let y_pred = &y + &yd * hs + &ydd * (hs * hs * (0.5 - beta));
+                let v_pred = &yd + &ydd * (hs * (1.0 - gamma));
+                let lhs = &m * (1.0 - am)
+                    + &c * ((1.0 - af) * hs * gamma)
+                    + &k * ((1.0 - af) * hs * hs * beta);
+                let rhs = self.gravity()
+                    - &m * &ydd * am
+                    - &c * (&v_pred * (1.0 - af) + &yd * af)
+                    - &k * (&y_pred * (1.0 - af) + &y * af);
+                let acc = lhs.lu().solve(&rhs).unwrap();
+                y = y_pred + &acc * (hs * hs * beta);
+                yd = v_pred + &acc * (hs * gamma);
+                ydd = acc;
+                t = t_new;
+                out.push((t, y.clone()));
+                if t >= t_end {
+                    return out;
+                }
+                if t == end {
+                    break;
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Test 1: the stepper's one-car case (`Simulation`) against the dense reference at every grid
+/// point of a whole run and its free vibration, three presets, both contact formulations:
+/// modal coordinates relative to their peak, u and (W/2)·θ relative to the static u₀, within
+/// 1e-12 (rounding only: same grid, same scheme, another linear solve).
 #[test]
-fn one_two_dof_car_equals_todays_simulation() {
+fn one_two_dof_car_equals_the_dense_reference() {
     for (name, total) in ["thesis-appendix", "train-bridge", "hyperloop-tube"]
         .into_iter()
         .flat_map(|n| [(n, true), (n, false)])
     {
         let mut p = Params::preset(name).unwrap();
         p.contact.total_derivative = total;
-        let mut old = Simulation::new(p.clone()).unwrap();
-        let mut new = TrainSimulation::new(p.clone(), Train::two_dof(&p)).unwrap();
-        assert_eq!(old.step_size(), new.step_size(), "{name}: step");
-        let t_end = p.default_end_time();
-        let samples = 3000;
-        let (mut hist_w, mut hist_q, mut hist_a) = (0.0f64, 0.0f64, 0.0f64);
-        let mut hist_body = 0.0f64;
-        let (mut peak_old, mut peak_new) = ([0.0f64; 5], [0.0f64; 5]);
-        let weight = 0.5 * p.vehicle.mass * p.gravity;
-        let mut rows = Vec::new();
-        for i in 1..=samples {
-            let t = t_end * i as f64 / samples as f64;
-            old.advance_to(t).unwrap();
-            new.advance_to(t).unwrap();
-            let (o, n) = (old.outputs(), new.outputs());
-            // Train axle order is front to rear: forces[0] = Q2, forces[1] = Q1.
-            let a = [o.w_mid, o.q1, o.q2, o.a_mid, o.m_mid];
-            let b = [n.w_mid, n.forces[1], n.forces[0], n.a_mid, n.m_mid];
-            // Body bounce u, and the pitch as the displacement (W/2)·θ it gives at an axle,
-            // relative to u.
-            let (y, _) = new.vehicle_dofs();
-            hist_body = hist_body
-                .max(rel(y[0], o.u))
-                .max(0.5 * p.vehicle.wheelbase * (y[1] - o.theta).abs() / o.u.abs());
-            for k in 0..5 {
-                peak_old[k] = peak_old[k].max(a[k].abs());
-                peak_new[k] = peak_new[k].max(b[k].abs());
+        let mut sim = Simulation::new(p.clone()).unwrap();
+        let dense = DenseCar::new(&p);
+        let n = dense.n;
+        let points = dense.run(sim.step_size(), p.default_end_time());
+        let q_peak = points
+            .iter()
+            .flat_map(|(_, y)| y.rows(0, n).iter().map(|v| v.abs()).collect::<Vec<_>>())
+            .fold(0.0f64, f64::max);
+        let u0 = points[0].1[n];
+        let half = 0.5 * p.vehicle.wheelbase;
+        let (mut worst_q, mut worst_body) = (0.0f64, 0.0f64);
+        for (t, y) in &points {
+            sim.advance_to(*t).unwrap();
+            let s = sim.state();
+            assert_eq!(s.next.t, *t, "{name}: grid");
+            for k in 0..n {
+                worst_q = worst_q.max((s.next.q[k] - y[k]).abs() / q_peak);
             }
-            rows.push((a, b));
+            worst_body = worst_body
+                .max((s.next.y[0] - y[n]).abs() / u0)
+                .max(half * (s.next.y[1] - y[n + 1]).abs() / u0);
         }
-        for (a, b) in &rows {
-            hist_w = hist_w.max((a[0] - b[0]).abs() / peak_old[0]);
-            hist_q = hist_q
-                .max((a[1] - b[1]).abs() / weight)
-                .max((a[2] - b[2]).abs() / weight);
-            hist_a = hist_a
-                .max((a[3] - b[3]).abs() / peak_old[3])
-                .max((a[4] - b[4]).abs() / peak_old[4]);
-        }
-        let peaks: Vec<f64> = (0..3).map(|k| rel(peak_new[k], peak_old[k])).collect();
         eprintln!(
-            "{name} (total derivative {total}): peak rel. diff w {:.1e} Q1 {:.1e} Q2 {:.1e}; \
-             history w {hist_w:.1e}, Q {hist_q:.1e}, a_mid and M_mid {hist_a:.1e}, body {hist_body:.1e}",
-            peaks[0], peaks[1], peaks[2]
+            "{name} (total derivative {total}): {} grid points, modal coordinates {worst_q:.1e}, \
+             body {worst_body:.1e}",
+            points.len()
         );
-        for d in peaks.iter().chain([&hist_w, &hist_q, &hist_a, &hist_body]) {
-            assert!(*d <= 1e-9, "{name}: {d:e}");
-        }
+        assert!(worst_q <= 1e-12 && worst_body <= 1e-12, "{name}");
     }
 }
 

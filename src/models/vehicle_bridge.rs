@@ -329,10 +329,10 @@ impl Model for VehicleBridge {
                         .chain(&g.q_rate)
                         .chain(&g.q_acc)
                         .all(|v| v.is_finite())
-                    && g.body
+                    && g.y
                         .iter()
-                        .chain(&g.body_rate)
-                        .chain(&g.body_acc)
+                        .chain(&g.y_rate)
+                        .chain(&g.y_acc)
                         .all(|v| v.is_finite())
             });
             if !finite {

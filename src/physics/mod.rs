@@ -1,10 +1,11 @@
 //! The physics of the thesis' system, free of any FMI type.
 //!
-//! - [`simulation`]: the coupled vehicle–beam system (`VehicleBridge.fmu`, `vbi simulate`).
+//! - [`simulation`]: the coupled vehicle–beam system (`VehicleBridge.fmu`, `vbi simulate`), the
+//!   one-vehicle case of [`train`].
 //! - [`beam`]: the modal beam alone under prescribed moving loads (`Bridge.fmu`).
 //! - [`vehicle`]: the 2-DOF vehicle alone on prescribed rails (`Vehicle2DOF.fmu`).
-//! - [`train`]: any train (moving forces, 2-DOF cars, bogie cars) on the beam, one coupled
-//!   stepper (not yet behind an FMU or the CLI); [`train_file`]: train files (TOML, CSV) and
+//! - [`train`]: any train (moving forces, 2-DOF cars, bogie cars) on the beam, the one coupled
+//!   stepper (`vbi simulate --train`, `vbi sweep --train`); [`train_file`]: train files (TOML, CSV) and
 //!   the built-in trains (HSLM-A1 … A10, ICE3-Velaro-E).
 //!
 //! All three share the mode shapes ([`modes`]), the parameter table ([`params`]) and the

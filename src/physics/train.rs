@@ -59,7 +59,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::integrator::GenAlpha;
-use super::modes::{natural_frequencies, shapes_and_slopes};
+use super::modes::{natural_frequencies, shapes_and_slopes_from};
 use super::params::{ParamError, Params};
 use super::simulation::{
     Hermite, Section, SimError, RESOLVED_FREQUENCY, RESOLVED_MODES, STEPS_PER_PERIOD,
@@ -71,6 +71,10 @@ use std::fmt;
 
 /// Largest number of DOFs of one vehicle (bogie: body + two bogies, bounce and pitch each).
 const MAX_DOF: usize = 6;
+
+/// Regular steps between two direct evaluations of the contact phases (see
+/// `TrainSimulation::regular_phases`).
+pub(super) const PHASE_BLOCK: u64 = 16;
 
 /// A train: vehicles in order, the first one leading.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -524,6 +528,8 @@ struct Model {
     beam_damping: Vec<f64>,
     beam_stiffness: Vec<f64>,
     step: f64,
+    /// sin, cos of the phase πv·h/L every axle advances in one regular step.
+    step_phase: (f64, f64),
     vehicles: Vec<VehicleDyn>,
     axles: Vec<AxleDyn>,
     ndof: usize,
@@ -810,6 +816,7 @@ impl Model {
             beam_damping,
             beam_stiffness,
             step,
+            step_phase: (PI / length * v * step).sin_cos(),
             ndof: initial_y.len(),
             vehicles,
             axles,
@@ -877,6 +884,10 @@ struct Workspace {
     lambda: Vec<f64>,
     pivot: Vec<usize>,
     scratch: TrainGridPoint,
+    /// sin, cos of πx/L at the step's contact time for each axle on the beam (segment order),
+    /// and the (segment, step) they belong to when they came from a regular step.
+    phase: Vec<(f64, f64)>,
+    phase_key: Option<(usize, u64)>,
     /// The Schur path: vehicle blocks with every axle's contact spring, S_vv⁻¹ĝ per axle, the
     /// N×N matrix Z (0×0 unless some segment has more sprung axles on the beam than modes),
     /// ψ and the pivots.
@@ -915,6 +926,8 @@ impl Workspace {
             lambda: vec![0.0; a],
             pivot: vec![0; a],
             scratch: m.initial_point(),
+            phase: vec![(0.0, 0.0); a],
+            phase_key: None,
             all_inv: vec![[[0.0; MAX_DOF]; MAX_DOF]; m.vehicles.len()],
             all_g: vec![[0.0; MAX_DOF]; m.axles.len()],
             all_key: None,
@@ -1095,13 +1108,14 @@ fn step(
         w.block_key = Some(bkey);
     }
 
-    // Contact geometry at t_{n+1−αf}.
-    let t_c = from.t + (1.0 - af) * h;
-    for (j, &ai) in on.iter().enumerate() {
-        let x = m.speed * t_c - m.axles[ai].offset;
-        shapes_and_slopes(
-            x,
-            m.length,
+    // Contact geometry at t_{n+1−αf}, from the phases the caller put in `w.phase`.
+    let k1 = PI / m.length;
+    for j in 0..on.len() {
+        let (s1, c1) = w.phase[j];
+        shapes_and_slopes_from(
+            s1,
+            c1,
+            k1,
             &mut w.phi[j * n..(j + 1) * n],
             &mut w.dphi[j * n..(j + 1) * n],
         );
@@ -1440,6 +1454,15 @@ fn schur_solve(
     Ok(())
 }
 
+/// What [`TrainSimulation::evaluate`] returns besides the per-axle values.
+pub(super) struct Evaluation {
+    pub(super) section: Section,
+    /// [J]
+    pub(super) energy: f64,
+    /// [W]
+    pub(super) power_input: f64,
+}
+
 /// A running simulation of a train crossing the beam.
 #[derive(Clone, Debug)]
 pub struct TrainSimulation {
@@ -1630,6 +1653,7 @@ impl TrainSimulation {
     }
 
     fn make_acceleration_consistent(&mut self) -> Result<(), SimError> {
+        self.direct_phases(self.state.next.t, 0.0);
         let TrainState { next, segment, .. } = &mut self.state;
         let mut from = std::mem::replace(&mut self.work.scratch, self.model.initial_point_empty());
         from.copy_from(next);
@@ -1673,6 +1697,11 @@ impl TrainSimulation {
         } else {
             self.model.step
         };
+        if h == self.model.step {
+            self.regular_phases(seg_start, j);
+        } else {
+            self.direct_phases(self.state.next.t, h);
+        }
         let ga = self.model.ga;
         let co = Coefs {
             am: ga.alpha_m,
@@ -1693,6 +1722,49 @@ impl TrainSimulation {
         Ok(())
     }
 
+    /// Fills `work.phase` with sin, cos of πx/L for each axle on the beam in the current
+    /// segment, at the contact time from + (1 − αf)·h of a step of size h from `from`.
+    fn direct_phases(&mut self, from: f64, h: f64) {
+        let m = &self.model;
+        let t_c = from + (1.0 - m.ga.alpha_f) * h;
+        for (j, &ai) in m.on_beam[self.state.segment].iter().enumerate() {
+            self.work.phase[j] = (PI / m.length * (m.speed * t_c - m.axles[ai].offset)).sin_cos();
+        }
+        self.work.phase_key = None;
+    }
+
+    /// [`Self::direct_phases`] for regular step `j ≥ 1` of the current segment (starting at
+    /// `seg_start`): `sin_cos` at j = 1 and at every multiple of [`PHASE_BLOCK`], in between
+    /// the previous step's phases rotated by πv·h/L (four products per axle). The result
+    /// depends on (segment, j) only, never on the history, so a restored state continues bit
+    /// for bit.
+    fn regular_phases(&mut self, seg_start: f64, j: u64) {
+        let h = self.model.step;
+        let segment = self.state.segment;
+        let first = if j < PHASE_BLOCK {
+            1
+        } else {
+            j - j % PHASE_BLOCK
+        };
+        let (ds, dc) = self.model.step_phase;
+        let count = self.model.on_beam[segment].len();
+        let rotate = |phase: &mut [(f64, f64)]| {
+            for p in phase.iter_mut() {
+                let (s, c) = *p;
+                *p = (s * dc + c * ds, c * dc - s * ds);
+            }
+        };
+        if j != first && self.work.phase_key == Some((segment, j - 1)) {
+            rotate(&mut self.work.phase[..count]);
+        } else {
+            self.direct_phases(seg_start + (first - 1) as f64 * h, h);
+            for _ in first..j {
+                rotate(&mut self.work.phase[..count]);
+            }
+        }
+        self.work.phase_key = Some((segment, j));
+    }
+
     /// All outputs at the current time (allocates the vectors; see [`Self::outputs_into`]).
     pub fn outputs(&self) -> TrainOutputs {
         let mut out = TrainOutputs::default();
@@ -1703,45 +1775,60 @@ impl TrainSimulation {
     /// All outputs at the current time into `out`, reusing its vectors (no allocation once
     /// they have the right length).
     pub fn outputs_into(&self, out: &mut TrainOutputs) {
-        self.evaluate_into(0.5 * self.model.length, out);
+        out.forces.resize(self.model.axles.len(), 0.0);
+        out.positions.resize(self.model.axles.len(), 0.0);
+        out.body_acc.resize(self.model.vehicles.len(), 0.0);
+        let e = self.evaluate(
+            0.5 * self.model.length,
+            &mut out.forces,
+            &mut out.positions,
+            &mut out.body_acc,
+        );
+        out.time = self.state.time;
+        out.w_mid = e.section.w;
+        out.w_mid_rate = e.section.w_rate;
+        out.a_mid = e.section.w_acc;
+        out.m_mid = e.section.moment;
+        out.shear_mid = e.section.shear;
     }
 
     /// Beam response at section x ∈ [0, L] [m] at the current time.
     pub fn section(&self, x: f64) -> Section {
-        let mut out = TrainOutputs::default();
-        self.evaluate_into(x, &mut out);
-        Section {
-            w: out.w_mid,
-            w_rate: out.w_mid_rate,
-            w_acc: out.a_mid,
-            moment: out.m_mid,
-            shear: out.shear_mid,
-        }
+        self.evaluate_alloc(x).section
     }
 
     /// Mechanical energy at the current time [J]: beam kinetic + strain energy, the vehicles'
     /// kinetic energy ½ẏᵀMẏ, gravity −fᵀy, suspension springs ½yᵀK_v y + Σ ½k·s², and the
     /// potential −Q₀·w(x) of each constant axle load on the beam (force axles, wheelset weight).
     pub fn energy(&self) -> f64 {
-        let mut out = TrainOutputs::default();
-        self.evaluate_into(0.0, &mut out).0
+        self.evaluate_alloc(0.0).energy
     }
 
     /// Power fed in by whatever keeps v constant, −v·Σ Qₖ·∂w/∂x(xₖ) over the axles on the
     /// beam [W]; with no damping and the total derivative dE/dt equals it exactly.
     pub fn power_input(&self) -> f64 {
-        let mut out = TrainOutputs::default();
-        self.evaluate_into(0.0, &mut out).1
+        self.evaluate_alloc(0.0).power_input
     }
 
-    /// Interpolates the state at the current time; fills `out` with the section at `x_sec`
-    /// (in the `*_mid` fields) and returns (energy, power input).
-    fn evaluate_into(&self, x_sec: f64, out: &mut TrainOutputs) -> (f64, f64) {
+    /// [`Self::evaluate`] into scratch vectors.
+    fn evaluate_alloc(&self, x: f64) -> Evaluation {
+        let (na, nv) = (self.model.axles.len(), self.model.vehicles.len());
+        let (mut forces, mut positions, mut body_acc) =
+            (vec![0.0; na], vec![0.0; na], vec![0.0; nv]);
+        self.evaluate(x, &mut forces, &mut positions, &mut body_acc)
+    }
+
+    /// Interpolates the state at the current time: the section at `x_sec` [m], the energy and
+    /// the power input, and into the slices (one entry per axle, per axle, per vehicle) the
+    /// contact forces, the axle positions and the body accelerations.
+    pub(super) fn evaluate(
+        &self,
+        x_sec: f64,
+        forces: &mut [f64],
+        positions: &mut [f64],
+        body_acc: &mut [f64],
+    ) -> Evaluation {
         let m = &self.model;
-        let na = m.axles.len();
-        out.forces.resize(na, 0.0);
-        out.positions.resize(na, 0.0);
-        out.body_acc.resize(m.vehicles.len(), 0.0);
         let (g0, g1) = (&self.state.prev, &self.state.next);
         let t = self.state.time;
         let span = g1.t - g0.t;
@@ -1774,7 +1861,7 @@ impl TrainSimulation {
         let vyr = |k: usize| he.rate(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k]);
         for (ai, a) in m.axles.iter().enumerate() {
             let x = m.speed * t - a.offset;
-            out.positions[ai] = x;
+            positions[ai] = x;
             let (mut wa, mut wr, mut ws, mut kern) = (0.0, 0.0, 0.0, 0.0);
             if flags[ai] {
                 let (sa1, ca1) = (kx * x).sin_cos();
@@ -1804,13 +1891,13 @@ impl TrainSimulation {
             } else {
                 a.q0
             };
-            out.forces[ai] = f;
+            forces[ai] = f;
             load += f * kern;
             energy -= a.q0 * wa;
             power -= m.speed * f * ws;
         }
         for (vi, v) in m.vehicles.iter().enumerate() {
-            out.body_acc[vi] = if v.ndof == 0 {
+            body_acc[vi] = if v.ndof == 0 {
                 0.0
             } else {
                 let mut f = v.f[0];
@@ -1818,7 +1905,7 @@ impl TrainSimulation {
                     f -= v.c[0][s] * vyr(v.start + s) + v.k[0][s] * vy(v.start + s);
                 }
                 for ai in v.axles.clone() {
-                    f -= m.axles[ai].g[0] * (out.forces[ai] - m.axles[ai].q0);
+                    f -= m.axles[ai].g[0] * (forces[ai] - m.axles[ai].q0);
                 }
                 f / v.mass[0]
             };
@@ -1830,18 +1917,22 @@ impl TrainSimulation {
                 }
             }
         }
-        out.time = t;
-        out.w_mid = w;
-        out.w_mid_rate = w_rate;
-        out.a_mid = (load - internal) / m.modal_mass;
-        out.m_mid = -m.ei * curvature;
-        out.shear_mid = -m.ei * third;
-        (energy, power)
+        Evaluation {
+            section: Section {
+                w,
+                w_rate,
+                w_acc: (load - internal) / m.modal_mass,
+                moment: -m.ei * curvature,
+                shear: -m.ei * third,
+            },
+            energy,
+            power_input: power,
+        }
     }
 
-    /// Vehicle DOFs and their rates interpolated at the current time, train order (two-dof:
-    /// u, θ; bogie: z_c, θ_c, z_b1, θ_b1, z_b2, θ_b2) [m, rad] and [m/s, rad/s].
-    pub fn vehicle_dofs(&self) -> (Vec<f64>, Vec<f64>) {
+    /// Vehicle DOF `k` (train order, see [`Self::vehicle_dofs`]) and its rate, interpolated at
+    /// the current time [m or rad, m/s or rad/s].
+    pub fn vehicle_dof(&self, k: usize) -> (f64, f64) {
         let (g0, g1) = (&self.state.prev, &self.state.next);
         let span = g1.t - g0.t;
         let tau = if span > 0.0 {
@@ -1850,14 +1941,16 @@ impl TrainSimulation {
             1.0
         };
         let he = Hermite::new(tau, span);
-        (0..self.model.ndof)
-            .map(|k| {
-                (
-                    he.value(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k]),
-                    he.rate(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k]),
-                )
-            })
-            .unzip()
+        (
+            he.value(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k]),
+            he.rate(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k]),
+        )
+    }
+
+    /// Vehicle DOFs and their rates interpolated at the current time, train order (two-dof:
+    /// u, θ; bogie: z_c, θ_c, z_b1, θ_b1, z_b2, θ_b2) [m, rad] and [m/s, rad/s].
+    pub fn vehicle_dofs(&self) -> (Vec<f64>, Vec<f64>) {
+        (0..self.model.ndof).map(|k| self.vehicle_dof(k)).unzip()
     }
 }
 
@@ -1926,6 +2019,40 @@ pub fn simulate_train_each(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rotated_phases_match_sin_cos_and_do_not_depend_on_history() {
+        let p = Params::preset("train-bridge").unwrap();
+        let mut train = Train::two_dof(&p);
+        train.vehicles.push(VehicleSpec {
+            offset: 14.0,
+            model: bogie(),
+        });
+        let mut sim = TrainSimulation::new(p, train).unwrap();
+        // A segment with all six axles on the beam.
+        sim.advance_to(1.2).unwrap();
+        assert_eq!(sim.axles_on_beam(), 6);
+        let (segment, h) = (sim.state.segment, sim.model.step);
+        let start = sim.model.boundaries[segment];
+        let mut worst = 0.0f64;
+        for j in 1..=200 {
+            sim.regular_phases(start, j);
+            let rotated = sim.work.phase.clone();
+            sim.direct_phases(start + (j - 1) as f64 * h, h);
+            for (a, b) in rotated.iter().zip(&sim.work.phase) {
+                worst = worst.max((a.0 - b.0).abs()).max((a.1 - b.1).abs());
+            }
+        }
+        assert!(worst < 1e-14, "rotation drifted by {worst:e}");
+        // A cold cache (as after a restore) gives the same bits as the chain.
+        for j in 1..=201 {
+            sim.regular_phases(start, j);
+        }
+        let chained = sim.work.phase.clone();
+        sim.work.phase_key = None;
+        sim.regular_phases(start, 201);
+        assert_eq!(sim.work.phase, chained);
+    }
 
     fn bogie() -> VehicleModel {
         VehicleModel::Bogie {
