@@ -652,6 +652,52 @@ def img_train_history(ctx: Context, out: Path) -> None:
                 "train-bridge: passenger train on a 105 m span at 55.6 m/s")
 
 
+# HSLM-A1 at its first resonance v = f1·D (D = 18 m) over an undamped 15 m span, N = 5, 50 µs
+# steps: the case of the unit test `hslm_a1_resonance_builds_up_as_fryba` (train_file.rs).
+HSLM_SPAN = {"beam.length": 15.0, "beam.area": 8.0, "beam.EI": 2.0e10, "beam.dampingRatio": 0.0}
+
+
+def hslm_resonance_csv(ctx: Context) -> tuple[Path, float, float]:
+    """The run's CSV, its speed [m/s] and f1 [Hz] (cached in ctx.tmp)."""
+    rho_a = ctx.value("train-bridge", "beam.density") * HSLM_SPAN["beam.area"]
+    f1 = (math.pi / HSLM_SPAN["beam.length"]) ** 2 * math.sqrt(HSLM_SPAN["beam.EI"] / rho_a) \
+        / (2 * math.pi)
+    speed = f1 * 18.0
+    csv = ctx.tmp / "hslm-a1-resonance.csv"
+    if not csv.exists():
+        sets = [f"{k}={v!r}" for k, v in HSLM_SPAN.items()]
+        sets += [f"train.speed={speed!r}", "solver.step=5e-5"]
+        args = ["simulate", "--preset", "train-bridge", "--train", "HSLM-A1", "--out", str(csv),
+                "--output-interval", "5e-4"]
+        for x in sets:
+            args += ["--set", x]
+        ctx.vbi_run(*args)
+    return csv, speed, f1
+
+
+@generator("hslm-resonance")
+def gen_hslm_resonance(ctx: Context) -> str:
+    csv, speed, f1 = hslm_resonance_csv(ctx)
+    with open(csv) as f:
+        header = f.readline().strip().split(",")
+    t, w, a = np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2,
+                         usecols=[header.index(n) for n in ("time", "w_mid", "a_mid")]).T
+    front = speed * t
+    early = np.abs(w[(front >= 36.0) & (front < 72.0)]).max()
+    late = np.abs(w[(front >= 324.0) & (front < 360.0)]).max()
+    return (f"f₁ = {sig(f1, 4)} Hz, v = f₁·D = {sig(speed, 5)} m/s: max abs(w_mid) "
+            f"{sig(early * 1e3, 3)} mm under the first two coaches, {sig(late * 1e3, 3)} mm under "
+            f"the last two intermediate ones (×{fixed(late / early, 1)}); overall "
+            f"{sig(np.abs(w).max() * 1e3, 4)} mm, max abs(a_mid) {sig(np.abs(a).max(), 3)} m/s²")
+
+
+@image("docs/img/hslm-a1-resonance.png")
+def img_hslm_resonance(ctx: Context, out: Path) -> None:
+    csv, speed, _ = hslm_resonance_csv(ctx)
+    ctx.vbi_run("plot", "history", "--csv", str(csv), "--out", str(out), "--title",
+                f"HSLM-A1 over an undamped 15 m span at its resonance speed {speed:.2f} m/s")
+
+
 # ----- the blocks in the files -----------------------------------------------------------------
 
 def doc_files(root: Path) -> list[Path]:

@@ -279,3 +279,43 @@ fn a_crawling_train_has_a_daf_of_one() {
         "DAF at 4 m/s {fast}, at 1 m/s {slow}"
     );
 }
+
+/// `vbi plot history` draws a train's CSV: two panels (w_mid, a_mid) for moving forces, a third
+/// with the leading and last axle forces for sprung vehicles (the PNG's height tells which).
+#[test]
+fn plot_history_draws_a_train_csv() {
+    let dir = scratch("plot");
+    let cases = [("HSLM-A1", 900u32), ("ICE3-Velaro-E", 1350)];
+    for (name, height) in cases {
+        let csv = dir.join(format!("{name}.csv"));
+        let png = dir.join(format!("{name}.png"));
+        let (ok, _, err) = vbi(&[
+            "simulate",
+            "--preset",
+            "train-bridge",
+            "--train",
+            name,
+            "--t-end",
+            "1.0",
+            "--output-interval",
+            "0.01",
+            "--out",
+            csv.to_str().unwrap(),
+        ]);
+        assert!(ok, "{err}");
+        let (ok, _, err) = vbi(&[
+            "plot",
+            "history",
+            "--csv",
+            csv.to_str().unwrap(),
+            "--out",
+            png.to_str().unwrap(),
+        ]);
+        assert!(ok, "{name}: {err}");
+        let bytes = std::fs::read(&png).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG", "{name}");
+        // IHDR: width and height, big-endian, at bytes 16..24.
+        let h = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
+        assert_eq!(h, height, "{name}: panels");
+    }
+}

@@ -169,7 +169,7 @@ enum Command {
 
 #[derive(Subcommand)]
 enum PlotCommand {
-    /// Time histories of w_mid and Q1/Q2 from a `vbi simulate` CSV (thesis Figs 4.3-4.8).
+    /// Time histories of w_mid and Q1/Q2 (a train: its leading and last axles) from a `vbi simulate` CSV (thesis Figs 4.3-4.8).
     History {
         /// CSV written by `vbi simulate` (a regular file of at most 2 GiB).
         #[arg(long)]

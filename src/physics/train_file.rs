@@ -890,12 +890,14 @@ axle_distance = 2.5
         let samples = 2000;
         let (mut err, mut scale) = (0.0f64, 0.0f64);
         let (mut early, mut late) = (0.0f64, 0.0f64);
+        let mut peak = 0.0f64;
         for i in 1..=samples {
             let t = t_end * i as f64 / samples as f64;
             sim.advance_to(t).unwrap();
             let (w, exact) = (sim.outputs().w_mid, fryba(t));
             err = err.max((w - exact).abs());
             scale = scale.max(exact.abs());
+            peak = peak.max(w.abs());
             // Under the first two coaches vs under the last two intermediate coaches.
             let front = v * t;
             if (36.0..72.0).contains(&front) {
@@ -907,12 +909,18 @@ axle_distance = 2.5
         }
         eprintln!(
             "HSLM-A1, 15 m, v = {v:.2} m/s (f1 = {f1:.3} Hz): max |w_mid| {early:.3e} m early, \
-             {late:.3e} m late (×{:.1}); vs Frýba {:.2e}",
+             {late:.3e} m late (×{:.1}); history vs Frýba {:.2e}; peak {peak:.6e} m, \
+             Frýba's {scale:.6e} m ({:.1e})",
             late / early,
-            err / scale
+            err / scale,
+            (peak - scale).abs() / scale
         );
         assert!(late > 4.0 * early, "no build-up: {early:e} → {late:e}");
         assert!(err / scale < 1e-3, "vs Frýba: {:e}", err / scale);
+        assert!(
+            (peak - scale).abs() < 1e-3 * scale,
+            "peak {peak:e} vs {scale:e}"
+        );
     }
 
     /// The ICE preset runs: the train-bridge preset's beam, 0.5 s after entry, the forces of the

@@ -261,15 +261,55 @@ fn column(csv: &NumericCsv, name: &str) -> Result<Vec<f64>, String> {
 }
 
 /// Time histories from a `vbi simulate` CSV: mid-span deflection (thesis Figs 4.3/4.5/4.7) and
-/// the contact forces Q1, Q2 (Figs 4.4/4.6/4.8).
+/// the contact forces Q1, Q2 (Figs 4.4/4.6/4.8); for a train's CSV (`--train`, columns
+/// `axle[i].force`) the mid-span acceleration and, unless they are constant loads, the forces
+/// of its leading and last axles.
 pub fn history_png(csv: &NumericCsv, path: &Path, title: &str) -> Result<(), String> {
     let t = column(csv, "time")?;
     let w = column(csv, "w_mid")?;
-    let q1 = column(csv, "Q1")?;
-    let q2 = column(csv, "Q2")?;
     let pts = |y: &[f64], scale: f64| -> Vec<(f64, f64)> {
         t.iter().zip(y).map(|(&a, &b)| (a, b * scale)).collect()
     };
+    let is_train = csv.column("Q1").is_none() && csv.column("axle[1].force").is_some();
+    let forces = if is_train {
+        let axles = (1..)
+            .take_while(|i| csv.column(&format!("axle[{i}].force")).is_some())
+            .count();
+        let mut series = vec![Series::new(
+            "axle 1 (leading)",
+            BLUE,
+            Style::Line,
+            pts(&column(csv, "axle[1].force")?, 1e-3),
+        )];
+        if axles > 1 {
+            let last = column(csv, &format!("axle[{axles}].force"))?;
+            series.push(Series::new(
+                &format!("axle {axles} (last)"),
+                RED,
+                Style::Line,
+                pts(&last, 1e-3),
+            ));
+        }
+        series
+    } else {
+        vec![
+            Series::new(
+                "Q1 (rear axle)",
+                RED,
+                Style::Line,
+                pts(&column(csv, "Q1")?, 1e-3),
+            ),
+            Series::new(
+                "Q2 (front axle)",
+                BLUE,
+                Style::Line,
+                pts(&column(csv, "Q2")?, 1e-3),
+            ),
+        ]
+    };
+    let constant_forces = forces
+        .iter()
+        .all(|f| f.points.iter().all(|p| p.1 == f.points[0].1));
     let mut panels = vec![
         Panel {
             title: "Mid-span deflection".into(),
@@ -282,17 +322,32 @@ pub fn history_png(csv: &NumericCsv, path: &Path, title: &str) -> Result<(), Str
             title: "Contact forces".into(),
             x_desc: "time t [s]".into(),
             y_desc: "contact force [kN]".into(),
-            series: vec![
-                Series::new("Q1 (rear axle)", RED, Style::Line, pts(&q1, 1e-3)),
-                Series::new("Q2 (front axle)", BLUE, Style::Line, pts(&q2, 1e-3)),
-            ],
+            series: forces,
             ..Panel::default()
         },
     ];
+    // A train's deck acceleration; its axle forces only where they vary (sprung vehicles).
+    if is_train {
+        if constant_forces {
+            panels.pop();
+        }
+        let a = column(csv, "a_mid")?;
+        panels.insert(
+            1,
+            Panel {
+                title: "Mid-span acceleration".into(),
+                x_desc: "time t [s]".into(),
+                y_desc: "a(L/2, t) [m/s²] (downward +)".into(),
+                series: vec![Series::new("a_mid", BLUE, Style::Line, pts(&a, 1.0))],
+                ..Panel::default()
+            },
+        );
+    }
     for p in &mut panels {
         p.x_range = Some((t[0], *t.last().unwrap_or(&1.0)));
     }
-    write_png(path, (1200, 900), title, (2, 1), &panels)
+    let rows = panels.len() as u32;
+    write_png(path, (1200, 450 * rows), title, (rows as usize, 1), &panels)
 }
 
 /// Extremes against speed from a sweep (thesis Figs 5.1–5.4) with the resonance speeds
