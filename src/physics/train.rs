@@ -878,6 +878,8 @@ struct Workspace {
     /// Per sprung axle on the beam (Woodbury index): φ·x0, φ′·x0.
     phi_x0: Vec<f64>,
     dphi_x0: Vec<f64>,
+    /// D_b⁻¹φ per sprung axle on the beam (Woodbury index), one row of N each.
+    phid: Vec<f64>,
     /// Woodbury set: positions in the segment's list of the sprung axles.
     sprung: Vec<usize>,
     cap: DMatrix<f64>,
@@ -921,6 +923,7 @@ impl Workspace {
             dinv_g: vec![[0.0; MAX_DOF]; m.axles.len()],
             phi_x0: vec![0.0; a],
             dphi_x0: vec![0.0; a],
+            phid: vec![0.0; n * a],
             sprung: Vec::with_capacity(a),
             cap: DMatrix::zeros(a, a),
             lambda: vec![0.0; a],
@@ -982,6 +985,23 @@ fn invert_small(a: &[[f64; MAX_DOF]; MAX_DOF], n: usize) -> [[f64; MAX_DOF]; MAX
 fn solve_dense(cap: &mut DMatrix<f64>, s: usize, x: &mut [f64], pivot: &mut [usize]) -> bool {
     let ld = cap.nrows();
     let a = cap.as_mut_slice();
+    // One car's two axles (the thesis' case) and a single axle: Cramer's rule, the same
+    // solution without the elimination's bookkeeping.
+    if s == 1 {
+        x[0] /= a[0];
+        return a[0] != 0.0 && a[0].is_finite();
+    }
+    if s == 2 {
+        let (a00, a10, a01, a11) = (a[0], a[1], a[ld], a[ld + 1]);
+        let det = a00 * a11 - a01 * a10;
+        if det == 0.0 || !det.is_finite() {
+            return false;
+        }
+        let (b0, b1) = (x[0], x[1]);
+        x[0] = (b0 * a11 - a01 * b1) / det;
+        x[1] = (a00 * b1 - a10 * b0) / det;
+        return true;
+    }
     for k in 0..s {
         let col_k = k * ld;
         let mut p = k;
@@ -1121,16 +1141,21 @@ fn step(
         );
     }
 
-    // Beam: known parts and the residual without contact.
-    for i in 0..n {
-        let q_pred = from.q[i] + h * from.q_rate[i] + pred_acc * from.q_acc[i];
-        let r_pred = from.q_rate[i] + pred_rate * from.q_acc[i];
-        let qk = (1.0 - af) * q_pred + af * from.q[i];
-        let rk = (1.0 - af) * r_pred + af * from.q_rate[i];
-        w.q_known[i] = qk;
-        w.r_known[i] = rk;
-        w.rhs[i] =
-            -m.modal_mass * am * from.q_acc[i] - m.beam_damping[i] * rk - m.beam_stiffness[i] * qk;
+    // Beam: known parts and the residual without contact. (Every array is cut to length n
+    // first, so the loops over the modes carry no bounds checks.)
+    let (fq, fr, fa) = (&from.q[..n], &from.q_rate[..n], &from.q_acc[..n]);
+    let (beam_damping, beam_stiffness) = (&m.beam_damping[..n], &m.beam_stiffness[..n]);
+    {
+        let (q_known, r_known, rhs) = (&mut w.q_known[..n], &mut w.r_known[..n], &mut w.rhs[..n]);
+        for i in 0..n {
+            let q_pred = fq[i] + h * fr[i] + pred_acc * fa[i];
+            let r_pred = fr[i] + pred_rate * fa[i];
+            let qk = (1.0 - af) * q_pred + af * fq[i];
+            let rk = (1.0 - af) * r_pred + af * fr[i];
+            q_known[i] = qk;
+            r_known[i] = rk;
+            rhs[i] = -m.modal_mass * am * fa[i] - beam_damping[i] * rk - beam_stiffness[i] * qk;
+        }
     }
     // Vehicles: predictors, known parts, residual of the suspension and gravity.
     for k in 0..m.ndof {
@@ -1173,10 +1198,11 @@ fn step(
         let f = if a.sprung {
             w.sprung.push(j);
             let (mut pq, mut pr, mut dq) = (0.0, 0.0, 0.0);
+            let (q_known, r_known) = (&w.q_known[..n], &w.r_known[..n]);
             for i in 0..n {
-                pq += phi[i] * w.q_known[i];
-                pr += phi[i] * w.r_known[i];
-                dq += dphi[i] * w.q_known[i];
+                pq += phi[i] * q_known[i];
+                pr += phi[i] * r_known[i];
+                dq += dphi[i] * q_known[i];
             }
             let v = &m.vehicles[a.vehicle];
             let (mut z, mut zr) = (0.0, 0.0);
@@ -1192,8 +1218,8 @@ fn step(
         } else {
             a.q0
         };
-        for i in 0..n {
-            w.rhs[i] += f * phi[i];
+        for (r, &ph) in w.rhs[..n].iter_mut().zip(phi) {
+            *r += f * ph;
         }
     }
     let ns = w.sprung.len();
@@ -1206,8 +1232,8 @@ fn step(
         schur_solve(m, w, on, (af, am, h_gamma, hh_beta), from.t)?;
     } else {
         // x0 = D⁻¹ r.
-        for i in 0..n {
-            w.rhs[i] *= w.dinv[i];
+        for (r, &d) in w.rhs[..n].iter_mut().zip(&w.dinv[..n]) {
+            *r *= d;
         }
         for (vi, v) in m.vehicles.iter().enumerate() {
             let inv = &w.block_inv[vi];
@@ -1219,10 +1245,13 @@ fn step(
         for p in 0..ns {
             let j = w.sprung[p];
             let (phi, dphi) = (&w.phi[j * n..(j + 1) * n], &w.dphi[j * n..(j + 1) * n]);
+            let phid = &mut w.phid[p * n..(p + 1) * n];
+            let (x0, dinv) = (&w.rhs[..n], &w.dinv[..n]);
             let (mut px, mut dx) = (0.0, 0.0);
             for i in 0..n {
-                px += phi[i] * w.rhs[i];
-                dx += dphi[i] * w.rhs[i];
+                px += phi[i] * x0[i];
+                dx += dphi[i] * x0[i];
+                phid[i] = phi[i] * dinv[i];
             }
             w.phi_x0[p] = px;
             w.dphi_x0[p] = dx;
@@ -1240,14 +1269,12 @@ fn step(
             w.lambda[p] = mu * g_x0 + nu * (-vchi * w.dphi_x0[p]);
             let (phi_p, dphi_p) = (&w.phi[jp * n..(jp + 1) * n], &w.dphi[jp * n..(jp + 1) * n]);
             for qq in 0..ns {
-                let jq = w.sprung[qq];
-                let aq_i = on[jq];
-                let phi_q = &w.phi[jq * n..(jq + 1) * n];
+                let aq_i = on[w.sprung[qq]];
+                let phid_q = &w.phid[qq * n..(qq + 1) * n];
                 let (mut pp, mut dp) = (0.0, 0.0);
                 for i in 0..n {
-                    let t = phi_q[i] * w.dinv[i];
-                    pp += phi_p[i] * t;
-                    dp += dphi_p[i] * t;
+                    pp += phi_p[i] * phid_q[i];
+                    dp += dphi_p[i] * phid_q[i];
                 }
                 let mut g_g = pp;
                 if m.axles[aq_i].vehicle == ap.vehicle {
@@ -1270,9 +1297,9 @@ fn step(
         for p in 0..ns {
             let j = w.sprung[p];
             let l = w.lambda[p];
-            let phi = &w.phi[j * n..(j + 1) * n];
-            for i in 0..n {
-                w.rhs[i] += l * phi[i] * w.dinv[i];
+            let phid = &w.phid[p * n..(p + 1) * n];
+            for (r, &pd) in w.rhs[..n].iter_mut().zip(phid) {
+                *r += l * pd;
             }
             let ai = on[j];
             let v = &m.vehicles[m.axles[ai].vehicle];
@@ -1283,12 +1310,17 @@ fn step(
         }
     }
     let mut sum = 0.0;
+    let (tq, tr, ta, acc) = (
+        &mut to.q[..n],
+        &mut to.q_rate[..n],
+        &mut to.q_acc[..n],
+        &w.rhs[..n],
+    );
     for i in 0..n {
-        let acc = w.rhs[i];
-        to.q_acc[i] = acc;
-        to.q[i] = from.q[i] + h * from.q_rate[i] + pred_acc * from.q_acc[i] + hh_beta * acc;
-        to.q_rate[i] = from.q_rate[i] + pred_rate * from.q_acc[i] + h_gamma * acc;
-        sum += to.q[i];
+        ta[i] = acc[i];
+        tq[i] = fq[i] + h * fr[i] + pred_acc * fa[i] + hh_beta * acc[i];
+        tr[i] = fr[i] + pred_rate * fa[i] + h_gamma * acc[i];
+        sum += tq[i];
     }
     for k in 0..m.ndof {
         let acc = w.vx0[k];
@@ -2225,8 +2257,14 @@ mod tests {
 
     #[test]
     fn dense_solve_matches_nalgebra_lu() {
-        // A non-symmetric, pivoting-requiring system in a larger preallocated matrix.
-        let s = 7;
+        // A non-symmetric, pivoting-requiring system in a larger preallocated matrix (sizes 1
+        // and 2 take Cramer's rule).
+        for s in [1, 2, 3, 7] {
+            dense_solve_case(s);
+        }
+    }
+
+    fn dense_solve_case(s: usize) {
         let mut cap = DMatrix::<f64>::zeros(9, 9);
         let mut full = DMatrix::<f64>::zeros(s, s);
         for r in 0..s {
@@ -2244,7 +2282,7 @@ mod tests {
         for i in 0..s {
             assert!(
                 (x[i] - reference[i]).abs() < 1e-12 * reference.amax(),
-                "{i}"
+                "size {s}: {i}"
             );
         }
     }
