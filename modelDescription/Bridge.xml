@@ -3,8 +3,8 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="Bridge"
-  guid="{8841d786-8dc9-65e3-75d6-7450276a47f1}"
-  description="A simply supported Euler-Bernoulli beam (modal superposition, generalized-alpha time stepping) loaded by up to 8 moving point forces whose positions and magnitudes are inputs; outputs the deflection and its rate under each load and the mid-span response. The bridge half of VehicleBridge"
+  guid="{15a4ce2f-8cf0-564a-4859-f875e2122149}"
+  description="A simply supported Euler-Bernoulli beam (modal superposition, generalized-alpha time stepping) loaded by up to 64 moving point forces whose positions and magnitudes are inputs; outputs the deflection and its rate under each load and the mid-span response. The bridge half of VehicleBridge"
   version="0.1.0"
   generationTool="vbi fmu-build"
   variableNamingConvention="structured"
@@ -74,8 +74,8 @@
       <Real unit="1" min="0.0" max="1.0" start="0.5"/>
     </ScalarVariable>
     <!-- 9 -->
-    <ScalarVariable name="loads.count" valueReference="100" description="Number of moving loads that act (1 to 8); loads above it are ignored" causality="parameter" variability="fixed" initial="exact">
-      <Integer min="1" max="8" start="2"/>
+    <ScalarVariable name="loads.count" valueReference="100" description="Number of moving loads that act (1 to 64); loads above it are ignored" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="1" max="64" start="2"/>
     </ScalarVariable>
     <!-- 10 -->
     <ScalarVariable name="load[1].position" valueReference="2000" description="Position x of load 1 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
@@ -142,172 +142,1628 @@
       <Real unit="N" start="0.0"/>
     </ScalarVariable>
     <!-- 26 -->
+    <ScalarVariable name="load[9].position" valueReference="2016" description="Position x of load 9 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 27 -->
+    <ScalarVariable name="load[9].force" valueReference="2017" description="Force of load 9 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 28 -->
+    <ScalarVariable name="load[10].position" valueReference="2018" description="Position x of load 10 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 29 -->
+    <ScalarVariable name="load[10].force" valueReference="2019" description="Force of load 10 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 30 -->
+    <ScalarVariable name="load[11].position" valueReference="2020" description="Position x of load 11 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 31 -->
+    <ScalarVariable name="load[11].force" valueReference="2021" description="Force of load 11 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 32 -->
+    <ScalarVariable name="load[12].position" valueReference="2022" description="Position x of load 12 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 33 -->
+    <ScalarVariable name="load[12].force" valueReference="2023" description="Force of load 12 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 34 -->
+    <ScalarVariable name="load[13].position" valueReference="2024" description="Position x of load 13 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 35 -->
+    <ScalarVariable name="load[13].force" valueReference="2025" description="Force of load 13 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 36 -->
+    <ScalarVariable name="load[14].position" valueReference="2026" description="Position x of load 14 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 37 -->
+    <ScalarVariable name="load[14].force" valueReference="2027" description="Force of load 14 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 38 -->
+    <ScalarVariable name="load[15].position" valueReference="2028" description="Position x of load 15 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 39 -->
+    <ScalarVariable name="load[15].force" valueReference="2029" description="Force of load 15 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 40 -->
+    <ScalarVariable name="load[16].position" valueReference="2030" description="Position x of load 16 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 41 -->
+    <ScalarVariable name="load[16].force" valueReference="2031" description="Force of load 16 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 42 -->
+    <ScalarVariable name="load[17].position" valueReference="2032" description="Position x of load 17 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 43 -->
+    <ScalarVariable name="load[17].force" valueReference="2033" description="Force of load 17 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 44 -->
+    <ScalarVariable name="load[18].position" valueReference="2034" description="Position x of load 18 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 45 -->
+    <ScalarVariable name="load[18].force" valueReference="2035" description="Force of load 18 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 46 -->
+    <ScalarVariable name="load[19].position" valueReference="2036" description="Position x of load 19 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 47 -->
+    <ScalarVariable name="load[19].force" valueReference="2037" description="Force of load 19 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 48 -->
+    <ScalarVariable name="load[20].position" valueReference="2038" description="Position x of load 20 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 49 -->
+    <ScalarVariable name="load[20].force" valueReference="2039" description="Force of load 20 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 50 -->
+    <ScalarVariable name="load[21].position" valueReference="2040" description="Position x of load 21 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 51 -->
+    <ScalarVariable name="load[21].force" valueReference="2041" description="Force of load 21 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 52 -->
+    <ScalarVariable name="load[22].position" valueReference="2042" description="Position x of load 22 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 53 -->
+    <ScalarVariable name="load[22].force" valueReference="2043" description="Force of load 22 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 54 -->
+    <ScalarVariable name="load[23].position" valueReference="2044" description="Position x of load 23 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 55 -->
+    <ScalarVariable name="load[23].force" valueReference="2045" description="Force of load 23 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 56 -->
+    <ScalarVariable name="load[24].position" valueReference="2046" description="Position x of load 24 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 57 -->
+    <ScalarVariable name="load[24].force" valueReference="2047" description="Force of load 24 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 58 -->
+    <ScalarVariable name="load[25].position" valueReference="2048" description="Position x of load 25 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 59 -->
+    <ScalarVariable name="load[25].force" valueReference="2049" description="Force of load 25 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 60 -->
+    <ScalarVariable name="load[26].position" valueReference="2050" description="Position x of load 26 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 61 -->
+    <ScalarVariable name="load[26].force" valueReference="2051" description="Force of load 26 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 62 -->
+    <ScalarVariable name="load[27].position" valueReference="2052" description="Position x of load 27 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 63 -->
+    <ScalarVariable name="load[27].force" valueReference="2053" description="Force of load 27 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 64 -->
+    <ScalarVariable name="load[28].position" valueReference="2054" description="Position x of load 28 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 65 -->
+    <ScalarVariable name="load[28].force" valueReference="2055" description="Force of load 28 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 66 -->
+    <ScalarVariable name="load[29].position" valueReference="2056" description="Position x of load 29 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 67 -->
+    <ScalarVariable name="load[29].force" valueReference="2057" description="Force of load 29 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 68 -->
+    <ScalarVariable name="load[30].position" valueReference="2058" description="Position x of load 30 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 69 -->
+    <ScalarVariable name="load[30].force" valueReference="2059" description="Force of load 30 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 70 -->
+    <ScalarVariable name="load[31].position" valueReference="2060" description="Position x of load 31 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 71 -->
+    <ScalarVariable name="load[31].force" valueReference="2061" description="Force of load 31 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 72 -->
+    <ScalarVariable name="load[32].position" valueReference="2062" description="Position x of load 32 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 73 -->
+    <ScalarVariable name="load[32].force" valueReference="2063" description="Force of load 32 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 74 -->
+    <ScalarVariable name="load[33].position" valueReference="2064" description="Position x of load 33 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 75 -->
+    <ScalarVariable name="load[33].force" valueReference="2065" description="Force of load 33 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 76 -->
+    <ScalarVariable name="load[34].position" valueReference="2066" description="Position x of load 34 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 77 -->
+    <ScalarVariable name="load[34].force" valueReference="2067" description="Force of load 34 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 78 -->
+    <ScalarVariable name="load[35].position" valueReference="2068" description="Position x of load 35 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 79 -->
+    <ScalarVariable name="load[35].force" valueReference="2069" description="Force of load 35 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 80 -->
+    <ScalarVariable name="load[36].position" valueReference="2070" description="Position x of load 36 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 81 -->
+    <ScalarVariable name="load[36].force" valueReference="2071" description="Force of load 36 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 82 -->
+    <ScalarVariable name="load[37].position" valueReference="2072" description="Position x of load 37 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 83 -->
+    <ScalarVariable name="load[37].force" valueReference="2073" description="Force of load 37 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 84 -->
+    <ScalarVariable name="load[38].position" valueReference="2074" description="Position x of load 38 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 85 -->
+    <ScalarVariable name="load[38].force" valueReference="2075" description="Force of load 38 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 86 -->
+    <ScalarVariable name="load[39].position" valueReference="2076" description="Position x of load 39 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 87 -->
+    <ScalarVariable name="load[39].force" valueReference="2077" description="Force of load 39 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 88 -->
+    <ScalarVariable name="load[40].position" valueReference="2078" description="Position x of load 40 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 89 -->
+    <ScalarVariable name="load[40].force" valueReference="2079" description="Force of load 40 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 90 -->
+    <ScalarVariable name="load[41].position" valueReference="2080" description="Position x of load 41 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 91 -->
+    <ScalarVariable name="load[41].force" valueReference="2081" description="Force of load 41 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 92 -->
+    <ScalarVariable name="load[42].position" valueReference="2082" description="Position x of load 42 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 93 -->
+    <ScalarVariable name="load[42].force" valueReference="2083" description="Force of load 42 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 94 -->
+    <ScalarVariable name="load[43].position" valueReference="2084" description="Position x of load 43 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 95 -->
+    <ScalarVariable name="load[43].force" valueReference="2085" description="Force of load 43 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 96 -->
+    <ScalarVariable name="load[44].position" valueReference="2086" description="Position x of load 44 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 97 -->
+    <ScalarVariable name="load[44].force" valueReference="2087" description="Force of load 44 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 98 -->
+    <ScalarVariable name="load[45].position" valueReference="2088" description="Position x of load 45 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 99 -->
+    <ScalarVariable name="load[45].force" valueReference="2089" description="Force of load 45 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 100 -->
+    <ScalarVariable name="load[46].position" valueReference="2090" description="Position x of load 46 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 101 -->
+    <ScalarVariable name="load[46].force" valueReference="2091" description="Force of load 46 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 102 -->
+    <ScalarVariable name="load[47].position" valueReference="2092" description="Position x of load 47 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 103 -->
+    <ScalarVariable name="load[47].force" valueReference="2093" description="Force of load 47 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 104 -->
+    <ScalarVariable name="load[48].position" valueReference="2094" description="Position x of load 48 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 105 -->
+    <ScalarVariable name="load[48].force" valueReference="2095" description="Force of load 48 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 106 -->
+    <ScalarVariable name="load[49].position" valueReference="2096" description="Position x of load 49 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 107 -->
+    <ScalarVariable name="load[49].force" valueReference="2097" description="Force of load 49 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 108 -->
+    <ScalarVariable name="load[50].position" valueReference="2098" description="Position x of load 50 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 109 -->
+    <ScalarVariable name="load[50].force" valueReference="2099" description="Force of load 50 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 110 -->
+    <ScalarVariable name="load[51].position" valueReference="2100" description="Position x of load 51 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 111 -->
+    <ScalarVariable name="load[51].force" valueReference="2101" description="Force of load 51 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 112 -->
+    <ScalarVariable name="load[52].position" valueReference="2102" description="Position x of load 52 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 113 -->
+    <ScalarVariable name="load[52].force" valueReference="2103" description="Force of load 52 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 114 -->
+    <ScalarVariable name="load[53].position" valueReference="2104" description="Position x of load 53 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 115 -->
+    <ScalarVariable name="load[53].force" valueReference="2105" description="Force of load 53 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 116 -->
+    <ScalarVariable name="load[54].position" valueReference="2106" description="Position x of load 54 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 117 -->
+    <ScalarVariable name="load[54].force" valueReference="2107" description="Force of load 54 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 118 -->
+    <ScalarVariable name="load[55].position" valueReference="2108" description="Position x of load 55 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 119 -->
+    <ScalarVariable name="load[55].force" valueReference="2109" description="Force of load 55 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 120 -->
+    <ScalarVariable name="load[56].position" valueReference="2110" description="Position x of load 56 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 121 -->
+    <ScalarVariable name="load[56].force" valueReference="2111" description="Force of load 56 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 122 -->
+    <ScalarVariable name="load[57].position" valueReference="2112" description="Position x of load 57 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 123 -->
+    <ScalarVariable name="load[57].force" valueReference="2113" description="Force of load 57 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 124 -->
+    <ScalarVariable name="load[58].position" valueReference="2114" description="Position x of load 58 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 125 -->
+    <ScalarVariable name="load[58].force" valueReference="2115" description="Force of load 58 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 126 -->
+    <ScalarVariable name="load[59].position" valueReference="2116" description="Position x of load 59 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 127 -->
+    <ScalarVariable name="load[59].force" valueReference="2117" description="Force of load 59 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 128 -->
+    <ScalarVariable name="load[60].position" valueReference="2118" description="Position x of load 60 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 129 -->
+    <ScalarVariable name="load[60].force" valueReference="2119" description="Force of load 60 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 130 -->
+    <ScalarVariable name="load[61].position" valueReference="2120" description="Position x of load 61 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 131 -->
+    <ScalarVariable name="load[61].force" valueReference="2121" description="Force of load 61 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 132 -->
+    <ScalarVariable name="load[62].position" valueReference="2122" description="Position x of load 62 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 133 -->
+    <ScalarVariable name="load[62].force" valueReference="2123" description="Force of load 62 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 134 -->
+    <ScalarVariable name="load[63].position" valueReference="2124" description="Position x of load 63 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 135 -->
+    <ScalarVariable name="load[63].force" valueReference="2125" description="Force of load 63 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 136 -->
+    <ScalarVariable name="load[64].position" valueReference="2126" description="Position x of load 64 along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous">
+      <Real unit="m" start="-1.0"/>
+    </ScalarVariable>
+    <!-- 137 -->
+    <ScalarVariable name="load[64].force" valueReference="2127" description="Force of load 64 on the beam, positive downward" causality="input" variability="continuous">
+      <Real unit="N" start="0.0"/>
+    </ScalarVariable>
+    <!-- 138 -->
     <ScalarVariable name="load[1].deflection" valueReference="1000" description="Beam deflection w(x, t) under load 1 (0 off the beam), positive downward" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 27 -->
-    <ScalarVariable name="load[1].velocity" valueReference="1001" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 1 (the rate a wheel rolling with it sees; dx/dt is the position input&apos;s derivative)" causality="output" variability="continuous">
+    <!-- 139 -->
+    <ScalarVariable name="load[1].velocity" valueReference="1001" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 1 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 28 -->
+    <!-- 140 -->
     <ScalarVariable name="load[1].velocityPartial" valueReference="1002" description="Partial derivative dw/dt (x fixed) at the position of load 1" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 29 -->
+    <!-- 141 -->
     <ScalarVariable name="load[2].deflection" valueReference="1003" description="Beam deflection w(x, t) under load 2 (0 off the beam), positive downward" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 30 -->
-    <ScalarVariable name="load[2].velocity" valueReference="1004" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 2 (the rate a wheel rolling with it sees; dx/dt is the position input&apos;s derivative)" causality="output" variability="continuous">
+    <!-- 142 -->
+    <ScalarVariable name="load[2].velocity" valueReference="1004" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 2 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 31 -->
+    <!-- 143 -->
     <ScalarVariable name="load[2].velocityPartial" valueReference="1005" description="Partial derivative dw/dt (x fixed) at the position of load 2" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 32 -->
+    <!-- 144 -->
     <ScalarVariable name="load[3].deflection" valueReference="1006" description="Beam deflection w(x, t) under load 3 (0 off the beam), positive downward" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 33 -->
-    <ScalarVariable name="load[3].velocity" valueReference="1007" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 3 (the rate a wheel rolling with it sees; dx/dt is the position input&apos;s derivative)" causality="output" variability="continuous">
+    <!-- 145 -->
+    <ScalarVariable name="load[3].velocity" valueReference="1007" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 3 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 34 -->
+    <!-- 146 -->
     <ScalarVariable name="load[3].velocityPartial" valueReference="1008" description="Partial derivative dw/dt (x fixed) at the position of load 3" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 35 -->
+    <!-- 147 -->
     <ScalarVariable name="load[4].deflection" valueReference="1009" description="Beam deflection w(x, t) under load 4 (0 off the beam), positive downward" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 36 -->
-    <ScalarVariable name="load[4].velocity" valueReference="1010" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 4 (the rate a wheel rolling with it sees; dx/dt is the position input&apos;s derivative)" causality="output" variability="continuous">
+    <!-- 148 -->
+    <ScalarVariable name="load[4].velocity" valueReference="1010" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 4 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 37 -->
+    <!-- 149 -->
     <ScalarVariable name="load[4].velocityPartial" valueReference="1011" description="Partial derivative dw/dt (x fixed) at the position of load 4" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 38 -->
+    <!-- 150 -->
     <ScalarVariable name="load[5].deflection" valueReference="1012" description="Beam deflection w(x, t) under load 5 (0 off the beam), positive downward" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 39 -->
-    <ScalarVariable name="load[5].velocity" valueReference="1013" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 5 (the rate a wheel rolling with it sees; dx/dt is the position input&apos;s derivative)" causality="output" variability="continuous">
+    <!-- 151 -->
+    <ScalarVariable name="load[5].velocity" valueReference="1013" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 5 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 40 -->
+    <!-- 152 -->
     <ScalarVariable name="load[5].velocityPartial" valueReference="1014" description="Partial derivative dw/dt (x fixed) at the position of load 5" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 41 -->
+    <!-- 153 -->
     <ScalarVariable name="load[6].deflection" valueReference="1015" description="Beam deflection w(x, t) under load 6 (0 off the beam), positive downward" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 42 -->
-    <ScalarVariable name="load[6].velocity" valueReference="1016" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 6 (the rate a wheel rolling with it sees; dx/dt is the position input&apos;s derivative)" causality="output" variability="continuous">
+    <!-- 154 -->
+    <ScalarVariable name="load[6].velocity" valueReference="1016" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 6 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 43 -->
+    <!-- 155 -->
     <ScalarVariable name="load[6].velocityPartial" valueReference="1017" description="Partial derivative dw/dt (x fixed) at the position of load 6" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 44 -->
+    <!-- 156 -->
     <ScalarVariable name="load[7].deflection" valueReference="1018" description="Beam deflection w(x, t) under load 7 (0 off the beam), positive downward" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 45 -->
-    <ScalarVariable name="load[7].velocity" valueReference="1019" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 7 (the rate a wheel rolling with it sees; dx/dt is the position input&apos;s derivative)" causality="output" variability="continuous">
+    <!-- 157 -->
+    <ScalarVariable name="load[7].velocity" valueReference="1019" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 7 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 46 -->
+    <!-- 158 -->
     <ScalarVariable name="load[7].velocityPartial" valueReference="1020" description="Partial derivative dw/dt (x fixed) at the position of load 7" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 47 -->
+    <!-- 159 -->
     <ScalarVariable name="load[8].deflection" valueReference="1021" description="Beam deflection w(x, t) under load 8 (0 off the beam), positive downward" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 48 -->
-    <ScalarVariable name="load[8].velocity" valueReference="1022" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 8 (the rate a wheel rolling with it sees; dx/dt is the position input&apos;s derivative)" causality="output" variability="continuous">
+    <!-- 160 -->
+    <ScalarVariable name="load[8].velocity" valueReference="1022" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 8 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 49 -->
+    <!-- 161 -->
     <ScalarVariable name="load[8].velocityPartial" valueReference="1023" description="Partial derivative dw/dt (x fixed) at the position of load 8" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 50 -->
+    <!-- 162 -->
+    <ScalarVariable name="load[9].deflection" valueReference="3024" description="Beam deflection w(x, t) under load 9 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 163 -->
+    <ScalarVariable name="load[9].velocity" valueReference="3025" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 9 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 164 -->
+    <ScalarVariable name="load[9].velocityPartial" valueReference="3026" description="Partial derivative dw/dt (x fixed) at the position of load 9" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 165 -->
+    <ScalarVariable name="load[10].deflection" valueReference="3027" description="Beam deflection w(x, t) under load 10 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 166 -->
+    <ScalarVariable name="load[10].velocity" valueReference="3028" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 10 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 167 -->
+    <ScalarVariable name="load[10].velocityPartial" valueReference="3029" description="Partial derivative dw/dt (x fixed) at the position of load 10" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 168 -->
+    <ScalarVariable name="load[11].deflection" valueReference="3030" description="Beam deflection w(x, t) under load 11 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 169 -->
+    <ScalarVariable name="load[11].velocity" valueReference="3031" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 11 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 170 -->
+    <ScalarVariable name="load[11].velocityPartial" valueReference="3032" description="Partial derivative dw/dt (x fixed) at the position of load 11" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 171 -->
+    <ScalarVariable name="load[12].deflection" valueReference="3033" description="Beam deflection w(x, t) under load 12 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 172 -->
+    <ScalarVariable name="load[12].velocity" valueReference="3034" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 12 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 173 -->
+    <ScalarVariable name="load[12].velocityPartial" valueReference="3035" description="Partial derivative dw/dt (x fixed) at the position of load 12" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 174 -->
+    <ScalarVariable name="load[13].deflection" valueReference="3036" description="Beam deflection w(x, t) under load 13 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 175 -->
+    <ScalarVariable name="load[13].velocity" valueReference="3037" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 13 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 176 -->
+    <ScalarVariable name="load[13].velocityPartial" valueReference="3038" description="Partial derivative dw/dt (x fixed) at the position of load 13" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 177 -->
+    <ScalarVariable name="load[14].deflection" valueReference="3039" description="Beam deflection w(x, t) under load 14 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 178 -->
+    <ScalarVariable name="load[14].velocity" valueReference="3040" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 14 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 179 -->
+    <ScalarVariable name="load[14].velocityPartial" valueReference="3041" description="Partial derivative dw/dt (x fixed) at the position of load 14" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 180 -->
+    <ScalarVariable name="load[15].deflection" valueReference="3042" description="Beam deflection w(x, t) under load 15 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 181 -->
+    <ScalarVariable name="load[15].velocity" valueReference="3043" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 15 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 182 -->
+    <ScalarVariable name="load[15].velocityPartial" valueReference="3044" description="Partial derivative dw/dt (x fixed) at the position of load 15" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 183 -->
+    <ScalarVariable name="load[16].deflection" valueReference="3045" description="Beam deflection w(x, t) under load 16 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 184 -->
+    <ScalarVariable name="load[16].velocity" valueReference="3046" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 16 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 185 -->
+    <ScalarVariable name="load[16].velocityPartial" valueReference="3047" description="Partial derivative dw/dt (x fixed) at the position of load 16" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 186 -->
+    <ScalarVariable name="load[17].deflection" valueReference="3048" description="Beam deflection w(x, t) under load 17 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 187 -->
+    <ScalarVariable name="load[17].velocity" valueReference="3049" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 17 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 188 -->
+    <ScalarVariable name="load[17].velocityPartial" valueReference="3050" description="Partial derivative dw/dt (x fixed) at the position of load 17" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 189 -->
+    <ScalarVariable name="load[18].deflection" valueReference="3051" description="Beam deflection w(x, t) under load 18 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 190 -->
+    <ScalarVariable name="load[18].velocity" valueReference="3052" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 18 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 191 -->
+    <ScalarVariable name="load[18].velocityPartial" valueReference="3053" description="Partial derivative dw/dt (x fixed) at the position of load 18" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 192 -->
+    <ScalarVariable name="load[19].deflection" valueReference="3054" description="Beam deflection w(x, t) under load 19 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 193 -->
+    <ScalarVariable name="load[19].velocity" valueReference="3055" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 19 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 194 -->
+    <ScalarVariable name="load[19].velocityPartial" valueReference="3056" description="Partial derivative dw/dt (x fixed) at the position of load 19" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 195 -->
+    <ScalarVariable name="load[20].deflection" valueReference="3057" description="Beam deflection w(x, t) under load 20 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 196 -->
+    <ScalarVariable name="load[20].velocity" valueReference="3058" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 20 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 197 -->
+    <ScalarVariable name="load[20].velocityPartial" valueReference="3059" description="Partial derivative dw/dt (x fixed) at the position of load 20" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 198 -->
+    <ScalarVariable name="load[21].deflection" valueReference="3060" description="Beam deflection w(x, t) under load 21 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 199 -->
+    <ScalarVariable name="load[21].velocity" valueReference="3061" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 21 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 200 -->
+    <ScalarVariable name="load[21].velocityPartial" valueReference="3062" description="Partial derivative dw/dt (x fixed) at the position of load 21" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 201 -->
+    <ScalarVariable name="load[22].deflection" valueReference="3063" description="Beam deflection w(x, t) under load 22 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 202 -->
+    <ScalarVariable name="load[22].velocity" valueReference="3064" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 22 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 203 -->
+    <ScalarVariable name="load[22].velocityPartial" valueReference="3065" description="Partial derivative dw/dt (x fixed) at the position of load 22" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 204 -->
+    <ScalarVariable name="load[23].deflection" valueReference="3066" description="Beam deflection w(x, t) under load 23 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 205 -->
+    <ScalarVariable name="load[23].velocity" valueReference="3067" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 23 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 206 -->
+    <ScalarVariable name="load[23].velocityPartial" valueReference="3068" description="Partial derivative dw/dt (x fixed) at the position of load 23" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 207 -->
+    <ScalarVariable name="load[24].deflection" valueReference="3069" description="Beam deflection w(x, t) under load 24 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 208 -->
+    <ScalarVariable name="load[24].velocity" valueReference="3070" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 24 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 209 -->
+    <ScalarVariable name="load[24].velocityPartial" valueReference="3071" description="Partial derivative dw/dt (x fixed) at the position of load 24" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 210 -->
+    <ScalarVariable name="load[25].deflection" valueReference="3072" description="Beam deflection w(x, t) under load 25 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 211 -->
+    <ScalarVariable name="load[25].velocity" valueReference="3073" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 25 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 212 -->
+    <ScalarVariable name="load[25].velocityPartial" valueReference="3074" description="Partial derivative dw/dt (x fixed) at the position of load 25" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 213 -->
+    <ScalarVariable name="load[26].deflection" valueReference="3075" description="Beam deflection w(x, t) under load 26 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 214 -->
+    <ScalarVariable name="load[26].velocity" valueReference="3076" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 26 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 215 -->
+    <ScalarVariable name="load[26].velocityPartial" valueReference="3077" description="Partial derivative dw/dt (x fixed) at the position of load 26" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 216 -->
+    <ScalarVariable name="load[27].deflection" valueReference="3078" description="Beam deflection w(x, t) under load 27 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 217 -->
+    <ScalarVariable name="load[27].velocity" valueReference="3079" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 27 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 218 -->
+    <ScalarVariable name="load[27].velocityPartial" valueReference="3080" description="Partial derivative dw/dt (x fixed) at the position of load 27" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 219 -->
+    <ScalarVariable name="load[28].deflection" valueReference="3081" description="Beam deflection w(x, t) under load 28 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 220 -->
+    <ScalarVariable name="load[28].velocity" valueReference="3082" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 28 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 221 -->
+    <ScalarVariable name="load[28].velocityPartial" valueReference="3083" description="Partial derivative dw/dt (x fixed) at the position of load 28" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 222 -->
+    <ScalarVariable name="load[29].deflection" valueReference="3084" description="Beam deflection w(x, t) under load 29 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 223 -->
+    <ScalarVariable name="load[29].velocity" valueReference="3085" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 29 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 224 -->
+    <ScalarVariable name="load[29].velocityPartial" valueReference="3086" description="Partial derivative dw/dt (x fixed) at the position of load 29" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 225 -->
+    <ScalarVariable name="load[30].deflection" valueReference="3087" description="Beam deflection w(x, t) under load 30 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 226 -->
+    <ScalarVariable name="load[30].velocity" valueReference="3088" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 30 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 227 -->
+    <ScalarVariable name="load[30].velocityPartial" valueReference="3089" description="Partial derivative dw/dt (x fixed) at the position of load 30" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 228 -->
+    <ScalarVariable name="load[31].deflection" valueReference="3090" description="Beam deflection w(x, t) under load 31 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 229 -->
+    <ScalarVariable name="load[31].velocity" valueReference="3091" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 31 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 230 -->
+    <ScalarVariable name="load[31].velocityPartial" valueReference="3092" description="Partial derivative dw/dt (x fixed) at the position of load 31" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 231 -->
+    <ScalarVariable name="load[32].deflection" valueReference="3093" description="Beam deflection w(x, t) under load 32 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 232 -->
+    <ScalarVariable name="load[32].velocity" valueReference="3094" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 32 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 233 -->
+    <ScalarVariable name="load[32].velocityPartial" valueReference="3095" description="Partial derivative dw/dt (x fixed) at the position of load 32" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 234 -->
+    <ScalarVariable name="load[33].deflection" valueReference="3096" description="Beam deflection w(x, t) under load 33 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 235 -->
+    <ScalarVariable name="load[33].velocity" valueReference="3097" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 33 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 236 -->
+    <ScalarVariable name="load[33].velocityPartial" valueReference="3098" description="Partial derivative dw/dt (x fixed) at the position of load 33" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 237 -->
+    <ScalarVariable name="load[34].deflection" valueReference="3099" description="Beam deflection w(x, t) under load 34 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 238 -->
+    <ScalarVariable name="load[34].velocity" valueReference="3100" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 34 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 239 -->
+    <ScalarVariable name="load[34].velocityPartial" valueReference="3101" description="Partial derivative dw/dt (x fixed) at the position of load 34" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 240 -->
+    <ScalarVariable name="load[35].deflection" valueReference="3102" description="Beam deflection w(x, t) under load 35 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 241 -->
+    <ScalarVariable name="load[35].velocity" valueReference="3103" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 35 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 242 -->
+    <ScalarVariable name="load[35].velocityPartial" valueReference="3104" description="Partial derivative dw/dt (x fixed) at the position of load 35" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 243 -->
+    <ScalarVariable name="load[36].deflection" valueReference="3105" description="Beam deflection w(x, t) under load 36 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 244 -->
+    <ScalarVariable name="load[36].velocity" valueReference="3106" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 36 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 245 -->
+    <ScalarVariable name="load[36].velocityPartial" valueReference="3107" description="Partial derivative dw/dt (x fixed) at the position of load 36" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 246 -->
+    <ScalarVariable name="load[37].deflection" valueReference="3108" description="Beam deflection w(x, t) under load 37 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 247 -->
+    <ScalarVariable name="load[37].velocity" valueReference="3109" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 37 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 248 -->
+    <ScalarVariable name="load[37].velocityPartial" valueReference="3110" description="Partial derivative dw/dt (x fixed) at the position of load 37" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 249 -->
+    <ScalarVariable name="load[38].deflection" valueReference="3111" description="Beam deflection w(x, t) under load 38 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 250 -->
+    <ScalarVariable name="load[38].velocity" valueReference="3112" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 38 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 251 -->
+    <ScalarVariable name="load[38].velocityPartial" valueReference="3113" description="Partial derivative dw/dt (x fixed) at the position of load 38" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 252 -->
+    <ScalarVariable name="load[39].deflection" valueReference="3114" description="Beam deflection w(x, t) under load 39 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 253 -->
+    <ScalarVariable name="load[39].velocity" valueReference="3115" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 39 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 254 -->
+    <ScalarVariable name="load[39].velocityPartial" valueReference="3116" description="Partial derivative dw/dt (x fixed) at the position of load 39" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 255 -->
+    <ScalarVariable name="load[40].deflection" valueReference="3117" description="Beam deflection w(x, t) under load 40 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 256 -->
+    <ScalarVariable name="load[40].velocity" valueReference="3118" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 40 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 257 -->
+    <ScalarVariable name="load[40].velocityPartial" valueReference="3119" description="Partial derivative dw/dt (x fixed) at the position of load 40" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 258 -->
+    <ScalarVariable name="load[41].deflection" valueReference="3120" description="Beam deflection w(x, t) under load 41 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 259 -->
+    <ScalarVariable name="load[41].velocity" valueReference="3121" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 41 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 260 -->
+    <ScalarVariable name="load[41].velocityPartial" valueReference="3122" description="Partial derivative dw/dt (x fixed) at the position of load 41" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 261 -->
+    <ScalarVariable name="load[42].deflection" valueReference="3123" description="Beam deflection w(x, t) under load 42 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 262 -->
+    <ScalarVariable name="load[42].velocity" valueReference="3124" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 42 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 263 -->
+    <ScalarVariable name="load[42].velocityPartial" valueReference="3125" description="Partial derivative dw/dt (x fixed) at the position of load 42" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 264 -->
+    <ScalarVariable name="load[43].deflection" valueReference="3126" description="Beam deflection w(x, t) under load 43 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 265 -->
+    <ScalarVariable name="load[43].velocity" valueReference="3127" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 43 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 266 -->
+    <ScalarVariable name="load[43].velocityPartial" valueReference="3128" description="Partial derivative dw/dt (x fixed) at the position of load 43" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 267 -->
+    <ScalarVariable name="load[44].deflection" valueReference="3129" description="Beam deflection w(x, t) under load 44 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 268 -->
+    <ScalarVariable name="load[44].velocity" valueReference="3130" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 44 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 269 -->
+    <ScalarVariable name="load[44].velocityPartial" valueReference="3131" description="Partial derivative dw/dt (x fixed) at the position of load 44" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 270 -->
+    <ScalarVariable name="load[45].deflection" valueReference="3132" description="Beam deflection w(x, t) under load 45 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 271 -->
+    <ScalarVariable name="load[45].velocity" valueReference="3133" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 45 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 272 -->
+    <ScalarVariable name="load[45].velocityPartial" valueReference="3134" description="Partial derivative dw/dt (x fixed) at the position of load 45" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 273 -->
+    <ScalarVariable name="load[46].deflection" valueReference="3135" description="Beam deflection w(x, t) under load 46 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 274 -->
+    <ScalarVariable name="load[46].velocity" valueReference="3136" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 46 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 275 -->
+    <ScalarVariable name="load[46].velocityPartial" valueReference="3137" description="Partial derivative dw/dt (x fixed) at the position of load 46" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 276 -->
+    <ScalarVariable name="load[47].deflection" valueReference="3138" description="Beam deflection w(x, t) under load 47 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 277 -->
+    <ScalarVariable name="load[47].velocity" valueReference="3139" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 47 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 278 -->
+    <ScalarVariable name="load[47].velocityPartial" valueReference="3140" description="Partial derivative dw/dt (x fixed) at the position of load 47" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 279 -->
+    <ScalarVariable name="load[48].deflection" valueReference="3141" description="Beam deflection w(x, t) under load 48 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 280 -->
+    <ScalarVariable name="load[48].velocity" valueReference="3142" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 48 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 281 -->
+    <ScalarVariable name="load[48].velocityPartial" valueReference="3143" description="Partial derivative dw/dt (x fixed) at the position of load 48" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 282 -->
+    <ScalarVariable name="load[49].deflection" valueReference="3144" description="Beam deflection w(x, t) under load 49 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 283 -->
+    <ScalarVariable name="load[49].velocity" valueReference="3145" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 49 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 284 -->
+    <ScalarVariable name="load[49].velocityPartial" valueReference="3146" description="Partial derivative dw/dt (x fixed) at the position of load 49" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 285 -->
+    <ScalarVariable name="load[50].deflection" valueReference="3147" description="Beam deflection w(x, t) under load 50 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 286 -->
+    <ScalarVariable name="load[50].velocity" valueReference="3148" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 50 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 287 -->
+    <ScalarVariable name="load[50].velocityPartial" valueReference="3149" description="Partial derivative dw/dt (x fixed) at the position of load 50" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 288 -->
+    <ScalarVariable name="load[51].deflection" valueReference="3150" description="Beam deflection w(x, t) under load 51 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 289 -->
+    <ScalarVariable name="load[51].velocity" valueReference="3151" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 51 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 290 -->
+    <ScalarVariable name="load[51].velocityPartial" valueReference="3152" description="Partial derivative dw/dt (x fixed) at the position of load 51" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 291 -->
+    <ScalarVariable name="load[52].deflection" valueReference="3153" description="Beam deflection w(x, t) under load 52 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 292 -->
+    <ScalarVariable name="load[52].velocity" valueReference="3154" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 52 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 293 -->
+    <ScalarVariable name="load[52].velocityPartial" valueReference="3155" description="Partial derivative dw/dt (x fixed) at the position of load 52" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 294 -->
+    <ScalarVariable name="load[53].deflection" valueReference="3156" description="Beam deflection w(x, t) under load 53 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 295 -->
+    <ScalarVariable name="load[53].velocity" valueReference="3157" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 53 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 296 -->
+    <ScalarVariable name="load[53].velocityPartial" valueReference="3158" description="Partial derivative dw/dt (x fixed) at the position of load 53" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 297 -->
+    <ScalarVariable name="load[54].deflection" valueReference="3159" description="Beam deflection w(x, t) under load 54 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 298 -->
+    <ScalarVariable name="load[54].velocity" valueReference="3160" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 54 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 299 -->
+    <ScalarVariable name="load[54].velocityPartial" valueReference="3161" description="Partial derivative dw/dt (x fixed) at the position of load 54" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 300 -->
+    <ScalarVariable name="load[55].deflection" valueReference="3162" description="Beam deflection w(x, t) under load 55 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 301 -->
+    <ScalarVariable name="load[55].velocity" valueReference="3163" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 55 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 302 -->
+    <ScalarVariable name="load[55].velocityPartial" valueReference="3164" description="Partial derivative dw/dt (x fixed) at the position of load 55" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 303 -->
+    <ScalarVariable name="load[56].deflection" valueReference="3165" description="Beam deflection w(x, t) under load 56 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 304 -->
+    <ScalarVariable name="load[56].velocity" valueReference="3166" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 56 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 305 -->
+    <ScalarVariable name="load[56].velocityPartial" valueReference="3167" description="Partial derivative dw/dt (x fixed) at the position of load 56" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 306 -->
+    <ScalarVariable name="load[57].deflection" valueReference="3168" description="Beam deflection w(x, t) under load 57 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 307 -->
+    <ScalarVariable name="load[57].velocity" valueReference="3169" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 57 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 308 -->
+    <ScalarVariable name="load[57].velocityPartial" valueReference="3170" description="Partial derivative dw/dt (x fixed) at the position of load 57" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 309 -->
+    <ScalarVariable name="load[58].deflection" valueReference="3171" description="Beam deflection w(x, t) under load 58 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 310 -->
+    <ScalarVariable name="load[58].velocity" valueReference="3172" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 58 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 311 -->
+    <ScalarVariable name="load[58].velocityPartial" valueReference="3173" description="Partial derivative dw/dt (x fixed) at the position of load 58" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 312 -->
+    <ScalarVariable name="load[59].deflection" valueReference="3174" description="Beam deflection w(x, t) under load 59 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 313 -->
+    <ScalarVariable name="load[59].velocity" valueReference="3175" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 59 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 314 -->
+    <ScalarVariable name="load[59].velocityPartial" valueReference="3176" description="Partial derivative dw/dt (x fixed) at the position of load 59" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 315 -->
+    <ScalarVariable name="load[60].deflection" valueReference="3177" description="Beam deflection w(x, t) under load 60 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 316 -->
+    <ScalarVariable name="load[60].velocity" valueReference="3178" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 60 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 317 -->
+    <ScalarVariable name="load[60].velocityPartial" valueReference="3179" description="Partial derivative dw/dt (x fixed) at the position of load 60" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 318 -->
+    <ScalarVariable name="load[61].deflection" valueReference="3180" description="Beam deflection w(x, t) under load 61 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 319 -->
+    <ScalarVariable name="load[61].velocity" valueReference="3181" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 61 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 320 -->
+    <ScalarVariable name="load[61].velocityPartial" valueReference="3182" description="Partial derivative dw/dt (x fixed) at the position of load 61" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 321 -->
+    <ScalarVariable name="load[62].deflection" valueReference="3183" description="Beam deflection w(x, t) under load 62 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 322 -->
+    <ScalarVariable name="load[62].velocity" valueReference="3184" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 62 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 323 -->
+    <ScalarVariable name="load[62].velocityPartial" valueReference="3185" description="Partial derivative dw/dt (x fixed) at the position of load 62" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 324 -->
+    <ScalarVariable name="load[63].deflection" valueReference="3186" description="Beam deflection w(x, t) under load 63 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 325 -->
+    <ScalarVariable name="load[63].velocity" valueReference="3187" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 63 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 326 -->
+    <ScalarVariable name="load[63].velocityPartial" valueReference="3188" description="Partial derivative dw/dt (x fixed) at the position of load 63" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 327 -->
+    <ScalarVariable name="load[64].deflection" valueReference="3189" description="Beam deflection w(x, t) under load 64 (0 off the beam), positive downward" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 328 -->
+    <ScalarVariable name="load[64].velocity" valueReference="3190" description="Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load 64 (the rate a wheel rolling with it sees); dx/dt is the position input&apos;s derivative once a master has given one, until then the speed from the positions at the last two communication points" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 329 -->
+    <ScalarVariable name="load[64].velocityPartial" valueReference="3191" description="Partial derivative dw/dt (x fixed) at the position of load 64" causality="output" variability="continuous">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 330 -->
     <ScalarVariable name="w_mid" valueReference="1100" description="Beam deflection at mid-span w(L/2, t)" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 51 -->
+    <!-- 331 -->
     <ScalarVariable name="a_mid" valueReference="1101" description="Beam acceleration at mid-span d2w/dt2(L/2, t)" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 52 -->
+    <!-- 332 -->
     <ScalarVariable name="M_mid" valueReference="1102" description="Bending moment at mid-span M(L/2, t) = -EI d2w/dx2" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="26" dependencies="10"/>
-      <Unknown index="27" dependencies="10"/>
-      <Unknown index="28" dependencies="10"/>
-      <Unknown index="29" dependencies="12"/>
-      <Unknown index="30" dependencies="12"/>
-      <Unknown index="31" dependencies="12"/>
-      <Unknown index="32" dependencies="14"/>
-      <Unknown index="33" dependencies="14"/>
-      <Unknown index="34" dependencies="14"/>
-      <Unknown index="35" dependencies="16"/>
-      <Unknown index="36" dependencies="16"/>
-      <Unknown index="37" dependencies="16"/>
-      <Unknown index="38" dependencies="18"/>
-      <Unknown index="39" dependencies="18"/>
-      <Unknown index="40" dependencies="18"/>
-      <Unknown index="41" dependencies="20"/>
-      <Unknown index="42" dependencies="20"/>
-      <Unknown index="43" dependencies="20"/>
-      <Unknown index="44" dependencies="22"/>
-      <Unknown index="45" dependencies="22"/>
-      <Unknown index="46" dependencies="22"/>
-      <Unknown index="47" dependencies="24"/>
-      <Unknown index="48" dependencies="24"/>
-      <Unknown index="49" dependencies="24"/>
-      <Unknown index="50" dependencies=""/>
-      <Unknown index="51" dependencies="10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25"/>
-      <Unknown index="52" dependencies=""/>
+      <Unknown index="138" dependencies="10"/>
+      <Unknown index="139" dependencies="10"/>
+      <Unknown index="140" dependencies="10"/>
+      <Unknown index="141" dependencies="12"/>
+      <Unknown index="142" dependencies="12"/>
+      <Unknown index="143" dependencies="12"/>
+      <Unknown index="144" dependencies="14"/>
+      <Unknown index="145" dependencies="14"/>
+      <Unknown index="146" dependencies="14"/>
+      <Unknown index="147" dependencies="16"/>
+      <Unknown index="148" dependencies="16"/>
+      <Unknown index="149" dependencies="16"/>
+      <Unknown index="150" dependencies="18"/>
+      <Unknown index="151" dependencies="18"/>
+      <Unknown index="152" dependencies="18"/>
+      <Unknown index="153" dependencies="20"/>
+      <Unknown index="154" dependencies="20"/>
+      <Unknown index="155" dependencies="20"/>
+      <Unknown index="156" dependencies="22"/>
+      <Unknown index="157" dependencies="22"/>
+      <Unknown index="158" dependencies="22"/>
+      <Unknown index="159" dependencies="24"/>
+      <Unknown index="160" dependencies="24"/>
+      <Unknown index="161" dependencies="24"/>
+      <Unknown index="162" dependencies="26"/>
+      <Unknown index="163" dependencies="26"/>
+      <Unknown index="164" dependencies="26"/>
+      <Unknown index="165" dependencies="28"/>
+      <Unknown index="166" dependencies="28"/>
+      <Unknown index="167" dependencies="28"/>
+      <Unknown index="168" dependencies="30"/>
+      <Unknown index="169" dependencies="30"/>
+      <Unknown index="170" dependencies="30"/>
+      <Unknown index="171" dependencies="32"/>
+      <Unknown index="172" dependencies="32"/>
+      <Unknown index="173" dependencies="32"/>
+      <Unknown index="174" dependencies="34"/>
+      <Unknown index="175" dependencies="34"/>
+      <Unknown index="176" dependencies="34"/>
+      <Unknown index="177" dependencies="36"/>
+      <Unknown index="178" dependencies="36"/>
+      <Unknown index="179" dependencies="36"/>
+      <Unknown index="180" dependencies="38"/>
+      <Unknown index="181" dependencies="38"/>
+      <Unknown index="182" dependencies="38"/>
+      <Unknown index="183" dependencies="40"/>
+      <Unknown index="184" dependencies="40"/>
+      <Unknown index="185" dependencies="40"/>
+      <Unknown index="186" dependencies="42"/>
+      <Unknown index="187" dependencies="42"/>
+      <Unknown index="188" dependencies="42"/>
+      <Unknown index="189" dependencies="44"/>
+      <Unknown index="190" dependencies="44"/>
+      <Unknown index="191" dependencies="44"/>
+      <Unknown index="192" dependencies="46"/>
+      <Unknown index="193" dependencies="46"/>
+      <Unknown index="194" dependencies="46"/>
+      <Unknown index="195" dependencies="48"/>
+      <Unknown index="196" dependencies="48"/>
+      <Unknown index="197" dependencies="48"/>
+      <Unknown index="198" dependencies="50"/>
+      <Unknown index="199" dependencies="50"/>
+      <Unknown index="200" dependencies="50"/>
+      <Unknown index="201" dependencies="52"/>
+      <Unknown index="202" dependencies="52"/>
+      <Unknown index="203" dependencies="52"/>
+      <Unknown index="204" dependencies="54"/>
+      <Unknown index="205" dependencies="54"/>
+      <Unknown index="206" dependencies="54"/>
+      <Unknown index="207" dependencies="56"/>
+      <Unknown index="208" dependencies="56"/>
+      <Unknown index="209" dependencies="56"/>
+      <Unknown index="210" dependencies="58"/>
+      <Unknown index="211" dependencies="58"/>
+      <Unknown index="212" dependencies="58"/>
+      <Unknown index="213" dependencies="60"/>
+      <Unknown index="214" dependencies="60"/>
+      <Unknown index="215" dependencies="60"/>
+      <Unknown index="216" dependencies="62"/>
+      <Unknown index="217" dependencies="62"/>
+      <Unknown index="218" dependencies="62"/>
+      <Unknown index="219" dependencies="64"/>
+      <Unknown index="220" dependencies="64"/>
+      <Unknown index="221" dependencies="64"/>
+      <Unknown index="222" dependencies="66"/>
+      <Unknown index="223" dependencies="66"/>
+      <Unknown index="224" dependencies="66"/>
+      <Unknown index="225" dependencies="68"/>
+      <Unknown index="226" dependencies="68"/>
+      <Unknown index="227" dependencies="68"/>
+      <Unknown index="228" dependencies="70"/>
+      <Unknown index="229" dependencies="70"/>
+      <Unknown index="230" dependencies="70"/>
+      <Unknown index="231" dependencies="72"/>
+      <Unknown index="232" dependencies="72"/>
+      <Unknown index="233" dependencies="72"/>
+      <Unknown index="234" dependencies="74"/>
+      <Unknown index="235" dependencies="74"/>
+      <Unknown index="236" dependencies="74"/>
+      <Unknown index="237" dependencies="76"/>
+      <Unknown index="238" dependencies="76"/>
+      <Unknown index="239" dependencies="76"/>
+      <Unknown index="240" dependencies="78"/>
+      <Unknown index="241" dependencies="78"/>
+      <Unknown index="242" dependencies="78"/>
+      <Unknown index="243" dependencies="80"/>
+      <Unknown index="244" dependencies="80"/>
+      <Unknown index="245" dependencies="80"/>
+      <Unknown index="246" dependencies="82"/>
+      <Unknown index="247" dependencies="82"/>
+      <Unknown index="248" dependencies="82"/>
+      <Unknown index="249" dependencies="84"/>
+      <Unknown index="250" dependencies="84"/>
+      <Unknown index="251" dependencies="84"/>
+      <Unknown index="252" dependencies="86"/>
+      <Unknown index="253" dependencies="86"/>
+      <Unknown index="254" dependencies="86"/>
+      <Unknown index="255" dependencies="88"/>
+      <Unknown index="256" dependencies="88"/>
+      <Unknown index="257" dependencies="88"/>
+      <Unknown index="258" dependencies="90"/>
+      <Unknown index="259" dependencies="90"/>
+      <Unknown index="260" dependencies="90"/>
+      <Unknown index="261" dependencies="92"/>
+      <Unknown index="262" dependencies="92"/>
+      <Unknown index="263" dependencies="92"/>
+      <Unknown index="264" dependencies="94"/>
+      <Unknown index="265" dependencies="94"/>
+      <Unknown index="266" dependencies="94"/>
+      <Unknown index="267" dependencies="96"/>
+      <Unknown index="268" dependencies="96"/>
+      <Unknown index="269" dependencies="96"/>
+      <Unknown index="270" dependencies="98"/>
+      <Unknown index="271" dependencies="98"/>
+      <Unknown index="272" dependencies="98"/>
+      <Unknown index="273" dependencies="100"/>
+      <Unknown index="274" dependencies="100"/>
+      <Unknown index="275" dependencies="100"/>
+      <Unknown index="276" dependencies="102"/>
+      <Unknown index="277" dependencies="102"/>
+      <Unknown index="278" dependencies="102"/>
+      <Unknown index="279" dependencies="104"/>
+      <Unknown index="280" dependencies="104"/>
+      <Unknown index="281" dependencies="104"/>
+      <Unknown index="282" dependencies="106"/>
+      <Unknown index="283" dependencies="106"/>
+      <Unknown index="284" dependencies="106"/>
+      <Unknown index="285" dependencies="108"/>
+      <Unknown index="286" dependencies="108"/>
+      <Unknown index="287" dependencies="108"/>
+      <Unknown index="288" dependencies="110"/>
+      <Unknown index="289" dependencies="110"/>
+      <Unknown index="290" dependencies="110"/>
+      <Unknown index="291" dependencies="112"/>
+      <Unknown index="292" dependencies="112"/>
+      <Unknown index="293" dependencies="112"/>
+      <Unknown index="294" dependencies="114"/>
+      <Unknown index="295" dependencies="114"/>
+      <Unknown index="296" dependencies="114"/>
+      <Unknown index="297" dependencies="116"/>
+      <Unknown index="298" dependencies="116"/>
+      <Unknown index="299" dependencies="116"/>
+      <Unknown index="300" dependencies="118"/>
+      <Unknown index="301" dependencies="118"/>
+      <Unknown index="302" dependencies="118"/>
+      <Unknown index="303" dependencies="120"/>
+      <Unknown index="304" dependencies="120"/>
+      <Unknown index="305" dependencies="120"/>
+      <Unknown index="306" dependencies="122"/>
+      <Unknown index="307" dependencies="122"/>
+      <Unknown index="308" dependencies="122"/>
+      <Unknown index="309" dependencies="124"/>
+      <Unknown index="310" dependencies="124"/>
+      <Unknown index="311" dependencies="124"/>
+      <Unknown index="312" dependencies="126"/>
+      <Unknown index="313" dependencies="126"/>
+      <Unknown index="314" dependencies="126"/>
+      <Unknown index="315" dependencies="128"/>
+      <Unknown index="316" dependencies="128"/>
+      <Unknown index="317" dependencies="128"/>
+      <Unknown index="318" dependencies="130"/>
+      <Unknown index="319" dependencies="130"/>
+      <Unknown index="320" dependencies="130"/>
+      <Unknown index="321" dependencies="132"/>
+      <Unknown index="322" dependencies="132"/>
+      <Unknown index="323" dependencies="132"/>
+      <Unknown index="324" dependencies="134"/>
+      <Unknown index="325" dependencies="134"/>
+      <Unknown index="326" dependencies="134"/>
+      <Unknown index="327" dependencies="136"/>
+      <Unknown index="328" dependencies="136"/>
+      <Unknown index="329" dependencies="136"/>
+      <Unknown index="330" dependencies=""/>
+      <Unknown index="331" dependencies="10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76 77 78 79 80 81 82 83 84 85 86 87 88 89 90 91 92 93 94 95 96 97 98 99 100 101 102 103 104 105 106 107 108 109 110 111 112 113 114 115 116 117 118 119 120 121 122 123 124 125 126 127 128 129 130 131 132 133 134 135 136 137"/>
+      <Unknown index="332" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="26"/>
-      <Unknown index="27"/>
-      <Unknown index="28"/>
-      <Unknown index="29"/>
-      <Unknown index="30"/>
-      <Unknown index="31"/>
-      <Unknown index="32"/>
-      <Unknown index="33"/>
-      <Unknown index="34"/>
-      <Unknown index="35"/>
-      <Unknown index="36"/>
-      <Unknown index="37"/>
-      <Unknown index="38"/>
-      <Unknown index="39"/>
-      <Unknown index="40"/>
-      <Unknown index="41"/>
-      <Unknown index="42"/>
-      <Unknown index="43"/>
-      <Unknown index="44"/>
-      <Unknown index="45"/>
-      <Unknown index="46"/>
-      <Unknown index="47"/>
-      <Unknown index="48"/>
-      <Unknown index="49"/>
-      <Unknown index="50"/>
-      <Unknown index="51"/>
-      <Unknown index="52"/>
+      <Unknown index="138"/>
+      <Unknown index="139"/>
+      <Unknown index="140"/>
+      <Unknown index="141"/>
+      <Unknown index="142"/>
+      <Unknown index="143"/>
+      <Unknown index="144"/>
+      <Unknown index="145"/>
+      <Unknown index="146"/>
+      <Unknown index="147"/>
+      <Unknown index="148"/>
+      <Unknown index="149"/>
+      <Unknown index="150"/>
+      <Unknown index="151"/>
+      <Unknown index="152"/>
+      <Unknown index="153"/>
+      <Unknown index="154"/>
+      <Unknown index="155"/>
+      <Unknown index="156"/>
+      <Unknown index="157"/>
+      <Unknown index="158"/>
+      <Unknown index="159"/>
+      <Unknown index="160"/>
+      <Unknown index="161"/>
+      <Unknown index="162"/>
+      <Unknown index="163"/>
+      <Unknown index="164"/>
+      <Unknown index="165"/>
+      <Unknown index="166"/>
+      <Unknown index="167"/>
+      <Unknown index="168"/>
+      <Unknown index="169"/>
+      <Unknown index="170"/>
+      <Unknown index="171"/>
+      <Unknown index="172"/>
+      <Unknown index="173"/>
+      <Unknown index="174"/>
+      <Unknown index="175"/>
+      <Unknown index="176"/>
+      <Unknown index="177"/>
+      <Unknown index="178"/>
+      <Unknown index="179"/>
+      <Unknown index="180"/>
+      <Unknown index="181"/>
+      <Unknown index="182"/>
+      <Unknown index="183"/>
+      <Unknown index="184"/>
+      <Unknown index="185"/>
+      <Unknown index="186"/>
+      <Unknown index="187"/>
+      <Unknown index="188"/>
+      <Unknown index="189"/>
+      <Unknown index="190"/>
+      <Unknown index="191"/>
+      <Unknown index="192"/>
+      <Unknown index="193"/>
+      <Unknown index="194"/>
+      <Unknown index="195"/>
+      <Unknown index="196"/>
+      <Unknown index="197"/>
+      <Unknown index="198"/>
+      <Unknown index="199"/>
+      <Unknown index="200"/>
+      <Unknown index="201"/>
+      <Unknown index="202"/>
+      <Unknown index="203"/>
+      <Unknown index="204"/>
+      <Unknown index="205"/>
+      <Unknown index="206"/>
+      <Unknown index="207"/>
+      <Unknown index="208"/>
+      <Unknown index="209"/>
+      <Unknown index="210"/>
+      <Unknown index="211"/>
+      <Unknown index="212"/>
+      <Unknown index="213"/>
+      <Unknown index="214"/>
+      <Unknown index="215"/>
+      <Unknown index="216"/>
+      <Unknown index="217"/>
+      <Unknown index="218"/>
+      <Unknown index="219"/>
+      <Unknown index="220"/>
+      <Unknown index="221"/>
+      <Unknown index="222"/>
+      <Unknown index="223"/>
+      <Unknown index="224"/>
+      <Unknown index="225"/>
+      <Unknown index="226"/>
+      <Unknown index="227"/>
+      <Unknown index="228"/>
+      <Unknown index="229"/>
+      <Unknown index="230"/>
+      <Unknown index="231"/>
+      <Unknown index="232"/>
+      <Unknown index="233"/>
+      <Unknown index="234"/>
+      <Unknown index="235"/>
+      <Unknown index="236"/>
+      <Unknown index="237"/>
+      <Unknown index="238"/>
+      <Unknown index="239"/>
+      <Unknown index="240"/>
+      <Unknown index="241"/>
+      <Unknown index="242"/>
+      <Unknown index="243"/>
+      <Unknown index="244"/>
+      <Unknown index="245"/>
+      <Unknown index="246"/>
+      <Unknown index="247"/>
+      <Unknown index="248"/>
+      <Unknown index="249"/>
+      <Unknown index="250"/>
+      <Unknown index="251"/>
+      <Unknown index="252"/>
+      <Unknown index="253"/>
+      <Unknown index="254"/>
+      <Unknown index="255"/>
+      <Unknown index="256"/>
+      <Unknown index="257"/>
+      <Unknown index="258"/>
+      <Unknown index="259"/>
+      <Unknown index="260"/>
+      <Unknown index="261"/>
+      <Unknown index="262"/>
+      <Unknown index="263"/>
+      <Unknown index="264"/>
+      <Unknown index="265"/>
+      <Unknown index="266"/>
+      <Unknown index="267"/>
+      <Unknown index="268"/>
+      <Unknown index="269"/>
+      <Unknown index="270"/>
+      <Unknown index="271"/>
+      <Unknown index="272"/>
+      <Unknown index="273"/>
+      <Unknown index="274"/>
+      <Unknown index="275"/>
+      <Unknown index="276"/>
+      <Unknown index="277"/>
+      <Unknown index="278"/>
+      <Unknown index="279"/>
+      <Unknown index="280"/>
+      <Unknown index="281"/>
+      <Unknown index="282"/>
+      <Unknown index="283"/>
+      <Unknown index="284"/>
+      <Unknown index="285"/>
+      <Unknown index="286"/>
+      <Unknown index="287"/>
+      <Unknown index="288"/>
+      <Unknown index="289"/>
+      <Unknown index="290"/>
+      <Unknown index="291"/>
+      <Unknown index="292"/>
+      <Unknown index="293"/>
+      <Unknown index="294"/>
+      <Unknown index="295"/>
+      <Unknown index="296"/>
+      <Unknown index="297"/>
+      <Unknown index="298"/>
+      <Unknown index="299"/>
+      <Unknown index="300"/>
+      <Unknown index="301"/>
+      <Unknown index="302"/>
+      <Unknown index="303"/>
+      <Unknown index="304"/>
+      <Unknown index="305"/>
+      <Unknown index="306"/>
+      <Unknown index="307"/>
+      <Unknown index="308"/>
+      <Unknown index="309"/>
+      <Unknown index="310"/>
+      <Unknown index="311"/>
+      <Unknown index="312"/>
+      <Unknown index="313"/>
+      <Unknown index="314"/>
+      <Unknown index="315"/>
+      <Unknown index="316"/>
+      <Unknown index="317"/>
+      <Unknown index="318"/>
+      <Unknown index="319"/>
+      <Unknown index="320"/>
+      <Unknown index="321"/>
+      <Unknown index="322"/>
+      <Unknown index="323"/>
+      <Unknown index="324"/>
+      <Unknown index="325"/>
+      <Unknown index="326"/>
+      <Unknown index="327"/>
+      <Unknown index="328"/>
+      <Unknown index="329"/>
+      <Unknown index="330"/>
+      <Unknown index="331"/>
+      <Unknown index="332"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

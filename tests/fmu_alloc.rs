@@ -1,7 +1,8 @@
 //! No allocation per `fmi2DoStep`, for every model of the registry, checked with a counting
 //! global allocator (this test binary only): after initialization and one warm-up step,
 //! 200 communication steps (the halves with moving, changing inputs extrapolated by their
-//! derivatives, so loads enter the beam and sub-steps are cut there) allocate nothing.
+//! derivatives, so loads enter the beam and sub-steps are cut there) allocate nothing; nor do
+//! 300 steps of a Bridge with 64 loads whose speeds are inferred.
 
 #[path = "common/mod.rs"]
 mod common;
@@ -88,5 +89,77 @@ fn do_step_allocates_nothing() {
             );
             fmi2FreeInstance(c);
         }
+    }
+    bridge_with_64_inferred_loads_steps_without_allocating();
+}
+
+/// Bridge with 64 loads, a 3 m-spaced train entering the beam, positions set at every
+/// communication point without derivatives (the speeds inferred): the fmi2DoStep calls
+/// allocate nothing (the fmi2SetReal calls between them are not counted). Part of the one
+/// test above: the counter is process-wide, so a second test running beside it (or libtest
+/// reporting its end) would count.
+fn bridge_with_64_inferred_loads_steps_without_allocating() {
+    use common::{vr_of, ModelKind};
+    let kind = ModelKind::Bridge;
+    let log = Box::new(common::Log::default());
+    let callbacks = Box::new(Fmi2CallbackFunctions {
+        logger: Some(common::recording_logger()),
+        allocate_memory: None,
+        free_memory: None,
+        step_finished: None,
+        component_environment: &*log as *const common::Log as *mut _,
+    });
+    let name = CString::new("alloc64").unwrap();
+    let guid = CString::new(kind.guid().unwrap()).unwrap();
+    let loc = CString::new("file:///tmp").unwrap();
+    let (h, v, n) = (1e-3, 55.6, 64);
+    let mut vrs = Vec::new();
+    for i in 1..=n {
+        vrs.push(vr_of(kind, &format!("load[{i}].position")));
+        vrs.push(vr_of(kind, &format!("load[{i}].force")));
+    }
+    let count = vr_of(kind, "loads.count");
+    let inputs = |t: f64| -> Vec<f64> {
+        (0..n)
+            .flat_map(|i| [v * t - 0.5 - 3.0 * i as f64, 1e5])
+            .collect()
+    };
+    // SAFETY: valid strings, arrays and callbacks that outlive the instance.
+    unsafe {
+        let c = fmi2Instantiate(
+            name.as_ptr(),
+            1,
+            guid.as_ptr(),
+            loc.as_ptr(),
+            &*callbacks,
+            0,
+            0,
+        );
+        assert!(!c.is_null());
+        assert_eq!(fmi2SetInteger(c, &count, 1, &64), Fmi2Status::Ok);
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), Fmi2Status::Ok);
+        assert_eq!(fmi2EnterInitializationMode(c), Fmi2Status::Ok);
+        assert_eq!(fmi2ExitInitializationMode(c), Fmi2Status::Ok);
+        let mut allocated = 0;
+        for k in 0..=300 {
+            let t = k as f64 * h;
+            let x = inputs(t);
+            assert_eq!(
+                fmi2SetReal(c, vrs.as_ptr(), vrs.len(), x.as_ptr()),
+                Fmi2Status::Ok
+            );
+            let before = allocations();
+            assert_eq!(fmi2DoStep(c, t, h, 1), Fmi2Status::Ok);
+            if k > 0 {
+                allocated += allocations() - before;
+            }
+        }
+        // The train is on the beam (17 loads after 0.3 s).
+        let w = vr_of(kind, "w_mid");
+        let mut out = 0.0;
+        assert_eq!(fmi2GetReal(c, &w, 1, &mut out), Fmi2Status::Ok);
+        assert!(out > 0.0, "{out}");
+        assert_eq!(allocated, 0, "{allocated} allocations in 300 fmi2DoStep");
+        fmi2FreeInstance(c);
     }
 }

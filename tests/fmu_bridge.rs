@@ -1,8 +1,11 @@
 //! `Bridge.fmu` through the C API of the shared library (the same `.so` as `VehicleBridge`,
-//! instantiated with Bridge's GUID): Frýba's closed form for constant moving forces, off-beam
-//! loads, output and input derivatives, refused calls, the FMU state, and the committed XML.
+//! instantiated with Bridge's GUID): Frýba's closed form for constant moving forces (1, 2 and
+//! 64 of them), the speed inferred without input derivatives, off-beam loads, output and input
+//! derivatives, refused calls, the FMU state, and the committed XML.
 
 mod common;
+#[path = "common/fryba.rs"]
+mod fryba;
 
 use common::{vr_of, Fmi2Status, ModelKind, Raw};
 use std::f64::consts::PI;
@@ -115,28 +118,170 @@ fn two_constant_moving_forces_set_every_step_match_fryba() {
     assert!(err / scale < 1e-6, "relative error {:e}", err / scale);
 }
 
-/// Without input derivatives a position set at each point is held over the step: first
-/// order in the communication step, so much larger errors, shrinking with h.
+/// Without input derivatives the speed is inferred from the positions at the last two
+/// communication points: 0 over the first step (the load stands at x = 0), exact after it.
+/// So the result is Frýba's up to the first step's error, an impulse of order H² (measured
+/// 3.7e-5 and 9.2e-6 of the peak at H = 2e-3 and 1e-3 s), where a load held over each step
+/// would be off at first order.
 #[test]
-fn held_positions_converge_to_fryba() {
+fn positions_set_without_derivatives_move_at_the_inferred_speed() {
     let (force, v) = (1.0e5, 55.6);
     let mut errs = Vec::new();
     for h in [2e-3f64, 1e-3] {
-        let mut raw = setup(1, 1e-4);
+        let mut raw = setup(1, 2e-5);
         raw.init(None);
         let (x1, f1) = (vr("load[1].position"), vr("load[1].force"));
+        let rates = [vr("load[1].velocity"), vr("load[1].velocityPartial")];
         let steps = (1.5 / h).round() as usize;
-        let mut err = 0.0f64;
+        let (mut err, mut scale) = (0.0f64, 0.0f64);
         for k in 0..steps {
             let t = k as f64 * h;
             assert_eq!(raw.set_real(&[x1, f1], &[v * t, force]), OK);
+            let r = raw.get_real(&rates).unwrap();
+            if k == 0 {
+                // No previous point: speed 0, the total derivative is the partial one.
+                assert_eq!(r[0], r[1]);
+            }
             assert_eq!(raw.do_step(t, h), OK);
+            // The load moved with the inferred speed: its position is extrapolated.
+            let x = raw.get_real(&[x1]).unwrap()[0];
+            let expected = if k == 0 { 0.0 } else { v * (t + h) };
+            assert!(
+                (x - expected).abs() < 1e-9,
+                "k = {k}: {x} against {expected}"
+            );
             let w = raw.get_real(&[vr("w_mid")]).unwrap()[0];
-            err = err.max((w - fryba_mid(force, v, t + h)).abs());
+            let exact = fryba_mid(force, v, t + h);
+            err = err.max((w - exact).abs());
+            scale = scale.max(exact.abs());
         }
-        errs.push(err);
+        errs.push(err / scale);
     }
-    assert!(errs[1] < 0.7 * errs[0], "{errs:?}");
+    eprintln!("relative errors at H = 2e-3, 1e-3 s: {errs:?}");
+    assert!(errs[0] < 1e-4 && errs[1] < 0.6 * errs[0], "{errs:?}");
+}
+
+/// The inferred speed enters the total derivative: load[1].velocity equals that of a master
+/// that passes dx/dt = v from the second communication point on.
+#[test]
+fn the_inferred_speed_gives_the_total_derivative() {
+    let (force, v, h) = (1.0e6, 55.6, 1e-3);
+    let runs: Vec<Vec<[f64; 2]>> = [false, true]
+        .into_iter()
+        .map(|derivative| {
+            let mut raw = setup(1, 1e-4);
+            raw.init(None);
+            let (x1, f1) = (vr("load[1].position"), vr("load[1].force"));
+            let rates = [vr("load[1].velocity"), vr("load[1].velocityPartial")];
+            (0..1000)
+                .map(|k| {
+                    let t = k as f64 * h;
+                    assert_eq!(raw.set_real(&[x1, f1], &[v * t, force]), OK);
+                    if derivative {
+                        assert_eq!(raw.set_input_derivatives(&[x1], &[1], &[v]), OK);
+                    }
+                    let r = raw.get_real(&rates).unwrap();
+                    assert_eq!(raw.do_step(t, h), OK);
+                    [r[0], r[1]]
+                })
+                .collect()
+        })
+        .collect();
+    let (inferred, given) = (&runs[0], &runs[1]);
+    let scale = given.iter().map(|r| r[0].abs()).fold(0.0, f64::max);
+    // Total and partial differ by v ∂w/∂x, a large part of the rate.
+    let part = given
+        .iter()
+        .map(|r| (r[0] - r[1]).abs())
+        .fold(0.0, f64::max);
+    assert!(part > 0.3 * scale, "{part} {scale}");
+    // Only the first step (speed 0 instead of v) separates the two runs.
+    let diff = inferred
+        .iter()
+        .zip(given)
+        .skip(1)
+        .map(|(a, b)| (a[0] - b[0]).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "inferred against given: {:e} of the rate's maximum",
+        diff / scale
+    );
+    assert!(diff < 1e-3 * scale, "{diff:e} of {scale:e}");
+}
+
+/// Once a derivative was given for a load's position, given derivatives are used: setting the
+/// position again without one leaves the speed 0 (the FMI default), total = partial; a load
+/// without one keeps inferring.
+#[test]
+fn a_given_derivative_turns_inference_off_for_that_load() {
+    let mut raw = setup(2, 1e-4);
+    raw.init(None);
+    let vrs = two_loads();
+    let rates = [
+        vr("load[1].velocity"),
+        vr("load[1].velocityPartial"),
+        vr("load[2].velocity"),
+        vr("load[2].velocityPartial"),
+    ];
+    let (v, h) = (55.6, 1e-3);
+    for k in 0..300 {
+        let t = k as f64 * h;
+        assert_eq!(raw.set_real(&vrs, &[v * t + 20.0, 1e6, v * t, 1e6]), OK);
+        if k == 0 {
+            // A derivative for load 1 only, once.
+            assert_eq!(raw.set_input_derivatives(&[vrs[0]], &[1], &[v]), OK);
+        }
+        let r = raw.get_real(&rates).unwrap();
+        if k > 1 {
+            assert_eq!(r[0], r[1], "load 1 at k = {k}: speed 0");
+            assert!(
+                (r[2] - r[3]).abs() > 1e-6 * r[2].abs(),
+                "load 2 at k = {k}: {r:?}"
+            );
+        }
+        assert_eq!(raw.do_step(t, h), OK);
+    }
+}
+
+/// 64 constant forces 3 m apart set at every communication point without derivatives (a
+/// 189 m train; loads enter and leave during the run) against superposed Frýba with free
+/// vibration after each exit. Error: the first step (speed 0 until the second point) and
+/// generalized-α at 20 µs (measured 4.7e-7 of the peak; bound 1e-5).
+#[test]
+fn sixty_four_loads_match_superposed_fryba() {
+    let p = vbi::physics::Params::preset("train-bridge").unwrap();
+    let (force, v, gap, n) = (5.0e4, p.vehicle.speed, 3.0, 64);
+    let mut raw = setup(n as i32, 2e-5);
+    raw.init(None);
+    let mut vrs = Vec::new();
+    for i in 1..=n {
+        vrs.push(vr(&format!("load[{i}].position")));
+        vrs.push(vr(&format!("load[{i}].force")));
+    }
+    let delays: Vec<(f64, f64)> = (0..n).map(|i| (force, gap * i as f64 / v)).collect();
+    let last = vr(&format!("load[{n}].deflection"));
+    let h = 1e-3;
+    let steps = 3000;
+    let (mut err, mut scale) = (0.0f64, 0.0f64);
+    let mut values = vec![0.0; 2 * n];
+    for k in 0..steps {
+        let t = k as f64 * h;
+        for i in 0..n {
+            values[2 * i] = v * t - gap * i as f64;
+            values[2 * i + 1] = force;
+        }
+        assert_eq!(raw.set_real(&vrs, &values), OK);
+        assert_eq!(raw.do_step(t, h), OK);
+        let w = raw.get_real(&[vr("w_mid")]).unwrap()[0];
+        let exact = fryba::fryba_mid(&p, &delays, t + h);
+        err = err.max((w - exact).abs());
+        scale = scale.max(exact.abs());
+    }
+    // The last load entered at 3.39 s > 3 s: still off the beam, reads 0.
+    assert_eq!(raw.get_real(&[last]).unwrap()[0], 0.0);
+    assert!(scale > 1e-3, "{scale}");
+    eprintln!("64 loads: relative error {:e}", err / scale);
+    assert!(err / scale < 1e-5, "relative error {:e}", err / scale);
 }
 
 #[test]
@@ -284,13 +429,79 @@ fn vr_vehicle_mass() -> u32 {
 
 #[test]
 fn invalid_loads_count_is_refused_at_initialization() {
-    let raw = setup(9, 0.0);
-    assert_eq!(raw.exit_init_status(), ERROR);
-    assert!(
-        raw.last_message().contains("loads.count = 9"),
-        "{}",
-        raw.last_message()
+    for n in [0, 65] {
+        let raw = setup(n, 0.0);
+        assert_eq!(raw.exit_init_status(), ERROR);
+        assert!(
+            raw.last_message().contains(&format!("loads.count = {n}")),
+            "{}",
+            raw.last_message()
+        );
+    }
+    let mut raw = setup(64, 0.0);
+    raw.init(None);
+}
+
+/// The value references of loads 1…8 are those of the first Bridge (1000 + 3(i−1) for the
+/// outputs, 2000 + 2(i−1) for the inputs); loads 9…64 read from 3000 + 3(i−1).
+#[test]
+fn value_references_of_the_loads() {
+    for i in 1..=64u32 {
+        let base = if i <= 8 { 1000 } else { 3000 };
+        assert_eq!(vr(&format!("load[{i}].position")), 2000 + 2 * (i - 1));
+        assert_eq!(vr(&format!("load[{i}].force")), 2001 + 2 * (i - 1));
+        assert_eq!(vr(&format!("load[{i}].deflection")), base + 3 * (i - 1));
+        assert_eq!(vr(&format!("load[{i}].velocity")), base + 3 * (i - 1) + 1);
+        assert_eq!(
+            vr(&format!("load[{i}].velocityPartial")),
+            base + 3 * (i - 1) + 2
+        );
+    }
+    assert_eq!(
+        [vr("w_mid"), vr("a_mid"), vr("M_mid"), vr("loads.count")],
+        [1100, 1101, 1102, 100]
     );
+}
+
+/// The inferred speeds are part of the FMU state: a master that passes no derivatives,
+/// saves at t1, runs to t2, restores (in memory and serialized, also into a fresh instance)
+/// and runs to t2 again gets the same bits.
+#[test]
+fn state_round_trip_with_inferred_speeds() {
+    let mut raw = setup(2, 0.0);
+    raw.init(None);
+    let vrs = two_loads();
+    let outs = [
+        vr("w_mid"),
+        vr("load[1].velocity"),
+        vr("load[2].velocity"),
+        vr("load[1].position"),
+    ];
+    let v = 55.6;
+    // Positions set only at even points: at odd ones the load moves on at its speed.
+    let run = |raw: &Raw, from: usize, to: usize| {
+        let mut out = Vec::new();
+        for k in from..to {
+            let t = k as f64 * 1e-3;
+            if k % 2 == 0 {
+                assert_eq!(raw.set_real(&vrs, &[v * t, 1e5, v * t - 5.0, 2e5]), OK);
+            }
+            out.push(raw.get_real(&outs).unwrap());
+            assert_eq!(raw.do_step(t, 1e-3), OK);
+        }
+        out.push(raw.get_real(&outs).unwrap());
+        out
+    };
+    run(&raw, 0, 301);
+    let bytes = raw.serialized_state();
+    let first = run(&raw, 301, 600);
+    assert!(first[0][1] != 0.0 && first[0][3] > 10.0, "{:?}", first[0]);
+    assert_eq!(raw.restore_serialized(&bytes), OK);
+    assert_eq!(run(&raw, 301, 600), first);
+    let mut fresh = setup(2, 0.0);
+    fresh.init(None);
+    assert_eq!(fresh.restore_serialized(&bytes), OK);
+    assert_eq!(run(&fresh, 301, 600), first);
 }
 
 /// Save at t1, run to t2, restore (in memory and serialized), run to t2 again: the same
@@ -367,6 +578,7 @@ fn committed_model_description_equals_generated() {
         "maxOutputDerivativeOrder=\"1\"",
         "canHandleVariableCommunicationStepSize=\"true\"",
         "name=\"load[8].position\"",
+        "name=\"load[64].velocityPartial\"",
         "name=\"load[1].velocityPartial\"",
         "Total derivative d/dt w(x(t), t)",
         "name=\"loads.count\"",

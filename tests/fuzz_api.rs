@@ -24,8 +24,8 @@
 //!   `fmi2SetFMUstate`) with a logged error; an unmodified state serialized by this model is
 //!   accepted (unless the call is out of sequence);
 //! - at the end of each sequence `fmi2Reset` succeeds and a normal run of that model afterwards
-//!   (Bridge: three loads, two of them set and moved along the beam each step with their
-//!   derivatives; Vehicle2DOF: rail inputs set each step) gives outputs bit-identical to those
+//!   (Bridge: three loads, two of them set and moved along the beam each step, one with its
+//!   derivative, the other's speed inferred; Vehicle2DOF: rail inputs set each step) gives outputs bit-identical to those
 //!   of a fresh instance of the model.
 //!
 //! Budget: `VBI_FUZZ_SECONDS` (default 10; `make test` 5, `make soak` 60; `CI` does not change
@@ -52,7 +52,7 @@ use vbi::fmi2::instance::MAX_WORK_ENV;
 use vbi::fmi2::machine::Mode;
 use vbi::fmi2::model::Causality;
 use vbi::fmi2::state::{self, SavedState};
-use vbi::models::bridge::{BridgeState, Var as BridgeVar};
+use vbi::models::bridge::{BridgeState, PreviousPoint, Var as BridgeVar};
 use vbi::models::vehicle2dof::{Var as VehicleVar, Vehicle2DofState};
 use vbi::models::vehicle_bridge::VehicleBridgeState;
 use vbi::physics::beam::{BeamState, LoadInput};
@@ -181,7 +181,8 @@ impl Model {
         let o = 1000 + output_vrs().len() as u32;
         let unknown: Vec<u32> = (0..n + 2)
             .chain([
-                99, 100, 101, 999, 1007, 1008, 1023, 1024, 1099, 1100, 1102, 1103,
+                99, 100, 101, 999, 1007, 1008, 1023, 1024, 1099, 1100, 1102, 1103, 2127, 2128,
+                3023, 3024, 3191, 3192,
             ])
             .chain([
                 o,
@@ -293,13 +294,12 @@ fn run_inputs(kind: ModelKind, t: f64) -> (Vec<u32>, Vec<f64>, Vec<u32>, Vec<f64
                     BridgeVar::LoadPosition(1).vr(),
                     BridgeVar::LoadForce(1).vr(),
                 ],
-                // Load 2 enters the span at t ≈ 0.047 s, within the run.
+                // Load 2 enters the span at t ≈ 0.047 s, within the run. Only load 1's
+                // derivative is passed: load 2's speed is inferred, so a reset that kept a
+                // derivative flag or the previous point would show.
                 vec![x1, RUN_FORCES[0], x1 - RUN_GAP, RUN_FORCES[1]],
-                vec![
-                    BridgeVar::LoadPosition(0).vr(),
-                    BridgeVar::LoadPosition(1).vr(),
-                ],
-                vec![RUN_SPEED, RUN_SPEED],
+                vec![BridgeVar::LoadPosition(0).vr()],
+                vec![RUN_SPEED],
             )
         }
         ModelKind::Vehicle2DOF => {
@@ -1029,8 +1029,8 @@ impl Driver {
                     .iter()
                     .map(|_| {
                         if self.rng.chance(0.5) {
-                            // loads.count is valid in 1..=8.
-                            self.rng.pick(&[1, 2, 3, 5, 8, 9, 10])
+                            // loads.count is valid in 1..=64.
+                            self.rng.pick(&[1, 2, 3, 5, 8, 9, 10, 64, 65])
                         } else {
                             self.rng.pick(EDGE_INTS)
                         }
@@ -1736,7 +1736,7 @@ impl Driver {
         let r = self.rng.pick(EDGE_REALS);
         let other = self.other_kind();
         let time = snap.header.time;
-        let m = self.rng.below(14);
+        let m = self.rng.below(17);
         if m == 4 || m == 5 {
             let Ok(bytes) = snap.serialize() else {
                 return Ok("unserializable (unchanged)".into());
@@ -1747,7 +1747,9 @@ impl Driver {
         if let Some(p) = snap.model.downcast_mut::<BridgeState>() {
             return Ok(match m {
                 0 => {
-                    p.loads_count = self.rng.pick(&[0, 1, 2, 3, 8, 9, -1, i64::MAX, i64::MIN]);
+                    p.loads_count =
+                        self.rng
+                            .pick(&[0, 1, 2, 3, 8, 9, 63, 64, 65, -1, i64::MAX, i64::MIN]);
                     format!("loads_count {}", p.loads_count)
                 }
                 1 if self.rng.chance(0.5) => {
@@ -1827,6 +1829,46 @@ impl Driver {
                 12 => {
                     p.beam = None;
                     "no physics".into()
+                }
+                14 => {
+                    // The per-load flags of the inferred speeds.
+                    if self.rng.chance(0.5) {
+                        p.derivative_given.push(true);
+                        "one derivative flag too many".into()
+                    } else {
+                        p.derivative_given.pop();
+                        "one derivative flag too few".into()
+                    }
+                }
+                15 => {
+                    // The previous communication point of the inferred speeds.
+                    let prev = p.previous.get_or_insert(PreviousPoint {
+                        time: time - 1e-3,
+                        positions: vec![0.0; 64],
+                    });
+                    match self.rng.below(4) {
+                        0 => {
+                            prev.time = r;
+                            format!("previous time {r}")
+                        }
+                        1 if !prev.positions.is_empty() => {
+                            let i = self.rng.below(prev.positions.len());
+                            prev.positions[i] = r;
+                            format!("previous position {i} = {r}")
+                        }
+                        2 => {
+                            prev.positions.pop();
+                            "one previous position too few".into()
+                        }
+                        _ => {
+                            prev.time = time;
+                            "previous time = the communication time".into()
+                        }
+                    }
+                }
+                16 => {
+                    p.version = self.rng.pick(&[0, 1, 3, u32::MAX]);
+                    format!("state version {}", p.version)
                 }
                 _ => {
                     for l in p.loads.iter_mut() {

@@ -1,8 +1,9 @@
 //! 16 instances simulated concurrently in 8 threads give results bit-identical to the same
 //! runs done one after the other: instances share no mutable state (the variable tables and
 //! the GUIDs are built once and immutable; everything else lives in the instance). For each
-//! of the three models of the library: `VehicleBridge`, `Bridge` (moving loads set at every
-//! step with their derivatives) and `Vehicle2DOF` (rail inputs set at every step).
+//! of the three models of the library: `VehicleBridge`, `Bridge` (1, 2 or 64 loads, moving
+//! loads set at every step, in even runs with their derivatives, in odd runs without: their
+//! speeds inferred) and `Vehicle2DOF` (rail inputs set at every step).
 
 mod common;
 
@@ -45,7 +46,8 @@ impl Run {
             }
             ModelKind::Bridge => {
                 let raw = Raw::new_model(&name, kind);
-                loads = 1 + i % 3;
+                // 1, 2 or 64 loads (only the first three move).
+                loads = [1, 2, 64][i % 3];
                 set_integer(&raw, vr_of(kind, "loads.count"), loads as i32);
                 set_integer(&raw, vr_of(kind, "beam.modes"), 1 + (i % 6) as i32 * 3);
                 raw
@@ -82,7 +84,7 @@ impl Run {
                 // at every point with their derivative.
                 let v = 20.0 + 5.0 * i as f64;
                 let (mut vrs, mut vals, mut pos) = (Vec::new(), Vec::new(), Vec::new());
-                for j in 1..=self.loads {
+                for j in 1..=self.loads.min(3) {
                     vrs.extend([
                         vr(&format!("load[{j}].position")),
                         vr(&format!("load[{j}].force")),
@@ -91,11 +93,14 @@ impl Run {
                     pos.push(vr(&format!("load[{j}].position")));
                 }
                 assert_eq!(raw.set_real(&vrs, &vals), Fmi2Status::Ok);
+                // Odd runs pass no derivatives: their loads' speeds are inferred.
                 let n = pos.len();
-                assert_eq!(
-                    raw.set_input_derivatives(&pos, &vec![1; n], &vec![v; n]),
-                    Fmi2Status::Ok
-                );
+                if i % 2 == 0 {
+                    assert_eq!(
+                        raw.set_input_derivatives(&pos, &vec![1; n], &vec![v; n]),
+                        Fmi2Status::Ok
+                    );
+                }
                 &[
                     "load[1].deflection",
                     "load[1].velocity",

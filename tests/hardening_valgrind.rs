@@ -5,7 +5,8 @@
 //! ignored `cycles_child` test, which loads the FMU's shared library and does the cycles.
 //! Cycle `i` instantiates model `ModelKind::ALL[i % 3]` (`VehicleBridge`, `Bridge`,
 //! `Vehicle2DOF`, chosen by the GUID); each: instantiate, set parameters (the halves: and
-//! inputs with order-1 input derivatives), initialize, 3 steps (the halves: inputs set at every
+//! inputs with order-1 input derivatives, except every other Bridge cycle, which has 64 loads
+//! and infers their speeds), initialize, 3 steps (the halves: inputs set at every
 //! step), read outputs (the halves: and order-1 output derivatives), save, serialize,
 //! deserialize, restore and free an FMU state, refused calls, terminate, reset, free.
 //!
@@ -83,9 +84,18 @@ fn inputs(kind: ModelKind, i: usize, t: f64) -> (Vec<u32>, Vec<f64>, Vec<f64>) {
     }
 }
 
+/// Every other Bridge cycle has 64 loads and passes no input derivatives (the loads' speed is
+/// then inferred from their positions).
+fn inferring_bridge(kind: ModelKind, i: usize) -> bool {
+    kind == ModelKind::Bridge && (i / 3) % 2 == 1
+}
+
 fn set_inputs(raw: &Raw, kind: ModelKind, i: usize, t: f64) {
     let (vrs, values, rates) = inputs(kind, i, t);
     assert_eq!(raw.set_real(&vrs, &values), Fmi2Status::Ok);
+    if inferring_bridge(kind, i) {
+        return;
+    }
     assert_eq!(
         raw.set_input_derivatives(&vrs, &vec![1; vrs.len()], &rates),
         Fmi2Status::Ok
@@ -103,7 +113,7 @@ fn one_cycle(i: usize) {
                     raw.c,
                     [BridgeVar::LoadsCount.vr()].as_ptr(),
                     1,
-                    [2].as_ptr(),
+                    [if inferring_bridge(kind, i) { 64 } else { 2 }].as_ptr(),
                 )
             };
             assert_eq!(s, Fmi2Status::Ok);

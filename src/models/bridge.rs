@@ -1,14 +1,28 @@
 //! `Bridge.fmu`: the modal beam alone ([`LoadedBeam`]) under up to [`MAX_LOADS`] moving point
 //! loads whose positions and forces are inputs; the bridge half of `VehicleBridge`.
 //!
-//! Value references (formulas, no table lookup): a parameter keeps its `VehicleBridge` value
-//! reference (its index in [`ParamId::ALL`]); `loads.count` is 100; `load[i].position` =
-//! 2000 + 2(i−1), `load[i].force` = 2001 + 2(i−1); `load[i].deflection`, `.velocity`,
-//! `.velocityPartial` = 1000 + 3(i−1) + 0, 1, 2; `w_mid`, `a_mid`, `M_mid` = 1100, 1101, 1102.
+//! Value references (formulas, no table lookup; i = 1…64): a parameter keeps its
+//! `VehicleBridge` value reference (its index in [`ParamId::ALL`]); `loads.count` is 100;
+//! `load[i].position` = 2000 + 2(i−1), `load[i].force` = 2001 + 2(i−1) (2000…2127);
+//! `load[i].deflection`, `.velocity`, `.velocityPartial` = B + 3(i−1) + 0, 1, 2 with B = 1000
+//! for i ≤ 8 (1000…1023, unchanged since `Bridge` had 8 loads) and B = 3000 for i ≥ 9
+//! (3024…3191: 1000 + 3(i−1) would reach 1100 at i = 34); `w_mid`, `a_mid`, `M_mid` = 1100,
+//! 1101, 1102.
 //!
-//! Inputs. Setting an input sets its value at the current communication point and resets its
-//! derivative to 0; `fmi2SetRealInputDerivatives` (order 1) then sets the derivative used to
-//! extrapolate it linearly within the following steps, until it is set again.
+//! Inputs. Setting an input sets its value at the current communication point; the force's
+//! derivative becomes 0. `fmi2SetRealInputDerivatives` (order 1) sets the derivative used to
+//! extrapolate an input linearly within the following steps, until it is set again.
+//!
+//! The loads' speed ẋᵢ (it moves the load within a step and makes `load[i].velocity` the
+//! total derivative). Once a master has called `fmi2SetRealInputDerivatives` for
+//! `load[i].position`, ẋᵢ is the derivative it gives (setting the position resets it to 0
+//! until it gives the next). Until then ẋᵢ is inferred from the positions at the last two
+//! communication points: a master sets xᵢ = x_k at t_k before `fmi2DoStep(t_k → t_k + H)`, and
+//! ẋᵢ = (x_k − x_{k−1})/(t_k − t_{k−1}), where x_{k−1} is the position load i had when the
+//! step from the previous communication point t_{k−1} began (exact at constant speed; a
+//! position not set again at t_k is the extrapolated x_{k−1} + ẋᵢ(t_k − t_{k−1}), so the
+//! speed is kept). Before the first step there is no t_{k−1} and ẋᵢ = 0 (the beam is at rest).
+//! The flags, t_{k−1} and the positions then are part of the FMU state ([`BridgeState`]).
 //!
 //! Output derivatives (order 1): d/dt `load[i].deflection` = `load[i].velocity` (the total
 //! derivative); d/dt `load[i].velocity` = ∂²w/∂t² + 2ẋ ∂²w/∂x∂t + ẋ² ∂²w/∂x² and d/dt
@@ -50,7 +64,25 @@ pub const PARAMS: [ParamId; 8] = [
 
 const INPUT_BASE: u32 = 2000;
 const OUTPUT_BASE: u32 = 1000;
+/// The output base of loads 9…64 (`OUTPUT_BASE` + 3(i−1) would collide with `w_mid` = 1100).
+const OUTPUT_BASE_HIGH: u32 = 3000;
+/// Loads whose outputs start at `OUTPUT_BASE` (the 8 of the first `Bridge`).
+const LOW_LOADS: usize = 8;
 const LOADS_COUNT_VR: u32 = 100;
+/// Version of [`BridgeState`]'s layout (2: the inferred speeds' flags and previous
+/// communication point, 64 loads); a state of another version is refused.
+pub const STATE_VERSION: u32 = 2;
+
+/// The value reference of output `k` (0 deflection, 1 velocity, 2 velocityPartial) of load
+/// `n` (0-based).
+fn load_output_vr(n: usize, k: u32) -> u32 {
+    let base = if n < LOW_LOADS {
+        OUTPUT_BASE
+    } else {
+        OUTPUT_BASE_HIGH
+    };
+    base + 3 * n as u32 + k
+}
 
 /// One variable of `Bridge`. Load indices are 0-based here and 1-based in the names.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -94,9 +126,9 @@ impl Var {
             Var::LoadsCount => LOADS_COUNT_VR,
             Var::LoadPosition(n) => INPUT_BASE + 2 * i(n),
             Var::LoadForce(n) => INPUT_BASE + 2 * i(n) + 1,
-            Var::LoadDeflection(n) => OUTPUT_BASE + 3 * i(n),
-            Var::LoadVelocity(n) => OUTPUT_BASE + 3 * i(n) + 1,
-            Var::LoadVelocityPartial(n) => OUTPUT_BASE + 3 * i(n) + 2,
+            Var::LoadDeflection(n) => load_output_vr(n, 0),
+            Var::LoadVelocity(n) => load_output_vr(n, 1),
+            Var::LoadVelocityPartial(n) => load_output_vr(n, 2),
             Var::WMid => OUTPUT_BASE + 100,
             Var::AMid => OUTPUT_BASE + 101,
             Var::MMid => OUTPUT_BASE + 102,
@@ -106,7 +138,9 @@ impl Var {
     /// The variable with value reference `vr`, if any.
     pub fn from_vr(vr: u32) -> Option<Var> {
         let inputs = INPUT_BASE..INPUT_BASE + 2 * MAX_LOADS as u32;
-        let outputs = OUTPUT_BASE..OUTPUT_BASE + 3 * MAX_LOADS as u32;
+        let low = 3 * LOW_LOADS as u32;
+        let low_outputs = OUTPUT_BASE..OUTPUT_BASE + low;
+        let high_outputs = OUTPUT_BASE_HIGH + low..OUTPUT_BASE_HIGH + 3 * MAX_LOADS as u32;
         Some(match vr {
             0..=99 => Var::Param(param_of_vr(vr, &PARAMS)?),
             LOADS_COUNT_VR => Var::LoadsCount,
@@ -118,8 +152,13 @@ impl Var {
                     Var::LoadForce(n / 2)
                 }
             }
-            _ if outputs.contains(&vr) => {
-                let n = (vr - OUTPUT_BASE) as usize;
+            _ if low_outputs.contains(&vr) || high_outputs.contains(&vr) => {
+                let base = if vr < OUTPUT_BASE_HIGH {
+                    OUTPUT_BASE
+                } else {
+                    OUTPUT_BASE_HIGH
+                };
+                let n = (vr - base) as usize;
                 match n % 3 {
                     0 => Var::LoadDeflection(n / 3),
                     1 => Var::LoadVelocity(n / 3),
@@ -169,7 +208,7 @@ impl Var {
             Var::LoadPosition(n) => format!("Position x of load {} along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)", i(n)),
             Var::LoadForce(n) => format!("Force of load {} on the beam, positive downward", i(n)),
             Var::LoadDeflection(n) => format!("Beam deflection w(x, t) under load {} (0 off the beam), positive downward", i(n)),
-            Var::LoadVelocity(n) => format!("Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load {} (the rate a wheel rolling with it sees; dx/dt is the position input's derivative)", i(n)),
+            Var::LoadVelocity(n) => format!("Total derivative d/dt w(x(t), t) = dw/dt + (dx/dt) dw/dx under the moving load {} (the rate a wheel rolling with it sees); dx/dt is the position input's derivative once a master has given one, until then the speed from the positions at the last two communication points", i(n)),
             Var::LoadVelocityPartial(n) => format!("Partial derivative dw/dt (x fixed) at the position of load {}", i(n)),
             Var::WMid => "Beam deflection at mid-span w(L/2, t)".into(),
             Var::AMid => "Beam acceleration at mid-span d2w/dt2(L/2, t)".into(),
@@ -194,6 +233,32 @@ impl Var {
     }
 }
 
+/// Where the loads' speeds come from (see the module doc): per load, whether a master has
+/// given its position's derivative, and the communication point the last step began at.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Speeds {
+    /// `fmi2SetRealInputDerivatives` was called for `load[i].position`.
+    given: [bool; MAX_LOADS],
+    /// t_{k−1} and the positions then; `None` before the first step.
+    previous: Option<(f64, [f64; MAX_LOADS])>,
+}
+
+impl Speeds {
+    const NONE: Speeds = Speeds {
+        given: [false; MAX_LOADS],
+        previous: None,
+    };
+
+    /// The inferred speed of load `i` at position `x` and communication time `now`:
+    /// (x − x_{k−1})/(now − t_{k−1}), or 0 before the first step.
+    fn inferred(&self, i: usize, x: f64, now: f64) -> f64 {
+        match self.previous {
+            Some((t, positions)) if now > t => (x - positions[i]) / (now - t),
+            _ => 0.0,
+        }
+    }
+}
+
 /// The FMU's inputs and, once initialized, its beam.
 pub struct Bridge {
     params: Params,
@@ -201,18 +266,34 @@ pub struct Bridge {
     loads_count: i64,
     /// Inputs (value and derivative at the current communication point).
     loads: [LoadInput; MAX_LOADS],
+    speeds: Speeds,
     beam: Option<LoadedBeam>,
     /// The beam's state before the current step or input change, to roll back to; its
     /// buffers are reused (no allocation per step).
     backup: BeamState,
 }
 
+/// The communication point the last step began at, in an FMU state.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PreviousPoint {
+    /// t_{k−1} [s].
+    pub time: f64,
+    /// Every load's position then [m] ([`MAX_LOADS`] of them).
+    pub positions: Vec<f64>,
+}
+
 /// The model's part of an FMU state.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BridgeState {
+    /// [`STATE_VERSION`].
+    pub version: u32,
     pub params: Params,
     pub loads_count: i64,
     pub loads: Vec<LoadInput>,
+    /// Per load: a master has given its position's derivative ([`MAX_LOADS`] of them).
+    pub derivative_given: Vec<bool>,
+    /// The point the inferred speeds are measured from; `None` before the first step.
+    pub previous: Option<PreviousPoint>,
     pub beam: Option<BeamState>,
 }
 
@@ -239,12 +320,15 @@ impl Bridge {
         resolve(vr, Var::from_vr)
     }
 
-    /// Pushes the inputs into the beam; `set_load` changes the generalized-α accelerations by
-    /// the change of the forcing only.
+    /// Pushes the inputs into the beam; `set_loads` changes the generalized-α accelerations
+    /// by the change of the forcing only (O(N·A)).
     fn apply_inputs(loads: &[LoadInput], beam: &mut LoadedBeam) {
-        for (i, &l) in loads.iter().enumerate().take(beam.load_count()) {
-            beam.set_load(i, l);
-        }
+        beam.set_loads(loads);
+    }
+
+    /// The communication time: the beam's, or the start time before there is a beam.
+    fn now(&self) -> f64 {
+        self.beam.as_ref().map_or(self.start_time, LoadedBeam::time)
     }
 
     /// A beam for the current parameters and inputs, at the start time.
@@ -365,7 +449,7 @@ fn beam_second_derivatives(s: &BeamState, length: f64, x: f64) -> (f64, f64, f64
 
 impl Model for Bridge {
     const IDENTIFIER: &'static str = "Bridge";
-    const DESCRIPTION: &'static str = "A simply supported Euler-Bernoulli beam (modal superposition, generalized-alpha time stepping) loaded by up to 8 moving point forces whose positions and magnitudes are inputs; outputs the deflection and its rate under each load and the mid-span response. The bridge half of VehicleBridge";
+    const DESCRIPTION: &'static str = "A simply supported Euler-Bernoulli beam (modal superposition, generalized-alpha time stepping) loaded by up to 64 moving point forces whose positions and magnitudes are inputs; outputs the deflection and its rate under each load and the mid-span response. The bridge half of VehicleBridge";
     const SOURCE: &'static str = "src/models/bridge.rs";
     const CAN_INTERPOLATE_INPUTS: bool = true;
     const MAX_OUTPUT_DERIVATIVE_ORDER: u32 = 1;
@@ -428,6 +512,7 @@ impl Model for Bridge {
                 position: LOAD_POSITION_START,
                 ..LoadInput::default()
             }; MAX_LOADS],
+            speeds: Speeds::NONE,
             beam: None,
             backup: empty_beam_state(),
         })
@@ -476,6 +561,7 @@ impl Model for Bridge {
         if let Some(b) = &self.beam {
             b.save_into(&mut self.backup);
         }
+        let now = self.now();
         let mut inputs_changed = false;
         for (var, &value) in targets.into_iter().zip(values) {
             match (var, value) {
@@ -490,7 +576,11 @@ impl Model for Bridge {
                 }
                 (Var::LoadPosition(i), Value::Real(x)) => {
                     self.loads[i].position = x;
-                    self.loads[i].position_rate = 0.0;
+                    self.loads[i].position_rate = if self.speeds.given[i] {
+                        0.0
+                    } else {
+                        self.speeds.inferred(i, x, now)
+                    };
                     inputs_changed = true;
                 }
                 (Var::LoadForce(i), Value::Real(x)) => {
@@ -526,14 +616,16 @@ impl Model for Bridge {
 
     fn step_to(&mut self, from: f64, to: f64, budget: &Budget) -> Result<(), StepError> {
         let h = to - from;
+        let loads = self.active_loads() as f64;
         let b = self
             .beam
             .as_mut()
             .ok_or_else(|| StepError::Refused("no physics (internal error)".into()))?;
         let sub = b.max_step();
         // Pieces end where a load enters or leaves the beam.
-        let steps = (h / sub).ceil() + 2.0 * MAX_LOADS as f64 + 1.0;
-        let per_step = self.params.beam.modes as f64 + 2.0;
+        let steps = (h / sub).ceil() + 2.0 * loads + 1.0;
+        // Per internal step: the modal force of every load (N each) and N modes.
+        let per_step = self.params.beam.modes as f64 * (loads + 1.0) + 2.0;
         budget
             .check("the step", from, to, steps, sub, per_step)
             .map_err(StepError::Refused)?;
@@ -541,6 +633,12 @@ impl Model for Bridge {
         // then takes the exact target, so communication points do not accumulate rounding.
         b.save_into(&mut self.backup);
         let saved_loads = self.loads;
+        let saved_speeds = self.speeds;
+        let mut positions = [0.0; MAX_LOADS];
+        for (p, l) in positions.iter_mut().zip(&self.loads) {
+            *p = l.position;
+        }
+        self.speeds.previous = Some((from, positions));
         let mut result = b
             .advance(h)
             .map(|()| b.set_time(to))
@@ -560,6 +658,7 @@ impl Model for Bridge {
             // fmi2LastSuccessfulTime: its outputs and FMU state stay usable).
             b.restore_saved(&self.backup);
             self.loads = saved_loads;
+            self.speeds = saved_speeds;
             StepError::Failed(e)
         })
     }
@@ -568,7 +667,10 @@ impl Model for Bridge {
         let targets = resolve_all(vrs, Var::from_vr)?;
         for (var, &d) in targets.into_iter().zip(values) {
             match var {
-                Var::LoadPosition(i) => self.loads[i].position_rate = d,
+                Var::LoadPosition(i) => {
+                    self.loads[i].position_rate = d;
+                    self.speeds.given[i] = true;
+                }
                 Var::LoadForce(i) => self.loads[i].force_rate = d,
                 _ => return Err("internal error: not an input".into()),
             }
@@ -593,9 +695,15 @@ impl Model for Bridge {
 
     fn save(&self) -> BridgeState {
         BridgeState {
+            version: STATE_VERSION,
             params: self.params.clone(),
             loads_count: self.loads_count,
             loads: self.loads.to_vec(),
+            derivative_given: self.speeds.given.to_vec(),
+            previous: self.speeds.previous.map(|(time, p)| PreviousPoint {
+                time,
+                positions: p.to_vec(),
+            }),
             beam: self.beam.as_ref().map(LoadedBeam::state),
         }
     }
@@ -612,13 +720,32 @@ impl Model for Bridge {
                 if has { "holds" } else { "lacks" }
             ));
         }
+        if state.version != STATE_VERSION {
+            return Err(format!(
+                "Bridge state version {}, expected {STATE_VERSION}",
+                state.version
+            ));
+        }
         if state.loads.len() != MAX_LOADS
+            || state.derivative_given.len() != MAX_LOADS
             || (has && !(1..=MAX_LOADS as i64).contains(&state.loads_count))
         {
             return Err("wrong number of loads".into());
         }
         if !state.loads.iter().all(LoadInput::is_finite) {
             return Err("it holds non-finite or inconsistent physics values".into());
+        }
+        if let Some(p) = &state.previous {
+            // The previous communication point exists only after a step, before `time`.
+            if !has || p.positions.len() != MAX_LOADS {
+                return Err("its previous communication point does not fit".into());
+            }
+            if !(p.time.is_finite() && p.time < time && p.positions.iter().all(|x| x.is_finite())) {
+                return Err(format!(
+                    "previous communication point {} s is not finite and before {time} s",
+                    p.time
+                ));
+            }
         }
         if let Some(b) = &state.beam {
             // Restoring rebuilds the beam from the parameters, so an invalid one (e.g.
@@ -652,9 +779,21 @@ impl Model for Bridge {
         for (slot, l) in loads.iter_mut().zip(&state.loads) {
             *slot = *l;
         }
+        let mut speeds = Speeds::NONE;
+        for (slot, &g) in speeds.given.iter_mut().zip(&state.derivative_given) {
+            *slot = g;
+        }
+        speeds.previous = state.previous.as_ref().map(|p| {
+            let mut positions = [0.0; MAX_LOADS];
+            for (slot, &x) in positions.iter_mut().zip(&p.positions) {
+                *slot = x;
+            }
+            (p.time, positions)
+        });
         self.params = state.params.clone();
         self.loads_count = state.loads_count;
         self.loads = loads;
+        self.speeds = speeds;
         if let Some(b) = &beam {
             self.backup = b.state();
         }
@@ -671,11 +810,21 @@ Loads above <code>loads.count</code> are ignored (their outputs are 0).</p>\n\
 <p><b>Sign conventions.</b> Deflections w and forces are positive downward; positions x run \
 from the left support (x = 0) to the right one (x = L).</p>\n\
 <p><b><code>load[i].velocity</code> is the total derivative</b> d/dt w(xi(t), t) = \
-&part;w/&part;t + &xdot;i &part;w/&part;x, the rate a wheel moving with the load sees, where \
-&xdot;i is the derivative of the position input set by fmi2SetRealInputDerivatives (0 if none \
-was set). The partial derivative &part;w/&part;t at xi is <code>load[i].velocityPartial</code>. \
-Connect <code>load[i].deflection</code> and <code>load[i].velocity</code> to a vehicle's rail \
+&part;w/&part;t + &xdot;i &part;w/&part;x, the rate a wheel moving with the load sees. The \
+partial derivative &part;w/&part;t at xi is <code>load[i].velocityPartial</code>. Connect \
+<code>load[i].deflection</code> and <code>load[i].velocity</code> to a vehicle's rail \
 inputs.</p>\n\
+<p><b>The loads' speed &xdot;i</b> moves load i within a step and enters \
+<code>load[i].velocity</code>. Once the master has called fmi2SetRealInputDerivatives for \
+<code>load[i].position</code>, &xdot;i is the derivative it gives (0 after the position is set, \
+until the next derivative). Until then it is inferred from the positions at the last two \
+communication points: the master sets x<sub>k</sub> at t<sub>k</sub> before fmi2DoStep(t<sub>k</sub> \
+&rarr; t<sub>k</sub> + H), and &xdot;i = (x<sub>k</sub> &minus; x<sub>k&minus;1</sub>) / \
+(t<sub>k</sub> &minus; t<sub>k&minus;1</sub>), with x<sub>k&minus;1</sub> the position at the start \
+of the step from t<sub>k&minus;1</sub>. It is exact at constant speed, and 0 before the second \
+communication point (the beam is then still at rest), so a master that passes no input \
+derivatives (FMPy's SSP runner, libcosim, most tools) still gets the total derivative. The \
+inferred speeds are part of the FMU state.</p>\n\
 <p><b>Output derivatives</b> (<code>maxOutputDerivativeOrder=\"1\"</code>): d/dt \
 load[i].deflection = load[i].velocity; d/dt load[i].velocity = &part;&sup2;w/&part;t&sup2; + \
 2&xdot; &part;&sup2;w/&part;x&part;t + &xdot;&sup2; &part;&sup2;w/&part;x&sup2; and d/dt \

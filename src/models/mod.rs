@@ -59,7 +59,7 @@ mod tests {
         // And nothing else decodes.
         let bridge_vars = bridge::Var::all();
         let vehicle_vars = vehicle2dof::Var::all();
-        for vr in 0..3000 {
+        for vr in 0..4000 {
             if let Some(v) = bridge::Var::from_vr(vr) {
                 assert!(bridge_vars.contains(&v), "{vr}");
             }

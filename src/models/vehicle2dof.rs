@@ -18,7 +18,6 @@ use super::common::{
 use crate::fmi2::model::{
     Budget, DefaultExperiment, Model, PhysicsExpected, StepError, Value, Variable,
 };
-use crate::physics::beam::MAX_LOADS;
 use crate::physics::vehicle::{vehicle_step, RailInput, Vehicle, VehicleState};
 use crate::physics::{ParamId, Params};
 use serde::{Deserialize, Serialize};
@@ -359,8 +358,8 @@ impl Model for Vehicle2Dof {
             .vehicle
             .as_mut()
             .ok_or_else(|| StepError::Refused("no physics (internal error)".into()))?;
-        // As for Bridge: the step may be cut where an axle of the partner enters or leaves.
-        let steps = (h / sub).ceil() + 2.0 * MAX_LOADS as f64 + 1.0;
+        // As for Bridge: the step may be cut where one of the two axles enters or leaves.
+        let steps = (h / sub).ceil() + 2.0 * 2.0 + 1.0;
         budget
             .check("the step", from, to, steps, sub, 2.0)
             .map_err(StepError::Refused)?;

@@ -21,8 +21,8 @@ use super::simulation::{SimError, RESOLVED_FREQUENCY, RESOLVED_MODES, STEPS_PER_
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-/// Largest number of moving loads.
-pub const MAX_LOADS: usize = 8;
+/// Largest number of moving loads (a train of up to 64 axles; `Bridge.fmu`'s `loads.count`).
+pub const MAX_LOADS: usize = 64;
 
 /// One moving load's inputs at the current time and their time derivatives.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -114,7 +114,7 @@ pub struct LoadedBeam {
 }
 
 impl LoadedBeam {
-    /// A beam at rest with `loads` loads (1…8) of zero force.
+    /// A beam at rest with `loads` loads (1…[`MAX_LOADS`]) of zero force.
     pub fn new(
         beam: &BeamParams,
         solver: &SolverParams,
@@ -200,12 +200,30 @@ impl LoadedBeam {
     /// consistent ones instead would discard generalized-α's algorithmic acceleration at every
     /// communication point, an error that accumulates as 1/H.
     pub fn set_load(&mut self, i: usize, input: LoadInput) {
+        self.change_loads(|loads| loads[i] = input);
+    }
+
+    /// Sets the inputs of the first `inputs.len()` loads at once (extra inputs beyond
+    /// [`LoadedBeam::load_count`] are ignored), with the same change of the accelerations as
+    /// [`LoadedBeam::set_load`] for each: O(N·A) for N modes and A loads, where one
+    /// `set_load` per load would be O(N·A²).
+    pub fn set_loads(&mut self, inputs: &[LoadInput]) {
+        self.change_loads(|loads| {
+            for (slot, input) in loads.iter_mut().zip(inputs) {
+                *slot = *input;
+            }
+        });
+    }
+
+    /// Applies `change` to the loads' inputs and moves the modal accelerations by the change
+    /// of the modal force, Δa = ΔF·φ/m_b (two modal sums, no allocation).
+    fn change_loads(&mut self, change: impl FnOnce(&mut [LoadInput])) {
         let (mut before, mut after) = (
             std::mem::take(&mut self.force_before),
             std::mem::take(&mut self.force),
         );
         self.modal_force(0.0, &mut before);
-        self.state.loads[i] = input;
+        change(&mut self.state.loads);
         self.modal_force(0.0, &mut after);
         for ((a, f1), f0) in self.state.q_acc.iter_mut().zip(&after).zip(&before) {
             *a += (f1 - f0) / self.modal_mass;
@@ -454,6 +472,33 @@ mod tests {
             again.set_load(0, same);
         }
         assert_eq!(once.state(), again.state());
+    }
+
+    /// Setting 64 loads at once moves the accelerations as setting them one by one does
+    /// (the differences of the modal force telescope), up to rounding.
+    #[test]
+    fn setting_all_loads_at_once_equals_setting_them_one_by_one() {
+        let p = Params::preset("train-bridge").unwrap();
+        let inputs: Vec<LoadInput> = (0..MAX_LOADS)
+            .map(|i| LoadInput {
+                position: 1.5 * i as f64 - 3.0,
+                position_rate: 55.6,
+                force: 1e5 + 1e3 * i as f64,
+                force_rate: 0.0,
+            })
+            .collect();
+        let mut once = LoadedBeam::new(&p.beam, &p.solver, MAX_LOADS).unwrap();
+        let mut each = once.clone();
+        once.set_loads(&inputs);
+        for (i, &l) in inputs.iter().enumerate() {
+            each.set_load(i, l);
+        }
+        let (a, b) = (once.state(), each.state());
+        assert_eq!(a.loads, b.loads);
+        let scale = b.q_acc.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        for (x, y) in a.q_acc.iter().zip(&b.q_acc) {
+            assert!((x - y).abs() <= 1e-12 * scale, "{x} {y}");
+        }
     }
 
     #[test]
