@@ -10,9 +10,12 @@ Wiring (rear axle = load 1 = rail 1, front axle = load 2 = rail 2)::
 
 ``load[i].velocity`` is the total derivative d/dt w(x_i(t), t) (VehicleBridge's default
 ``contact.totalDerivative=true``); with ``--set contact.totalDerivative=false`` the master wires
-``load[i].velocityPartial`` instead. The total derivative needs the loads' speed, so the
-positions' derivatives dx/dt (the vehicle's output derivatives, = v) are always passed with
-``fmi2SetRealInputDerivatives``.
+``load[i].velocityPartial`` instead. The total derivative needs the loads' speed: by default
+the master passes the positions' derivatives dx/dt (the vehicle's output derivatives, = v) with
+``fmi2SetRealInputDerivatives``; with ``--no-input-derivatives`` it passes no input derivative
+at all, as FMPy's SSP runner, libcosim and most masters do, and Bridge.fmu infers each load's
+speed from its positions at the last two communication points (0 over the first step, exact at
+constant speed after it), which gives the same formulation.
 
 Schemes (communication step H, points t_k = k H):
 
@@ -252,10 +255,16 @@ class Result:
 
 def cosimulate(values: Mapping[str, Any], step: float, stop_time: float,
                scheme: str = "gauss-seidel", extrapolate: bool = False,
-               bridge_fmu: Path = BRIDGE_FMU, vehicle_fmu: Path = VEHICLE_FMU) -> Result:
-    """Run the coupled system; every communication point is a row."""
+               bridge_fmu: Path = BRIDGE_FMU, vehicle_fmu: Path = VEHICLE_FMU,
+               input_derivatives: bool = True) -> Result:
+    """Run the coupled system; every communication point is a row. With
+    ``input_derivatives=False`` the master calls ``fmi2SetRealInputDerivatives`` never (not
+    with ``extrapolate``, which passes output derivatives as input derivatives)."""
     if scheme not in SCHEMES:
         raise ValueError(f"unknown scheme {scheme!r} (known: {', '.join(SCHEMES)})")
+    if extrapolate and not input_derivatives:
+        raise ValueError("extrapolation passes input derivatives: it cannot be combined with "
+                         "no input derivatives")
     n = int(round(stop_time / step))
     if n < 1 or abs(n * step - stop_time) > 1e-9 * max(1.0, stop_time):
         raise ValueError(f"stop time {stop_time} is not a multiple of the step {step}")
@@ -293,8 +302,8 @@ def cosimulate(values: Mapping[str, Any], step: float, stop_time: float,
             dQ/dt(t_k) appended."""
             x = vehicle.fmu.getReal(v_pos)
             bridge.fmu.setReal(b_pos, x)
-            if not initial:
-                # The total derivative needs the loads' speed: always passed.
+            if input_derivatives and not initial:
+                # The loads' speed (without it Bridge infers it from the positions).
                 bridge.fmu.setRealInputDerivatives(
                     b_pos, [1, 1], vehicle.fmu.getRealOutputDerivatives(v_pos, [1, 1]))
             r = bridge.fmu.getReal(b_out)
@@ -457,7 +466,8 @@ def observed_orders(steps: list[float], errs: list[float]) -> list[float]:
 def order_study(values: Mapping[str, Any], steps: list[float], stop_time: float,
                 schemes: Iterable[str], extrapolate_options: Iterable[bool],
                 out_prefix: Path | None, reference_kind: str = "fmu",
-                fine_step: float | None = None) -> list[dict[str, Any]]:
+                fine_step: float | None = None,
+                input_derivatives: bool = True) -> list[dict[str, Any]]:
     """Difference from the reference (``fmu``: VehicleBridge.fmu; ``fine``: vbi at one fixed
     step for all H, ``reference_step``) for each step, scheme and extrapolation; CSV + PNG.
     The keys keep the ``*_err`` names whatever the reference; the ``reference`` and
@@ -470,7 +480,8 @@ def order_study(values: Mapping[str, Any], steps: list[float], stop_time: float,
     for scheme in schemes:
         for extrapolate in extrapolate_options:
             for h in steps:
-                e = errors(cosimulate(values, h, stop_time, scheme, extrapolate), refs[h])
+                e = errors(cosimulate(values, h, stop_time, scheme, extrapolate,
+                                      input_derivatives=input_derivatives), refs[h])
                 rows.append({"scheme": scheme, "extrapolate": extrapolate, "step": h,
                              "reference": reference_kind, "reference_step": ref_step, **e})
     # Observed orders of the w_mid history error.
@@ -533,6 +544,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scheme", choices=SCHEMES, default="gauss-seidel")
     ap.add_argument("--extrapolate", action="store_true",
                     help="pass output derivatives as input derivatives")
+    ap.add_argument("--no-input-derivatives", action="store_true",
+                    help="pass no input derivatives at all, not even the positions' dx/dt "
+                         "(Bridge.fmu then infers the loads' speed from their positions)")
     ap.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
     ap.add_argument("--stop-time", type=float,
                     help="stop time [s] (default: vbi's default end time)")
@@ -564,8 +578,11 @@ def main(argv: list[str] | None = None) -> int:
                 w = step_warning(values, h, args.reference)
                 if w:
                     print(w, file=sys.stderr)
-            rows = order_study(values, steps, stop, SCHEMES, (False, True), Path(args.study_out),
-                               args.reference, args.reference_step)
+            # Without input derivatives there is no extrapolation.
+            extrapolate = (False,) if args.no_input_derivatives else (False, True)
+            rows = order_study(values, steps, stop, SCHEMES, extrapolate, Path(args.study_out),
+                               args.reference, args.reference_step,
+                               input_derivatives=not args.no_input_derivatives)
             fine = rows[0]["reference_step"] or None
             print(f"# {reference_label(args.reference, values, fine)}")
             print("scheme,extrapolate,step,peak_w_mid_rel_err,peak_Q_rel_err,"
@@ -582,7 +599,8 @@ def main(argv: list[str] | None = None) -> int:
         w = step_warning(values, args.step, args.reference)
         if w:
             print(w, file=sys.stderr)
-        res = cosimulate(values, args.step, stop, args.scheme, args.extrapolate)
+        res = cosimulate(values, args.step, stop, args.scheme, args.extrapolate,
+                         input_derivatives=not args.no_input_derivatives)
         if args.out:
             print(f"wrote {write_csv(res, args.out)}", file=sys.stderr)
         if not args.no_reference:

@@ -459,8 +459,8 @@ def variables(md: ET.Element) -> list[dict]:
 
 
 def collapse(names: list[str]) -> str:
-    """``load[1].position``, ``load[1].force`` ... ``load[8].force`` ->
-    ``load[i].position``, ``load[i].force`` (i = 1…8)."""
+    """``load[1].position``, ``load[1].force`` ... ``load[64].force`` ->
+    ``load[i].position``, ``load[i].force`` (i = 1…64)."""
     items: list[list] = []  # [text, index suffix]
     seen: dict[tuple, list] = {}
     for n in names:
@@ -494,7 +494,7 @@ def group_params(names: list[str]) -> str:
 
 FMU_ROLE = {
     "VehicleBridge": "vehicle and beam coupled",
-    "Bridge": "the modal beam under up to 8 moving point loads",
+    "Bridge": "the modal beam under up to 64 moving point loads",
     "Vehicle2DOF": "the 2-DOF vehicle on two rails",
 }
 

@@ -12,15 +12,17 @@ The SSP is a zip with ``SystemStructure.ssd``, ``resources/Bridge.fmu``,
     Bridge.load[a].velocity      -> Vehicle2DOF.rail[a].velocity
 
 Formulation (also in the SSD: the system's ``description`` and the ``ssd:Annotations`` of type
-``org.vbi.formulation``). FMPy's SSP master (fmpy/ssp/simulation.py, 0.3.32) is a fixed-step
-Jacobi loop that sets the inputs, steps every component, then copies outputs to inputs (so
-inputs lag by one step), with every connector starting at 0, and it never calls
-``fmi2SetRealInputDerivatives``. Without the positions' derivative each load stands still
-within a step and ``Bridge.load[i].velocity`` is the partial derivative dw/dt, so this SSP
-run by such a master gives VehicleBridge with ``contact.totalDerivative=false``, to first
-order in the communication step -- NOT VehicleBridge's default (total derivative,
-``contact.totalDerivative=true``). ``scripts/cosimulate.py`` passes dx/dt and reproduces the
-default.
+``org.vbi.formulation``): VehicleBridge's default, ``contact.totalDerivative=true``, to first
+order in the communication step. The rail velocity wired is ``Bridge.load[i].velocity``, the
+total derivative dw/dt + (dx_i/dt) dw/dx. FMPy's SSP master (fmpy/ssp/simulation.py, 0.3.32)
+is a fixed-step Jacobi loop that sets the inputs, steps every component, then copies the
+outputs to the inputs for the next step, with every connector starting at 0, and it never
+calls ``fmi2SetRealInputDerivatives``; Bridge.fmu then infers each load's speed from its
+positions at the last two communication points, (x_k - x_{k-1}) / (t_k - t_{k-1}) (0 over the
+first step, exact at constant speed), and moves the load within each step at that speed. A
+master that passes dx/dt (``scripts/cosimulate.py``) gets the same formulation. For the thesis'
+partial derivative (``contact.totalDerivative=false``) connect ``Bridge.load[i].velocityPartial``
+instead.
 
 Parameter sets. The SSD binds one of them at system level (``ssd:ParameterBinding
 source="resources/<preset>.ssv"``, names ``<Component>.<variable>``; ``--preset``, default
@@ -54,9 +56,11 @@ the SSD's binding but does not apply it) and does not read the DefaultExperiment
     params = read_ssv(ssp, resource="resources/hyperloop-tube.ssv")
     result = simulate_ssp(ssp, stop_time=0.511515, step_size=1e-4, parameter_set=params)
 
-Compare with ``VehicleBridge.fmu`` run with ``contact.totalDerivative=false`` (peak w_mid
-within 3.4e-5, 7.9e-6, 1.8e-5 for train-bridge, hyperloop-tube, thesis-appendix at the steps
-above; against the default total derivative the peak w_mid differs by 4.5e-4 for train-bridge).
+Compare with ``VehicleBridge.fmu`` at its defaults: peak w_mid within 3.4e-5, 9.7e-6, 2.5e-5
+and peak Q1 within 8.3e-7, 8.1e-7, 5.3e-5 for train-bridge, hyperloop-tube, thesis-appendix at
+the steps above (train-bridge: Q1 142229.48 N against 142229.59 N); against
+``contact.totalDerivative=false`` the train-bridge peaks differ by 3.8e-4 (w_mid) and 8.8e-5
+(Q1, 142216.92 N).
 """
 
 from __future__ import annotations
@@ -85,19 +89,24 @@ SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 #: What the SSP yields (the system's description attribute).
 DESCRIPTION = (
-    "Bridge.fmu and Vehicle2DOF.fmu connected. Run by a master that passes no input "
-    "derivatives (such as FMPy's SSP runner) it gives VehicleBridge.fmu with "
-    "contact.totalDerivative=false (partial-derivative rail velocity, loads held over each "
-    "step), first order in the communication step, not VehicleBridge's default; see the "
+    "Bridge.fmu and Vehicle2DOF.fmu connected. It gives VehicleBridge.fmu at its default "
+    "contact.totalDerivative=true (total-derivative rail velocity), first order in the "
+    "communication step, also when run by a master that passes no input derivatives (such as "
+    "FMPy's SSP runner): Bridge.fmu then infers the loads' speed from their positions; see the "
     "org.vbi.formulation annotation.")
 FORMULATION = (
-    "Bridge.load[i].velocity is the total derivative dw(x_i(t),t)/dt only when the master passes "
-    "the position inputs' derivatives dx_i/dt (fmi2SetRealInputDerivatives, order 1; "
-    "scripts/cosimulate.py does). Without them (FMPy 0.3.32's fmpy.ssp.simulation: fixed-step "
-    "Jacobi, inputs lagging one step, no input derivatives) each load stands still within a "
-    "step and Bridge.load[i].velocity is the partial derivative dw/dt: this system then "
-    "reproduces VehicleBridge.fmu with contact.totalDerivative=false, to first order in the "
-    "communication step.")
+    "The rail velocity is Bridge.load[i].velocity, the total derivative dw(x_i(t),t)/dt = "
+    "dw/dt + (dx_i/dt) dw/dx. dx_i/dt is the position input's derivative when the master passes "
+    "it (fmi2SetRealInputDerivatives, order 1; scripts/cosimulate.py does); a master that passes "
+    "none (FMPy 0.3.32's fmpy.ssp.simulation: fixed-step Jacobi, no input derivatives) gets the "
+    "speed Bridge.fmu infers from the positions at the last two communication points, "
+    "(x_k - x_{k-1})/(t_k - t_{k-1}) (0 over the first step, exact at constant speed). Either way "
+    "this system reproduces VehicleBridge.fmu with contact.totalDerivative=true, its default, "
+    "to first order in the communication step (inputs held over each step). For the thesis' "
+    "partial derivative (contact.totalDerivative=false) connect Bridge.load[i].velocityPartial "
+    "instead.")
+#: The formulation the system yields (the org.vbi.formulation annotation's ``yields``).
+YIELDS = "contact.totalDerivative=true"
 
 BRIDGE_CONNECTORS = [
     ("load[1].position", "input"), ("load[2].position", "input"),
@@ -218,8 +227,9 @@ def ssd_xml(preset: str, stop_time: float | None = None) -> str:
         "    </ssd:Connections>",
         "    <ssd:Annotations>",
         '      <ssc:Annotation type="org.vbi.formulation">',
-        '        <vbi:Formulation withoutInputDerivatives="contact.totalDerivative=false"'
-        ' withPositionDerivatives="contact.totalDerivative=true" orderInStep="1"'
+        f'        <vbi:Formulation yields="{YIELDS}" railVelocity="Bridge.load[i].velocity"'
+        f' withoutInputDerivatives="{YIELDS}" withPositionDerivatives="{YIELDS}"'
+        ' orderInStep="1"'
         f" description={quoteattr(FORMULATION)}/>",
         "      </ssc:Annotation>",
         '      <ssc:Annotation type="org.vbi.parameterSets">',

@@ -1,5 +1,6 @@
 """Bridge.fmu + Vehicle2DOF.fmu co-simulated (scripts/cosimulate.py, FMPy FMU2Slave) reproduce
-VehicleBridge.fmu, converge as the communication step shrinks, and the SSP runs in FMPy."""
+VehicleBridge.fmu, with or without input derivatives, converge as the communication step
+shrinks, and the SSP runs in FMPy and reproduces VehicleBridge's default."""
 
 from __future__ import annotations
 
@@ -23,11 +24,13 @@ def split_fmus(fmu_path):
     return cs.BRIDGE_FMU, cs.VEHICLE_FMU
 
 
-def run(preset, step, scheme, extrapolate, sets=()):
+def run(preset, step, scheme, extrapolate, sets=(), input_derivatives=True, reference_sets=()):
     values = cs.parameter_values(preset, sets)
     stop = round(cs.default_stop_time(values) / step) * step
-    return cs.errors(cs.cosimulate(values, step, stop, scheme, extrapolate),
-                     cs.reference(values, step, stop))
+    return cs.errors(cs.cosimulate(values, step, stop, scheme, extrapolate,
+                                   input_derivatives=input_derivatives),
+                     cs.reference(cs.parameter_values(preset, tuple(sets) + tuple(reference_sets)),
+                                  step, stop))
 
 
 # Tolerances of the brief: peak w_mid and peak Q within 1 % at H = 1e-3 s and 0.1 % at
@@ -150,6 +153,29 @@ def test_cli_reference_fine_and_warning(split_fmus, vbi_bin, tmp_path):
     assert all(line.split(",")[3:5] == ["fine", "1e-05"] for line in lines[1:])
 
 
+@pytest.mark.parametrize("scheme", cs.SCHEMES)
+def test_a_master_without_input_derivatives_gets_the_default(split_fmus, scheme):
+    """No fmi2SetRealInputDerivatives at all: Bridge.fmu infers the loads' speed from their
+    positions, so the co-simulation matches VehicleBridge's default (total derivative) as
+    closely as with dx/dt passed (measured, train-bridge, H = 1e-3 s, Gauss-Seidel: history
+    of Q 7.2e-3 of its dynamic range, peak Q 1.2e-6, peak w_mid 1.1e-5), and not
+    contact.totalDerivative=false (Q history 12 % of its range off)."""
+    total = run("train-bridge", 1e-3, scheme, False, input_derivatives=False)
+    given = run("train-bridge", 1e-3, scheme, False)
+    partial = run("train-bridge", 1e-3, scheme, False, input_derivatives=False,
+                  reference_sets=("contact.totalDerivative=false",))
+    assert total["peak_w_mid_rel_err"] < 1e-4 and total["peak_Q_rel_err"] < 1e-5, total
+    assert total["max_abs_err_Q_rel_dynamic"] < 1.05 * given["max_abs_err_Q_rel_dynamic"]
+    assert total["max_abs_err_Q_rel_dynamic"] < 0.1 * partial["max_abs_err_Q_rel_dynamic"]
+    assert partial["max_abs_err_Q_rel_dynamic"] > 0.1, partial
+
+
+def test_no_input_derivatives_and_extrapolation_exclude_each_other(split_fmus):
+    values = cs.parameter_values("hyperloop-tube", [])
+    with pytest.raises(ValueError, match="cannot be combined"):
+        cs.cosimulate(values, 1e-3, 0.01, "jacobi", True, input_derivatives=False)
+
+
 def test_partial_derivative_wiring(split_fmus):
     """contact.totalDerivative=false: the master wires load[i].velocityPartial."""
     e = run("hyperloop-tube", 1e-4, "gauss-seidel", True, ("contact.totalDerivative=false",))
@@ -163,7 +189,8 @@ def ssp(split_fmus, tmp_path_factory):
 
 def test_ssp_structure(ssp):
     """The SSP validates against FMPy's SSP 1.0 schemas; it binds train-bridge, ships every
-    preset as an .ssv, states its formulation and runs the whole crossing by default."""
+    preset as an .ssv, states its formulation (VehicleBridge's default, with or without input
+    derivatives) and runs the whole crossing by default."""
     import zipfile
     from xml.etree import ElementTree
 
@@ -172,7 +199,7 @@ def test_ssp_structure(ssp):
     ssd = read_ssd(str(ssp), validate=True)
     assert {c.name for c in ssd.system.elements} == {"Bridge", "Vehicle2DOF"}
     assert len(ssd.system.connections) == 8
-    assert "contact.totalDerivative=false" in ssd.system.description
+    assert "default contact.totalDerivative=true" in ssd.system.description
     assert ssd.system.parameterBindings[0].parameterValues[0].name == "train-bridge"
     sets = make_ssp.parameter_sets(ssp)
     assert set(sets) == set(PRESETS) == set(make_ssp.preset_names())
@@ -187,8 +214,12 @@ def test_ssp_structure(ssp):
     ns = {"ssd": make_ssp.SSD_NS, "ssc": make_ssp.SSC_NS, "vbi": make_ssp.VBI_NS}
     f = root.find("ssd:System/ssd:Annotations/ssc:Annotation[@type='org.vbi.formulation']"
                   "/vbi:Formulation", ns)
-    assert f.get("withoutInputDerivatives") == "contact.totalDerivative=false"
+    for key in ("yields", "withoutInputDerivatives", "withPositionDerivatives"):
+        assert f.get(key) == "contact.totalDerivative=true", key
+    assert f.get("railVelocity") == "Bridge.load[i].velocity"
     assert f.get("orderInStep") == "1"
+    assert {(c.startConnector, c.endConnector) for c in ssd.system.connections} >= {
+        ("load[1].velocity", "rail[1].velocity"), ("load[2].velocity", "rail[2].velocity")}
     stop = float(root.find("ssd:DefaultExperiment", ns).get("stopTime"))
     assert stop == sets["train-bridge"]["stop_time"]
     # train-bridge is VehicleBridge.fmu's default: the same DefaultExperiment stop time.
@@ -197,32 +228,62 @@ def test_ssp_structure(ssp):
         float(read_model_description(str(cs.REFERENCE_FMU)).defaultExperiment.stopTime), abs=1e-5)
 
 
-@pytest.mark.parametrize("preset", PRESETS)
-def test_ssp_runs_with_fmpy(ssp, preset):
-    """Every shipped parameter set runs in fmpy.ssp.simulation over the whole run (crossing
-    plus free vibration, the set's stop time and step size); FMPy's master passes no input
-    derivatives, so it reproduces VehicleBridge with contact.totalDerivative=false (first
-    order in the step): peaks within 1e-3 (measured: at most 3.4e-5 for w_mid, 5.2e-5 for Q),
-    and w_mid closer to the partial than to the total-derivative formulation."""
+def ssp_peaks(ssp, preset, step=None):
+    """FMPy's SSP runner over the set's whole run (at its step size or ``step``); peaks of
+    w_mid, Q1, Q2 and those of VehicleBridge.fmu with contact.totalDerivative=true (its
+    default) and false at the same communication points."""
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import read_ssv
 
     d = make_ssp.parameter_sets(ssp)[preset]
     params = read_ssv(str(ssp), resource=d["source"])
-    stop, h = d["stop_time"], d["step_size"]
+    stop, h = d["stop_time"], step or d["step_size"]
     res = simulate_ssp(str(ssp), stop_time=stop, step_size=h, parameter_set=params)
     assert res["time"][-1] + h >= stop - 1e-9
     grid_stop = round(stop / h) * h
-    partial = cs.reference(cs.parameter_values(preset, ["contact.totalDerivative=false"]),
-                           h, grid_stop)
-    total = cs.reference(cs.parameter_values(preset, ["contact.totalDerivative=true"]),
-                         h, grid_stop)
-    for a, b in (("Bridge.w_mid", "w_mid"), ("Vehicle2DOF.Q1", "Q1"), ("Vehicle2DOF.Q2", "Q2")):
-        peak, peak_ref = np.abs(res[a]).max(), np.abs(partial[b]).max()
-        assert abs(peak - peak_ref) < 1e-3 * peak_ref, (a, peak, peak_ref)
-    peak = np.abs(res["Bridge.w_mid"]).max()
-    assert (abs(peak - np.abs(partial["w_mid"]).max())
-            < abs(peak - np.abs(total["w_mid"]).max())), preset
+    refs = {total: cs.reference(cs.parameter_values(
+        preset, [f"contact.totalDerivative={str(total).lower()}"]), h, grid_stop)
+        for total in (True, False)}
+    names = (("Bridge.w_mid", "w_mid"), ("Vehicle2DOF.Q1", "Q1"), ("Vehicle2DOF.Q2", "Q2"))
+    return {b: (np.abs(res[a]).max(), np.abs(refs[True][b]).max(), np.abs(refs[False][b]).max())
+            for a, b in names}
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_ssp_runs_with_fmpy(ssp, preset):
+    """Every shipped parameter set runs in fmpy.ssp.simulation over the whole run (crossing
+    plus free vibration, the set's stop time and step size). FMPy's master passes no input
+    derivatives; Bridge.fmu infers the loads' speed, so the SSP reproduces VehicleBridge's
+    default (contact.totalDerivative=true) within the splitting error of held inputs, first
+    order in the step: peaks within 1e-4 (measured at most 3.4e-5 for w_mid, 5.3e-5 for Q1;
+    train-bridge Q1 142229.48 N against 142229.59 N, where the partial derivative gives
+    142216.92 N), and w_mid (and, where the formulations differ by more than the splitting
+    error, Q) closer to the total than to the partial formulation (hyperloop-tube's peak
+    w_mid: 9.7e-6 against 1.5e-5; thesis-appendix's Q: its two formulations differ by less
+    than the splitting error at 1e-3 s)."""
+    peaks = ssp_peaks(ssp, preset)
+    for name, (peak, total, partial) in peaks.items():
+        assert abs(peak - total) < 1e-4 * total, (name, peak, total)
+    for name in (("w_mid", "Q1", "Q2") if preset != "thesis-appendix" else ("w_mid",)):
+        peak, total, partial = peaks[name]
+        assert abs(peak - total) < abs(peak - partial), (preset, name, peaks[name])
+    if preset == "train-bridge":
+        # Here the formulations differ by 10 to 100 times the splitting error.
+        for name, (peak, total, partial) in peaks.items():
+            assert abs(peak - total) < 0.1 * abs(peak - partial), (name, peaks[name])
+
+
+def test_ssp_converges_to_the_default_as_the_step_shrinks(ssp):
+    """train-bridge at H = 1e-3 and 5e-4 s: the peak differences from VehicleBridge's default
+    halve (first order; measured w_mid 3.4e-5 -> 1.6e-5, Q1 8.3e-7 -> 3.3e-7), those from
+    contact.totalDerivative=false do not (3.8e-4, 4.0e-4: the formulations' difference)."""
+    rel = lambda a, b: abs(a - b) / b  # noqa: E731
+    coarse, fine = ssp_peaks(ssp, "train-bridge", 1e-3), ssp_peaks(ssp, "train-bridge", 5e-4)
+    for name in ("w_mid", "Q1", "Q2"):
+        c, f = coarse[name], fine[name]
+        assert rel(f[0], f[1]) < 0.6 * rel(c[0], c[1]), (name, c, f)
+        assert rel(f[0], f[2]) > 0.8 * rel(c[0], c[2]), (name, c, f)
+    assert rel(coarse["Q1"][0], coarse["Q1"][1]) < 2e-6, coarse
 
 
 def test_make_ssp_cli_writes_target(split_fmus):

@@ -136,8 +136,8 @@ def test_readme_is_a_front_page_that_links_every_docs_page():
 
 def test_readme_fmpy_example_runs(fmu_path, tmp_path):
     readme = (REPO_ROOT / "README.md").read_text()
-    (code,) = re.findall(r"```python\n(.*?)```", readme, flags=re.S)
-    assert '"target/fmu/VehicleBridge.fmu"' in code
+    (code,) = [c for c in re.findall(r"```python\n(.*?)```", readme, flags=re.S)
+               if '"target/fmu/VehicleBridge.fmu"' in c]
     script = tmp_path / "example.py"
     script.write_text(code.replace('"target/fmu/VehicleBridge.fmu"', repr(str(fmu_path))))
     out = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True,
@@ -145,3 +145,33 @@ def test_readme_fmpy_example_runs(fmu_path, tmp_path):
     assert out.returncode == 0, out.stderr
     assert re.fullmatch(r"peak w_mid = \d+\.\d{4} mm\n", out.stdout), out.stdout
     assert (tmp_path / "w_mid.png").stat().st_size > 1000
+
+
+def test_readme_ssp_example_runs_the_whole_crossing(fmu_path, tmp_path):
+    """The README's SSP example runs the bound parameter set (train-bridge) over its whole
+    run (the stop time of the org.vbi.parameterSets annotation: crossing plus free
+    vibration) and prints VehicleBridge.fmu's peak Q1 to its printed digits (FMPy passes no
+    input derivatives; Bridge.fmu infers the loads' speed)."""
+    import cosimulate as cs
+    import make_ssp
+
+    readme = (REPO_ROOT / "README.md").read_text()
+    (code,) = [c for c in re.findall(r"```python\n(.*?)```", readme, flags=re.S)
+               if "simulate_ssp" in c]
+    ssp = make_ssp.make_ssp(tmp_path / "VehicleBridgeCoupled.ssp")
+    bound = [d for d in make_ssp.parameter_sets(ssp).values() if d["bound"]][0]
+    m = re.search(r"stop_time=([0-9.e-]+), step_size=([0-9.e-]+)", code)
+    assert m and float(m.group(1)) == bound["stop_time"], code
+    assert float(m.group(2)) == bound["step_size"], code
+    script = tmp_path / "ssp_example.py"
+    script.write_text(code.replace('"target/fmu/VehicleBridgeCoupled.ssp"', repr(str(ssp))))
+    out = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    m = re.fullmatch(r"peak Q1 = (\d+\.\d) N\n", out.stdout)
+    assert m, out.stdout
+    step = bound["step_size"]
+    ref = cs.reference(cs.parameter_values("train-bridge", []), step,
+                       round(bound["stop_time"] / step) * step)
+    assert abs(float(m.group(1)) - ref["Q1"].max()) <= 0.15, (m.group(1), ref["Q1"].max())
+    assert f"peak Q1 {m.group(1)} N against {ref['Q1'].max():.1f} N" in readme

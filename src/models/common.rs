@@ -15,10 +15,11 @@ pub const HALF_START_TIME: &str = "startTime only sets the clock: nothing is int
 /// How the halves are connected to reproduce `VehicleBridge` (both documentation pages).
 pub const WIRING_HTML: &str = "<h2>Coupling Bridge and Vehicle2DOF</h2>\n\
 <p>Load 1 is the rear axle (Q1, at x_rear = v&nbsp;t &minus; W), load 2 the front axle \
-(Q2, at x_front = v&nbsp;t). Wired as below, with the positions' derivatives dx/dt = v passed by \
-fmi2SetRealInputDerivatives, the pair reproduces VehicleBridge with \
-<code>contact.totalDerivative = true</code>; wiring <code>load[i].velocityPartial</code> instead \
-reproduces <code>false</code>.</p>\n\
+(Q2, at x_front = v&nbsp;t). Wired as below, the pair reproduces VehicleBridge with \
+<code>contact.totalDerivative = true</code>, whether the master passes the positions' \
+derivatives dx/dt = v by fmi2SetRealInputDerivatives or passes no input derivatives (Bridge then \
+infers each load's speed from its positions at the last two communication points); wiring \
+<code>load[i].velocityPartial</code> instead reproduces <code>false</code>.</p>\n\
 <table>\n<tr><th>from</th><th>to</th></tr>\n\
 <tr><td>Vehicle2DOF <code>x_rear</code>, <code>x_front</code></td><td>Bridge <code>load[1].position</code>, <code>load[2].position</code></td></tr>\n\
 <tr><td>Vehicle2DOF <code>Q1</code>, <code>Q2</code></td><td>Bridge <code>load[1].force</code>, <code>load[2].force</code></td></tr>\n\
