@@ -1,7 +1,8 @@
 //! Cost of the coupled stepper: ns per internal step for N = 5, 50, 500, and a full converged
 //! `train-bridge` crossing (automatic step) for the same N; and of the train solver: per step
 //! and per crossing for an HSLM-A1 force train (50 axles, 15 m span) and a 7-car bogie train,
-//! and per step against the number of sprung axles on the beam.
+//! and per step against the number of sprung axles on the beam; and of `Bridge.fmu`'s beam
+//! (`LoadedBeam`) per internal step against the number of loads on it (1, 8, 64).
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use std::hint::black_box;
@@ -227,5 +228,41 @@ fn train_crossing(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(trains, train_per_step, train_crossing);
+/// `LoadedBeam` (the physics of `Bridge.fmu`), N = 5 and 50: one communication step of 1 ms
+/// cut into internal steps of 0.1 ms, with A = 1, 8 or 64 moving loads all on the span; the
+/// cost per internal step is O(N·A) (the modal force of each load) plus O(N).
+fn loaded_beam_per_step(c: &mut Criterion) {
+    use vbi::physics::beam::{LoadInput, LoadedBeam};
+    let mut group = c.benchmark_group("loaded_beam");
+    for modes in [5, 50] {
+        let p = train(modes);
+        let mut solver = p.solver.clone();
+        solver.step = 1e-4;
+        for loads in [1usize, 8, 64] {
+            let mut beam = LoadedBeam::new(&p.beam, &solver, loads).unwrap();
+            let inputs: Vec<LoadInput> = (0..loads)
+                .map(|i| LoadInput {
+                    position: 1.0 + 1.5 * i as f64,
+                    position_rate: 1.0,
+                    force: 1e5,
+                    force_rate: 0.0,
+                })
+                .collect();
+            beam.set_loads(&inputs);
+            group.bench_function(format!("N={modes} A={loads} 1ms (10 steps)"), |b| {
+                b.iter_batched_ref(
+                    || beam.clone(),
+                    |beam| {
+                        beam.advance(1e-3).unwrap();
+                        black_box(beam.mid_span().0)
+                    },
+                    BatchSize::SmallInput,
+                )
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(trains, train_per_step, train_crossing, loaded_beam_per_step);
 criterion_main!(benches, trains);
