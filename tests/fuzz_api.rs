@@ -2554,3 +2554,57 @@ fn an_overflowing_step_fails_and_keeps_the_last_good_state() {
     assert_eq!(beam_t, k as f64 * 0.05);
     assert!(round_trips(&raw));
 }
+
+/// A Bridge state whose inferred-speed part does not fit (valid header and checksum) is
+/// refused by fmi2DeSerializeFMUstate with its reason, and the instance goes on: the previous
+/// communication point at or after the state's time, non-finite, with a position missing, or
+/// a derivative flag missing, or another state version.
+#[test]
+fn a_bridge_state_with_an_inconsistent_inferred_speed_is_refused() {
+    type Change = fn(&mut BridgeState, f64);
+    let changes: [(Change, &str); 5] = [
+        (
+            |s, t| s.previous.as_mut().unwrap().time = t,
+            "previous communication point",
+        ),
+        (
+            |s, _| s.previous.as_mut().unwrap().time = f64::NAN,
+            "previous communication point",
+        ),
+        (
+            |s, _| {
+                s.previous.as_mut().unwrap().positions.pop();
+            },
+            "previous communication point",
+        ),
+        (
+            |s, _| {
+                s.derivative_given.pop();
+            },
+            "wrong number of loads",
+        ),
+        (|s, _| s.version += 1, "Bridge state version"),
+    ];
+    for (change, needle) in changes {
+        let kind = ModelKind::Bridge;
+        let raw = initialized_part(kind);
+        let x = BridgeVar::LoadPosition(0).vr();
+        for k in 0..3 {
+            assert_eq!(raw.set_real(&[x], &[10.0 + k as f64]), S::Ok);
+            assert_eq!(raw.do_step(k as f64 * 0.01, 0.01), S::Ok);
+        }
+        let bytes = raw.serialized_state();
+        let mut snap = SavedState::deserialize(kind.model_type(), &bytes).unwrap();
+        let time = snap.header.time;
+        let state = snap.model.downcast_mut::<BridgeState>().unwrap();
+        assert!(state.previous.is_some());
+        change(state, time);
+        let bad = snap.serialize().unwrap();
+        raw.clear_log();
+        assert_eq!(raw.restore_serialized(&bad), S::Error, "{needle}");
+        let msg = raw.last_message();
+        assert!(msg.contains(needle), "{msg}");
+        assert_eq!(raw.do_step(0.03, 0.01), S::Ok);
+        assert!(round_trips(&raw));
+    }
+}

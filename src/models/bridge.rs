@@ -742,7 +742,7 @@ impl Model for Bridge {
             }
             if !(p.time.is_finite() && p.time < time && p.positions.iter().all(|x| x.is_finite())) {
                 return Err(format!(
-                    "previous communication point {} s is not finite and before {time} s",
+                    "previous communication point {} s is not a finite time before {time} s",
                     p.time
                 ));
             }
