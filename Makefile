@@ -10,10 +10,10 @@
 # (value in `make test` / `make soak`; override with e.g. `make soak SOAK_FUZZ_SECONDS=600`).
 # `CI` never changes a size: under CI a missing valgrind or xmllint fails instead of skipping.
 #   VBI_VALGRIND_CYCLES  instantiate/simulate/free cycles under valgrind memcheck, cycle i on
-#                        model i % 3, natively (tests/hardening_valgrind.rs) and through FMPy
-#                        (scripts/tests/test_valgrind_fmpy.py): 90 (30 per model) / 1000
-#   VBI_VALGRIND_LOADS   loads/unloads of the library under valgrind, each instantiating all
-#                        three models (tests/hardening_valgrind.rs): 2 / 10
+#                        model i % 4, natively (tests/hardening_valgrind.rs) and through FMPy
+#                        (scripts/tests/test_valgrind_fmpy.py): 120 (30 per model) / 1000
+#   VBI_VALGRIND_LOADS   loads/unloads of the library under valgrind, each instantiating every
+#                        model (tests/hardening_valgrind.rs): 2 / 10
 #   VBI_LONG_STEPS       communication steps per long run (tests/hardening_long_run.rs):
 #                        100000 in the debug build / 1000000 in release
 #   VBI_FUZZ_SECONDS     the fuzzer's time budget (tests/fuzz_api.rs): 5 / 60
@@ -29,7 +29,7 @@ REQ     := scripts/requirements.txt
 CARGO   ?= cargo
 PYTEST_ARGS ?=
 
-TEST_VALGRIND_CYCLES ?= 90
+TEST_VALGRIND_CYCLES ?= 120
 TEST_VALGRIND_LOADS  ?= 2
 TEST_LONG_STEPS      ?= 100000
 TEST_FUZZ_SECONDS    ?= 5

@@ -1,7 +1,8 @@
 //! No allocation per `fmi2DoStep`, for every model of the registry, checked with a counting
 //! global allocator (this test binary only): after initialization and one warm-up step,
 //! 200 communication steps (the halves with moving, changing inputs extrapolated by their
-//! derivatives, so loads enter the beam and sub-steps are cut there) allocate nothing.
+//! derivatives, so loads enter the beam and sub-steps are cut there) allocate nothing; for
+//! TrainBridge neither does reading every output after each step.
 
 #[path = "common/mod.rs"]
 mod common;
@@ -60,7 +61,7 @@ fn do_step_allocates_nothing() {
                     (vr_of(kind, "rail[1].deflection"), 0.0, 1e-3),
                     (vr_of(kind, "rail[2].velocity"), 0.0, 1e-2),
                 ],
-                ModelKind::VehicleBridge => vec![],
+                ModelKind::VehicleBridge | ModelKind::TrainBridge => vec![],
             };
             for &(vr, x, _) in &inputs {
                 assert_eq!(fmi2SetReal(c, &vr, 1, &x), Fmi2Status::Ok);
@@ -72,13 +73,33 @@ fn do_step_allocates_nothing() {
                     Fmi2Status::Ok
                 );
             }
+            // TrainBridge: every output read after each step (HSLM-A1's axles enter the beam
+            // during the 200 steps, so its grid is cut at every entry).
+            let outputs: Vec<u32> = if kind == ModelKind::TrainBridge {
+                kind.table()
+                    .iter()
+                    .filter(|v| v.causality == vbi::fmi2::model::Causality::Output)
+                    .map(|v| v.vr)
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            let mut values = vec![0.0; outputs.len()];
             assert_eq!(fmi2DoStep(c, 0.0, h, 1), Fmi2Status::Ok);
+            assert_eq!(
+                fmi2GetReal(c, outputs.as_ptr(), outputs.len(), values.as_mut_ptr()),
+                Fmi2Status::Ok
+            );
             let before = allocations();
             for i in 1..=200 {
                 assert_eq!(
                     fmi2DoStep(c, i as f64 * h, h, 1),
                     Fmi2Status::Ok,
                     "{kind:?}"
+                );
+                assert_eq!(
+                    fmi2GetReal(c, outputs.as_ptr(), outputs.len(), values.as_mut_ptr()),
+                    Fmi2Status::Ok
                 );
             }
             let allocated = allocations() - before;

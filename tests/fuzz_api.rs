@@ -1,8 +1,9 @@
-//! Call-sequence fuzzing of the C API through the loaded shared library, for each of the three
-//! models the library serves (`VehicleBridge`, `Bridge`, `Vehicle2DOF`, chosen by the GUID).
+//! Call-sequence fuzzing of the C API through the loaded shared library, for each of the
+//! models the library serves (`VehicleBridge`, `Bridge`, `Vehicle2DOF`, `TrainBridge`, chosen
+//! by the GUID).
 //!
 //! A seeded random driver (no nightly, no extra dependency) picks a model per sequence (case
-//! number modulo 3), instantiates it with its GUID and calls every fmi2 function in random
+//! number modulo the number of models), instantiates it with its GUID and calls every fmi2 function in random
 //! order with random arguments drawn from that model's variable table: parameters, inputs
 //! (the halves), outputs, unknown value references; null pointers, `nvr` 0 and `usize::MAX`
 //! (the latter always with null pointers: a huge length with a small buffer would be undefined
@@ -10,7 +11,10 @@
 //! derivatives of orders 0, 1, 2 and −1, zero/negative/NaN/huge step sizes, wrong
 //! communication points, calls out of sequence, and serialized FMU states that are truncated,
 //! bit-flipped, padded, random, decoded, mutated and re-encoded with a valid checksum
-//! (structure-aware), or serialized by another of the three models (in memory or as bytes).
+//! (structure-aware), or serialized by another of the models (in memory or as bytes); Strings
+//! (TrainBridge's `train.name`): built-in names, train files in its resources and by path,
+//! files that are not train files (`/dev/zero`, a directory), unknown names, empty, null and
+//! non-UTF-8 strings, and the strings `fmi2GetString` returned read back before the next call.
 //! Invariants checked after every call:
 //!
 //! - no crash, no hang (a watchdog aborts with the call trace if one call takes > 60 s), no
@@ -29,13 +33,13 @@
 //!   of a fresh instance of the model.
 //!
 //! Budget: `VBI_FUZZ_SECONDS` (default 10; `make test` 5, `make soak` 60; `CI` does not change
-//! it) for all three models together (they take turns: case `n` fuzzes `ModelKind::ALL[n % 3]`),
+//! it) for all models together (they take turns: case `n` fuzzes `ModelKind::ALL[n % 4]`),
 //! but at least `VBI_FUZZ_MIN_CASES` cases (default 0; `make test` 900, `make soak` 0), so
 //! that a short run covers the same cases `0..VBI_FUZZ_MIN_CASES` on any machine: with a fixed
 //! `VBI_FUZZ_SEED` that prefix is deterministic, and the same cases open the longer runs with
 //! that seed. `VBI_FUZZ_SEED` fixes
 //! the base seed (printed at the start), `VBI_FUZZ_CASE` replays one sequence with its trace
-//! printed, `VBI_FUZZ_KIND` (`VehicleBridge`, `Bridge` or `Vehicle2DOF`) runs only that
+//! printed, `VBI_FUZZ_KIND` (`VehicleBridge`, `Bridge`, `Vehicle2DOF`, `TrainBridge`) runs only that
 //! model's cases. Run by hand with e.g.
 //! `VBI_FUZZ_SECONDS=600 cargo test --test fuzz_api -- --nocapture`.
 
@@ -53,6 +57,7 @@ use vbi::fmi2::machine::Mode;
 use vbi::fmi2::model::Causality;
 use vbi::fmi2::state::{self, SavedState};
 use vbi::models::bridge::{BridgeState, Var as BridgeVar};
+use vbi::models::train_bridge::{SavedVehicle, TrainBridgeState};
 use vbi::models::vehicle2dof::{Var as VehicleVar, Vehicle2DofState};
 use vbi::models::vehicle_bridge::VehicleBridgeState;
 use vbi::physics::beam::{BeamState, LoadInput};
@@ -140,6 +145,7 @@ fn param_kind(t: vbi::fmi2::model::VarType) -> ParamKind {
         VarType::Real => ParamKind::Real,
         VarType::Integer => ParamKind::Integer,
         VarType::Boolean => ParamKind::Boolean,
+        VarType::String => unreachable!("Strings are kept apart (Model::strings)"),
     }
 }
 
@@ -155,6 +161,8 @@ struct Model {
     params: Vec<(u32, ParamKind, Option<ParamId>)>,
     inputs: Vec<u32>,
     outputs: Vec<u32>,
+    /// String parameters.
+    strings: Vec<u32>,
     /// Value references that are not in the table.
     unknown: Vec<u32>,
 }
@@ -162,8 +170,10 @@ struct Model {
 impl Model {
     fn build(kind: ModelKind) -> Model {
         let (mut params, mut inputs, mut outputs) = (Vec::new(), Vec::new(), Vec::new());
+        let mut strings = Vec::new();
         for v in kind.table() {
             match v.causality {
+                _ if v.kind == vbi::fmi2::model::VarType::String => strings.push(v.vr),
                 Causality::Parameter | Causality::CalculatedParameter => {
                     params.push((v.vr, param_kind(v.kind), ParamId::from_name(&v.name).ok()))
                 }
@@ -176,12 +186,14 @@ impl Model {
             .map(|p| p.0)
             .chain(inputs.iter().copied())
             .chain(outputs.iter().copied())
+            .chain(strings.iter().copied())
             .collect();
         let n = ParamId::ALL.len() as u32;
         let o = 1000 + output_vrs().len() as u32;
         let unknown: Vec<u32> = (0..n + 2)
             .chain([
-                99, 100, 101, 999, 1007, 1008, 1023, 1024, 1099, 1100, 1102, 1103,
+                99, 100, 101, 102, 103, 999, 1005, 1007, 1008, 1023, 1024, 1099, 1100, 1102, 1103,
+                2063, 2064, 3000, 3063, 3064, 4000, 4031, 4032,
             ])
             .chain([
                 o,
@@ -203,6 +215,7 @@ impl Model {
             params,
             inputs,
             outputs,
+            strings,
             unknown,
         }
     }
@@ -212,7 +225,7 @@ impl Model {
     }
 
     fn is_part(&self) -> bool {
-        self.kind != ModelKind::VehicleBridge
+        self.kind.has_inputs()
     }
 }
 
@@ -226,6 +239,9 @@ fn params_mut(snap: &mut SavedState) -> Option<&mut Params> {
     }
     if m.is::<BridgeState>() {
         return m.downcast_mut::<BridgeState>().map(|s| &mut s.params);
+    }
+    if m.is::<TrainBridgeState>() {
+        return m.downcast_mut::<TrainBridgeState>().map(|s| &mut s.params);
     }
     m.downcast_mut::<Vehicle2DofState>().map(|s| &mut s.params)
 }
@@ -320,7 +336,7 @@ fn run_inputs(kind: ModelKind, t: f64) -> (Vec<u32>, Vec<f64>, Vec<u32>, Vec<f64
                 vec![r1_dot, r2_dot],
             )
         }
-        ModelKind::VehicleBridge => (vec![], vec![], vec![], vec![]),
+        ModelKind::VehicleBridge | ModelKind::TrainBridge => (vec![], vec![], vec![], vec![]),
     }
 }
 
@@ -482,7 +498,7 @@ struct Stats {
     by_status: [u64; 7],
     calls_by_fn: std::collections::BTreeMap<&'static str, u64>,
     deepest: std::collections::BTreeMap<&'static str, u64>,
-    by_kind: [KindStats; 3],
+    by_kind: [KindStats; ModelKind::ALL.len()],
 }
 
 struct Driver {
@@ -695,6 +711,16 @@ impl Driver {
             .collect()
     }
 
+    /// Value references for the String functions: mostly the model's Strings, else anything.
+    fn string_vrs(&mut self) -> Vec<u32> {
+        let m = self.model;
+        if m.strings.is_empty() || self.rng.chance(0.3) {
+            return self.vrs(None);
+        }
+        let n = self.rng.pick(&[1usize, 1, 1, 2, 3]);
+        (0..n).map(|_| self.rng.pick(&m.strings)).collect()
+    }
+
     /// Value references for the derivative functions: mostly the halves' inputs (`inputs`)
     /// or outputs, else anything.
     fn derivative_vrs(&mut self, inputs: bool) -> Vec<u32> {
@@ -750,9 +776,22 @@ impl Driver {
                 c"".as_ptr(),
             ])
         };
-        let res: *const c_char = self
-            .rng
-            .pick(&[null(), c"file:///tmp".as_ptr(), c"".as_ptr()]);
+        let resources = common::resource_uri();
+        let res: *const c_char = if normal && self.rng.chance(0.7) {
+            resources.as_ptr()
+        } else {
+            self.rng.pick(&[
+                null(),
+                c"file:///tmp".as_ptr(),
+                c"".as_ptr(),
+                c"http://example.com/resources".as_ptr(),
+                c"file://remote/x".as_ptr(),
+                c"file:///bad%zzescape".as_ptr(),
+                c"file:relative".as_ptr(),
+                bad_utf8.as_ptr(),
+                resources.as_ptr(),
+            ])
+        };
         let which = if normal { 0 } else { self.rng.below(3) };
         let cb: *const Fmi2CallbackFunctions = match which {
             0 => &*self.callbacks,
@@ -990,7 +1029,7 @@ impl Driver {
                 );
             }
             13 => {
-                let vrs = self.vrs(None);
+                let vrs = self.string_vrs();
                 let mut buf = vec![null::<c_char>(); vrs.len()];
                 let shape = self.shape();
                 let (vp, vv, n) = match shape {
@@ -1000,11 +1039,24 @@ impl Driver {
                     4 => (vrs.as_ptr(), null_mut(), vrs.len()),
                     _ => (vrs.as_ptr(), buf.as_mut_ptr(), vrs.len()),
                 };
-                call!(
+                let s = call!(
                     "fmi2GetString",
                     format!("vr={vrs:?}, shape={shape}"),
                     (api.fmi2GetString)(c, vp, n, vv)
                 );
+                if s == Fmi2Status::Ok && shape == 0 {
+                    // Every pointer is a valid string until the next call on the instance.
+                    for (vr, &p) in vrs.iter().zip(&buf) {
+                        if p.is_null() {
+                            self.fail(format!("fmi2GetString OK but a null string for {vr}"));
+                        } else {
+                            let text = unsafe { std::ffi::CStr::from_ptr(p) };
+                            if text.to_str().is_err() {
+                                self.fail(format!("fmi2GetString: {vr} is not UTF-8"));
+                            }
+                        }
+                    }
+                }
             }
             14..=16 => {
                 let vrs = self.vrs(Some(ParamKind::Real));
@@ -1068,11 +1120,35 @@ impl Driver {
                 );
             }
             19 => {
-                let vrs = self.vrs(None);
-                let vals: Vec<*const c_char> = vrs
-                    .iter()
-                    .map(|_| self.rng.pick(&[c"x".as_ptr(), null()]))
-                    .collect();
+                let vrs = self.string_vrs();
+                let bad_utf8 = CString::new(vec![0xffu8, 0xfe, b'a']).unwrap();
+                let dir = CString::new(env!("CARGO_MANIFEST_DIR")).unwrap();
+                let path = CString::new(concat!(
+                    env!("CARGO_MANIFEST_DIR"),
+                    "/presets/trains/ice3-velaro-e.toml"
+                ))
+                .unwrap();
+                let choices = [
+                    c"HSLM-A1".as_ptr(),
+                    c"hslm-a7".as_ptr(),
+                    c"HSLM-A10".as_ptr(),
+                    c"ICE3-Velaro-E".as_ptr(),
+                    c"ice3-velaro-e.toml".as_ptr(),
+                    path.as_ptr(),
+                    c"HSLM-A11".as_ptr(),
+                    c"HSLM-A01".as_ptr(),
+                    c"x".as_ptr(),
+                    c"".as_ptr(),
+                    c"/dev/zero".as_ptr(),
+                    c"/nonexistent/train.toml".as_ptr(),
+                    c"Cargo.toml".as_ptr(),
+                    c"../trains/ice3-velaro-e.toml".as_ptr(),
+                    dir.as_ptr(),
+                    bad_utf8.as_ptr(),
+                    null(),
+                ];
+                let vals: Vec<*const c_char> =
+                    vrs.iter().map(|_| self.rng.pick(&choices)).collect();
                 let shape = self.shape();
                 let (vp, vv, n) = match shape {
                     1 => (null(), null(), 0),
@@ -1669,6 +1745,12 @@ impl Driver {
                 Ok(w) => what = w,
                 Err(reframed) => return reframed,
             },
+            4 | 6 | 7 if self.kind() == ModelKind::TrainBridge => {
+                let Some(s) = snap.model.downcast_mut::<TrainBridgeState>() else {
+                    return (b, "valid (not a TrainBridge state)".into(), true);
+                };
+                what = self.train_mutation(s, r);
+            }
             4 => {
                 if let Some(s) = snap.model.downcast_mut::<VehicleBridgeState>() {
                     s.sim = None;
@@ -1727,6 +1809,91 @@ impl Driver {
         match snap.serialize() {
             Ok(bytes) => (bytes, format!("re-encoded with {what}"), false),
             Err(_) => (b, "valid".into(), true),
+        }
+    }
+
+    /// One change to the state of a TrainBridge: its train, its simulation, its name.
+    fn train_mutation(&mut self, s: &mut TrainBridgeState, r: f64) -> String {
+        match self.rng.below(9) {
+            0 => {
+                s.sim = None;
+                "no simulation".into()
+            }
+            1 => {
+                s.train = None;
+                "no train".into()
+            }
+            2 => {
+                s.train_name = self.rng.pick(&["HSLM-A2", "", "/dev/zero"]).into();
+                format!("train_name {:?}", s.train_name)
+            }
+            3 => match s.train.as_mut().and_then(|t| t.vehicles.first_mut()) {
+                Some(
+                    SavedVehicle::Force { offset, .. }
+                    | SavedVehicle::TwoDof { offset, .. }
+                    | SavedVehicle::Bogie { offset, .. },
+                ) => {
+                    *offset = r;
+                    format!("first vehicle's offset {r}")
+                }
+                None => "no train (unchanged)".into(),
+            },
+            4 => match s.train.as_mut() {
+                Some(t) => {
+                    // 70 axles: more than the FMU's slots.
+                    t.vehicles = vec![SavedVehicle::Force {
+                        offset: 0.0,
+                        axles: (0..70).map(|i| i as f64 * 3.0).collect(),
+                        loads: vec![1e5; 70],
+                    }];
+                    "a train of 70 axles".into()
+                }
+                None => "no train (unchanged)".into(),
+            },
+            5 => match s.train.as_mut().and_then(|t| t.vehicles.first_mut()) {
+                Some(SavedVehicle::Force { loads, .. }) if !loads.is_empty() => {
+                    loads[0] = r;
+                    format!("first load {r}")
+                }
+                Some(SavedVehicle::Force { axles, .. }) => {
+                    axles.reverse();
+                    "axles reversed".into()
+                }
+                Some(SavedVehicle::TwoDof { values, .. }) => {
+                    values[0] = r;
+                    format!("mass {r}")
+                }
+                Some(SavedVehicle::Bogie { values, .. }) => {
+                    values[9] = r;
+                    format!("bogie_distance {r}")
+                }
+                None => "no train (unchanged)".into(),
+            },
+            6 => match s.sim.as_mut() {
+                Some(sim) => {
+                    sim.time = r;
+                    format!("sim.time {r}")
+                }
+                None => "no sim (unchanged)".into(),
+            },
+            7 => match s.sim.as_mut() {
+                Some(sim) => {
+                    sim.segment = self.rng.pick(&[1, 2, 99, usize::MAX]);
+                    format!("segment {}", sim.segment)
+                }
+                None => "no sim (unchanged)".into(),
+            },
+            _ => match s.sim.as_mut() {
+                Some(sim) if !sim.next.q.is_empty() => {
+                    let i = self.rng.below(sim.next.q.len());
+                    sim.next.q[i] = r;
+                    if self.rng.chance(0.5) {
+                        sim.next.q_acc.pop();
+                    }
+                    format!("q[{i}] = {r} (maybe one acceleration too few)")
+                }
+                _ => "no sim (unchanged)".into(),
+            },
         }
     }
 
@@ -2006,13 +2173,13 @@ fn min_cases() -> u64 {
 
 /// The model fuzzed by case `case`: they take turns.
 fn kind_of_case(case: u64) -> ModelKind {
-    ModelKind::ALL[(case % 3) as usize]
+    ModelKind::ALL[(case % ModelKind::ALL.len() as u64) as usize]
 }
 
 #[test]
 fn random_call_sequences_keep_every_invariant() {
     start_watchdog();
-    // The references of the three models (fresh instances), before the clock starts.
+    // The references of the models (fresh instances), before the clock starts.
     let refs = references();
     for (k, r) in ModelKind::ALL.iter().zip(refs) {
         assert!(!r.run.is_empty() && r.blobs.len() == 2, "{k:?}");
@@ -2112,7 +2279,10 @@ fn random_call_sequences_keep_every_invariant() {
             continue;
         }
         let mut needed = vec!["fmi2DoStep", "fmi2DeSerializeFMUstate", "fmi2SetFMUstate"];
-        if *kind != ModelKind::VehicleBridge {
+        if *kind == ModelKind::TrainBridge {
+            needed.extend(["fmi2SetString", "fmi2GetString"]);
+        }
+        if kind.has_inputs() {
             needed.extend([
                 "fmi2SetRealInputDerivatives",
                 "fmi2GetRealOutputDerivatives",

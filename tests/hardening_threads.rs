@@ -1,8 +1,9 @@
 //! 16 instances simulated concurrently in 8 threads give results bit-identical to the same
 //! runs done one after the other: instances share no mutable state (the variable tables and
 //! the GUIDs are built once and immutable; everything else lives in the instance). For each
-//! of the three models of the library: `VehicleBridge`, `Bridge` (moving loads set at every
-//! step with their derivatives) and `Vehicle2DOF` (rail inputs set at every step).
+//! of the models of the library: `VehicleBridge`, `Bridge` (moving loads set at every
+//! step with their derivatives), `Vehicle2DOF` (rail inputs set at every step) and
+//! `TrainBridge` (HSLM trains and the bogie train of its resources, by `fmi2SetString`).
 
 mod common;
 
@@ -57,6 +58,31 @@ impl Run {
                     raw.set_real(&[vr_of(kind, "vehicle.speed")], &[speed]),
                     Fmi2Status::Ok
                 );
+                raw
+            }
+            ModelKind::TrainBridge => {
+                let raw = Raw::new_model(&name, kind);
+                let train = match i % 8 {
+                    3 => c"ice3-velaro-e.toml",
+                    1 | 5 => c"HSLM-A4",
+                    2 | 6 => c"hslm-a9",
+                    _ => c"HSLM-A1",
+                };
+                let s = unsafe {
+                    (raw.api.fmi2SetString)(
+                        raw.c,
+                        [vr_of(kind, "train.name")].as_ptr(),
+                        1,
+                        [train.as_ptr()].as_ptr(),
+                    )
+                };
+                assert_eq!(s, Fmi2Status::Ok);
+                let speed = 60.0 + 5.0 * i as f64;
+                assert_eq!(
+                    raw.set_real(&[vr_of(kind, "train.speed")], &[speed]),
+                    Fmi2Status::Ok
+                );
+                set_integer(&raw, vr_of(kind, "beam.modes"), 1 + (i % 3) as i32 * 2);
                 raw
             }
         };
@@ -134,6 +160,16 @@ impl Run {
                 );
                 &common::VEHICLE_OUTPUTS
             }
+            ModelKind::TrainBridge => &[
+                "w_mid",
+                "a_mid",
+                "M_mid",
+                "axle[1].force",
+                "axle[5].force",
+                "axle[5].position",
+                "vehicle[1].acceleration",
+                "vehicle[2].acceleration",
+            ],
         };
         assert_eq!(raw.do_step(t, H), Fmi2Status::Ok);
         if kind == ModelKind::VehicleBridge {
@@ -146,6 +182,9 @@ impl Run {
             .iter()
             .map(|x| x.to_bits())
             .collect();
+        if kind == ModelKind::TrainBridge {
+            return bits;
+        }
         let d = raw
             .output_derivatives(&vrs, &vec![1; vrs.len()])
             .expect("fmi2GetRealOutputDerivatives");
@@ -258,4 +297,14 @@ fn vehicle2dof_concurrent_runs_are_bit_identical_to_serial_runs() {
 #[test]
 fn vehicle2dof_interleaved_instances_in_threads_match_serial() {
     interleaved_runs_match_serial(ModelKind::Vehicle2DOF);
+}
+
+#[test]
+fn train_bridge_concurrent_runs_are_bit_identical_to_serial_runs() {
+    concurrent_runs_match_serial(ModelKind::TrainBridge);
+}
+
+#[test]
+fn train_bridge_interleaved_instances_in_threads_match_serial() {
+    interleaved_runs_match_serial(ModelKind::TrainBridge);
 }

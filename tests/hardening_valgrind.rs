@@ -3,17 +3,20 @@
 //!
 //! The test re-runs this test binary under `valgrind --leak-check=full` with only the
 //! ignored `cycles_child` test, which loads the FMU's shared library and does the cycles.
-//! Cycle `i` instantiates model `ModelKind::ALL[i % 3]` (`VehicleBridge`, `Bridge`,
-//! `Vehicle2DOF`, chosen by the GUID); each: instantiate, set parameters (the halves: and
-//! inputs with order-1 input derivatives), initialize, 3 steps (the halves: inputs set at every
-//! step), read outputs (the halves: and order-1 output derivatives), save, serialize,
-//! deserialize, restore and free an FMU state, refused calls, terminate, reset, free.
+//! Cycle `i` instantiates model `ModelKind::ALL[i % 4]` (`VehicleBridge`, `Bridge`,
+//! `Vehicle2DOF`, `TrainBridge`, chosen by the GUID); each: instantiate, set parameters (the
+//! halves: and inputs with order-1 input derivatives; TrainBridge: its train by
+//! `fmi2SetString`, a built-in name, a file of its resources or a path, read back with
+//! `fmi2GetString`), initialize, 3 steps (the halves: inputs set at every step), read outputs
+//! (the halves: and order-1 output derivatives; TrainBridge: and its axle and vehicle counts),
+//! save, serialize, deserialize, restore and free an FMU state, refused calls, terminate,
+//! reset, free.
 //!
 //! Sizes, from the environment (the Makefile sets both; see its header):
-//! - `VBI_VALGRIND_CYCLES`: cycles in total, default 90 (30 per model); `make test` 90,
-//!   `make soak` 1000 (334 + 333 + 333).
-//! - `VBI_VALGRIND_LOADS`: loads of the library in `load_unload_child`, each instantiating all
-//!   three models, default 2; `make test` 2, `make soak` 10.
+//! - `VBI_VALGRIND_CYCLES`: cycles in total, default 120 (30 per model); `make test` 120,
+//!   `make soak` 1000 (250 per model).
+//! - `VBI_VALGRIND_LOADS`: loads of the library in `load_unload_child`, each instantiating
+//!   every model, default 2; `make test` 2, `make soak` 10.
 //!
 //! `CI` does not change the sizes. Without valgrind the test is skipped, except under CI
 //! (`CI` set), where it fails: CI must install valgrind.
@@ -27,12 +30,55 @@ use vbi::models::bridge::Var as BridgeVar;
 use vbi::models::vehicle2dof::Var as VehicleVar;
 use vbi::physics::ParamId;
 
-/// `VBI_VALGRIND_CYCLES`, default 90 (30 per model).
+/// `VBI_VALGRIND_CYCLES`, default 120 (30 per model).
 fn cycles() -> usize {
     std::env::var("VBI_VALGRIND_CYCLES")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(90)
+        .unwrap_or(120)
+}
+
+/// TrainBridge's part of cycle `i`: its train by name (read back), speed and modes.
+fn set_train(raw: &Raw, i: usize) {
+    let name_vr = [vbi::models::train_bridge::Var::TrainName.vr()];
+    let path = std::ffi::CString::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/presets/trains/ice3-velaro-e.toml"
+    ))
+    .unwrap();
+    let name = match i % 3 {
+        0 => c"HSLM-A1".as_ptr(),
+        1 => c"ice3-velaro-e.toml".as_ptr(),
+        _ => path.as_ptr(),
+    };
+    unsafe {
+        let s = (raw.api.fmi2SetString)(raw.c, name_vr.as_ptr(), 1, [name].as_ptr());
+        assert_eq!(s, Fmi2Status::Ok);
+        // A null string is refused (logs and allocates a message).
+        let s = (raw.api.fmi2SetString)(raw.c, name_vr.as_ptr(), 1, [std::ptr::null()].as_ptr());
+        assert_eq!(s, Fmi2Status::Error);
+    }
+    let speed = [vbi::models::train_bridge::Var::TrainSpeed.vr()];
+    assert_eq!(
+        raw.set_real(&speed, &[60.0 + (i % 10) as f64]),
+        Fmi2Status::Ok
+    );
+}
+
+/// TrainBridge after initialization: the name read back, the counts.
+fn check_train(raw: &Raw) {
+    use vbi::models::train_bridge::Var;
+    unsafe {
+        let mut p = [std::ptr::null::<c_char>()];
+        let s = (raw.api.fmi2GetString)(raw.c, [Var::TrainName.vr()].as_ptr(), 1, p.as_mut_ptr());
+        assert_eq!(s, Fmi2Status::Ok);
+        assert!(!std::ffi::CStr::from_ptr(p[0]).to_bytes().is_empty());
+        let mut n = [0, 0];
+        let vrs = [Var::TrainAxles.vr(), Var::TrainVehicles.vr()];
+        let s = (raw.api.fmi2GetInteger)(raw.c, vrs.as_ptr(), 2, n.as_mut_ptr());
+        assert_eq!(s, Fmi2Status::Ok);
+        assert!(n[0] >= 1 && n[1] >= 1);
+    }
 }
 
 /// `VBI_VALGRIND_LOADS`, default 2 (a second load catches what survives an unload).
@@ -93,10 +139,12 @@ fn set_inputs(raw: &Raw, kind: ModelKind, i: usize, t: f64) {
 }
 
 fn one_cycle(i: usize) {
-    let kind = ModelKind::ALL[i % 3];
-    let part = kind != ModelKind::VehicleBridge;
+    let kind = ModelKind::ALL[i % ModelKind::ALL.len()];
+    let part = kind.has_inputs();
     let mut raw = Raw::new_model(&format!("cycle-{i}"), kind);
-    if part {
+    if kind == ModelKind::TrainBridge {
+        set_train(&raw, i / ModelKind::ALL.len());
+    } else if part {
         if kind == ModelKind::Bridge {
             let s = unsafe {
                 (raw.api.fmi2SetInteger)(
@@ -124,13 +172,16 @@ fn one_cycle(i: usize) {
         );
     }
     raw.init(Some(1.0));
+    if kind == ModelKind::TrainBridge {
+        check_train(&raw);
+    }
     for k in 0..3 {
         if part && k > 0 {
             set_inputs(&raw, kind, i, k as f64 * 0.01);
         }
         assert_eq!(raw.do_step(k as f64 * 0.01, 0.01), Fmi2Status::Ok);
     }
-    let outs: Vec<u32> = if part {
+    let outs: Vec<u32> = if kind != ModelKind::VehicleBridge {
         kind.table()
             .into_iter()
             .filter(|v| v.causality == vbi::fmi2::model::Causality::Output)
@@ -195,22 +246,25 @@ fn one_cycle(i: usize) {
 #[test]
 #[ignore = "run by valgrind_memcheck_of_instantiate_simulate_free_cycles"]
 fn cycles_child() {
-    let mut per_kind = [0usize; 3];
+    let mut per_kind = [0usize; ModelKind::ALL.len()];
     for i in 0..cycles() {
         one_cycle(i);
-        per_kind[i % 3] += 1;
+        per_kind[i % ModelKind::ALL.len()] += 1;
     }
+    let counts: Vec<String> = ModelKind::ALL
+        .iter()
+        .zip(per_kind)
+        .map(|(k, n)| format!("{} {n}", k.identifier()))
+        .collect();
     println!(
-        "cycles_child: {} cycles done (VehicleBridge {}, Bridge {}, Vehicle2DOF {})",
+        "cycles_child: {} cycles done ({})",
         cycles(),
-        per_kind[0],
-        per_kind[1],
-        per_kind[2]
+        counts.join(", ")
     );
 }
 
-/// Loads and unloads the library (as FMPy does for every run) with one instance of each of
-/// the three models per load, `VBI_VALGRIND_LOADS` times (about 1 s of CPU per load of the
+/// Loads and unloads the library (as FMPy does for every run) with one instance of each
+/// model per load, `VBI_VALGRIND_LOADS` times (about 1 s of CPU per load of the
 /// debug .so under valgrind).
 /// Regression: the variable table cached in a static leaked 4 KiB per load.
 #[test]

@@ -7,8 +7,9 @@
 //! cargo run -p fmu-build -- --check-model-description    # exit 1 if a committed XML is stale
 //! ```
 //!
-//! Each FMU holds `modelDescription.xml`, `binaries/linux64/<modelIdentifier>.so` and
-//! `documentation/index.html`, generated from the models' variable tables (`vbi::models`). All
+//! Each FMU holds `modelDescription.xml`, `binaries/linux64/<modelIdentifier>.so`,
+//! `documentation/index.html` and, for a model that declares resource directories
+//! (`TrainBridge`: `presets/trains/`), their files in `resources/`; generated from the models' variable tables (`vbi::models`). All
 //! FMUs carry the same shared library; `fmi2Instantiate` picks the model by the GUID.
 
 use std::io::{BufRead, BufReader, Write};
@@ -101,11 +102,38 @@ fn build_cdylib(root: &Path) -> Result<PathBuf, String> {
     lib.ok_or_else(|| "cargo reported no vbi cdylib (.so) artifact".to_string())
 }
 
-fn pack(model: &ModelType, so: &Path, fmu: &Path) -> Result<(), String> {
+/// The files of the model's `resources/` folder: `(name in the FMU, contents)` for every
+/// regular file of its [`ModelType::resource_dirs`] (sorted, so the FMU is reproducible).
+pub fn resources(model: &ModelType, root: &Path) -> Result<Vec<(String, Vec<u8>)>, String> {
+    let mut files = Vec::new();
+    for dir in model.resource_dirs {
+        let dir = root.join(dir);
+        let entries = std::fs::read_dir(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let mut paths: Vec<PathBuf> = entries
+            .map(|e| {
+                e.map(|e| e.path())
+                    .map_err(|e| format!("{}: {e}", dir.display()))
+            })
+            .collect::<Result<_, _>>()?;
+        paths.sort();
+        for path in paths.into_iter().filter(|p| p.is_file()) {
+            let name = path
+                .file_name()
+                .and_then(|n| n.to_str())
+                .ok_or_else(|| format!("{}: not a UTF-8 file name", path.display()))?;
+            let data = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+            files.push((format!("resources/{name}"), data));
+        }
+    }
+    Ok(files)
+}
+
+fn pack(model: &ModelType, root: &Path, so: &Path, fmu: &Path) -> Result<(), String> {
     use zip::write::SimpleFileOptions;
     let xml = model_description_xml(model)?;
     let html = documentation_html(model)?;
     let binary = std::fs::read(so).map_err(|e| format!("{}: {e}", so.display()))?;
+    let resources = resources(model, root)?;
     if let Some(dir) = fmu.parent() {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     }
@@ -117,7 +145,8 @@ fn pack(model: &ModelType, so: &Path, fmu: &Path) -> Result<(), String> {
         (format!("binaries/linux64/{}.so", model.identifier), &binary),
         ("documentation/index.html".to_string(), html.as_bytes()),
     ];
-    for (name, data) in entries {
+    let resources = resources.iter().map(|(n, d)| (n.clone(), d.as_slice()));
+    for (name, data) in entries.into_iter().chain(resources) {
         zip.start_file(name.as_str(), opts)
             .map_err(|e| format!("{name}: {e}"))?;
         zip.write_all(data).map_err(|e| format!("{name}: {e}"))?;
@@ -168,7 +197,7 @@ fn run() -> Result<(), String> {
                 .ok_or("unexpected artifact path")?;
             for model in &REGISTRY {
                 let fmu = target.join("fmu").join(format!("{}.fmu", model.identifier));
-                pack(model, &so, &fmu)?;
+                pack(model, &root, &so, &fmu)?;
                 println!("{}", fmu.display());
             }
             Ok(())

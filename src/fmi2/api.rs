@@ -255,7 +255,7 @@ pub unsafe fn instantiate(
     visible: Fmi2Boolean,
     loggingOn: Fmi2Boolean,
 ) -> Fmi2Component {
-    let _ = (fmuResourceLocation, visible);
+    let _ = visible;
     catch_unwind(|| {
         if functions.is_null() {
             return ptr::null_mut();
@@ -315,7 +315,15 @@ pub unsafe fn instantiate(
             Err(f) => return fail(name, f.message),
         };
         match Instance::new(model_type, c_string(name), logger, loggingOn != FMI2_FALSE) {
-            Ok(inst) => {
+            Ok(mut inst) => {
+                // SAFETY: the caller's contract for strings; null is "not given".
+                let location = if fmuResourceLocation.is_null() {
+                    Err("no fmuResourceLocation was given (null)".to_string())
+                } else {
+                    unsafe { c_str(fmuResourceLocation, "fmuResourceLocation") }
+                        .map_err(|f| f.message)
+                };
+                inst.set_resource_location(location);
                 inst.log_event("instantiated");
                 Box::into_raw(Box::new(inst)) as Fmi2Component
             }
@@ -482,7 +490,8 @@ pub unsafe extern "C" fn fmi2GetBoolean(
     }
 }
 
-/// Reads String variables (the model has none: only `nvr = 0` succeeds).
+/// Reads String variables. The returned pointers stay valid until the next
+/// `fmi2GetString` on this instance or its `fmi2FreeInstance` (the instance owns the strings).
 ///
 /// # Safety
 /// See the module documentation.
@@ -497,8 +506,12 @@ pub unsafe extern "C" fn fmi2GetString(
     unsafe {
         guard(c, Func::GetString, |inst| {
             let vrs = slice(vr, nvr, "vr[]")?;
-            slice_mut(value, nvr, "value[]")?;
-            inst.no_string_variables(vrs)
+            let values = slice_mut(value, nvr, "value[]")?;
+            let strings = inst.get_string(vrs)?;
+            for (slot, s) in values.iter_mut().zip(strings) {
+                *slot = s.as_ptr();
+            }
+            Ok(())
         })
     }
 }
@@ -575,7 +588,8 @@ pub unsafe extern "C" fn fmi2SetBoolean(
     }
 }
 
-/// Writes String variables (the model has none: only `nvr = 0` succeeds).
+/// Writes String parameters (before the end of initialization only); a null or non-UTF-8
+/// string is refused before anything is written.
 ///
 /// # Safety
 /// See the module documentation.
@@ -590,8 +604,12 @@ pub unsafe extern "C" fn fmi2SetString(
     unsafe {
         guard(c, Func::SetString, |inst| {
             let vrs = slice(vr, nvr, "vr[]")?;
-            slice(value, nvr, "value[]")?;
-            inst.no_string_variables(vrs)
+            let ptrs = slice(value, nvr, "value[]")?;
+            let mut values = Vec::with_capacity(ptrs.len());
+            for (i, &p) in ptrs.iter().enumerate() {
+                values.push(c_str(p, &format!("value[{i}]"))?);
+            }
+            inst.set_string(vrs, &values)
         })
     }
 }

@@ -9,6 +9,7 @@ use super::model::Value;
 use super::model::{Budget, DefaultExperiment, Model, PhysicsExpected, StepError, Variable};
 use super::variables::{canonical_text, fnv1a128, format_guid, GUID_LEN};
 use std::any::Any;
+use std::path::Path;
 use std::sync::OnceLock;
 
 /// The instance side of a [`Model`], object safe.
@@ -17,6 +18,14 @@ pub trait DynModel: Send {
     fn get_real(&mut self, vrs: &[u32], out: &mut [f64], budget: &Budget) -> Result<(), String>;
     fn get_integer(&mut self, vrs: &[u32], out: &mut [i64]) -> Result<(), String>;
     fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Result<(), String>;
+    fn get_string(&mut self, vrs: &[u32], out: &mut [String]) -> Result<(), String>;
+    fn set_string(
+        &mut self,
+        vrs: &[u32],
+        values: &[&str],
+        warnings: &mut Vec<String>,
+    ) -> Result<(), String>;
+    fn set_resources(&mut self, resources: Result<&Path, &str>);
     fn set(
         &mut self,
         vrs: &[u32],
@@ -49,6 +58,20 @@ impl<M: Model> DynModel for M {
     }
     fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Result<(), String> {
         Model::get_boolean(self, vrs, out)
+    }
+    fn get_string(&mut self, vrs: &[u32], out: &mut [String]) -> Result<(), String> {
+        Model::get_string(self, vrs, out)
+    }
+    fn set_string(
+        &mut self,
+        vrs: &[u32],
+        values: &[&str],
+        warnings: &mut Vec<String>,
+    ) -> Result<(), String> {
+        Model::set_string(self, vrs, values, warnings)
+    }
+    fn set_resources(&mut self, resources: Result<&Path, &str>) {
+        Model::set_resources(self, resources)
     }
     fn set(
         &mut self,
@@ -98,6 +121,8 @@ pub struct ModelType {
     pub can_interpolate_inputs: bool,
     pub max_output_derivative_order: u32,
     pub start_time: &'static str,
+    /// [`Model::RESOURCE_DIRS`].
+    pub resource_dirs: &'static [&'static str],
     pub variables: fn() -> Result<Vec<Variable>, String>,
     pub default_experiment: fn() -> Result<DefaultExperiment, String>,
     pub documentation: fn() -> Result<String, String>,
@@ -150,6 +175,7 @@ impl ModelType {
             can_interpolate_inputs: M::CAN_INTERPOLATE_INPUTS,
             max_output_derivative_order: M::MAX_OUTPUT_DERIVATIVE_ORDER,
             start_time: M::START_TIME,
+            resource_dirs: M::RESOURCE_DIRS,
             variables: M::variables,
             default_experiment: M::default_experiment,
             documentation: M::documentation,

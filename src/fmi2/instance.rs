@@ -19,6 +19,7 @@ use super::state::{SavedState, StateHeader};
 use super::types::Fmi2Status;
 use super::variables::{kind_name, VarIndex, VarInfo};
 use std::ffi::CString;
+use std::path::PathBuf;
 
 /// Default of [`max_work_per_call`]: internal steps × work per step that one call may
 /// integrate, about 15 s of computation in a release build.
@@ -58,6 +59,62 @@ pub struct Instance {
     model_type: &'static ModelType,
     vars: VarIndex,
     model: Box<dyn DynModel>,
+    /// The FMU's `resources/` directory, or why there is none (handed to every new model).
+    resources: Result<PathBuf, String>,
+    /// The strings of the last `fmi2GetString`: the importer's `const char*` point into
+    /// them, valid until the next `fmi2GetString` on this instance (or its end).
+    strings: Vec<CString>,
+    /// The model's answer to the last `fmi2GetString` (buffers reused).
+    string_values: Vec<String>,
+}
+
+/// The directory a `fmuResourceLocation` URI names: `file:///abs/path`, `file://localhost/…`
+/// or `file:/abs/path`, percent-encoded bytes decoded (`%20`, `%C3%A9`, …). Anything else (no
+/// location, another scheme, a remote host, a relative path, a bad `%` escape) is an `Err`
+/// naming the URI; it only matters to a model that must read a resource.
+pub fn resource_dir(uri: Result<&str, String>) -> Result<PathBuf, String> {
+    let uri = uri?;
+    let bad = |why: &str| format!("fmuResourceLocation \"{uri}\" {why}");
+    let rest = match uri.get(..5) {
+        Some(scheme) if scheme.eq_ignore_ascii_case("file:") => &uri[5..],
+        _ => return Err(bad("is not a file: URI")),
+    };
+    let path = if let Some(after) = rest.strip_prefix("//") {
+        // file://host/path: only an empty host or localhost is this machine.
+        let slash = after.find('/').unwrap_or(after.len());
+        let host = &after[..slash];
+        if !(host.is_empty() || host.eq_ignore_ascii_case("localhost")) {
+            return Err(bad(&format!("names the remote host \"{host}\"")));
+        }
+        &after[slash..]
+    } else {
+        rest
+    };
+    if !path.starts_with('/') {
+        return Err(bad("has no absolute path"));
+    }
+    let raw = path.as_bytes();
+    let mut bytes = Vec::with_capacity(raw.len());
+    let mut i = 0;
+    while i < raw.len() {
+        if raw[i] == b'%' {
+            let hex = raw
+                .get(i + 1..i + 3)
+                .and_then(|h| std::str::from_utf8(h).ok())
+                .and_then(|h| u8::from_str_radix(h, 16).ok())
+                .ok_or_else(|| bad(&format!("has a bad percent escape at byte {}", i + 5)))?;
+            bytes.push(hex);
+            i += 3;
+        } else {
+            bytes.push(raw[i]);
+            i += 1;
+        }
+    }
+    if bytes.contains(&0) {
+        return Err(bad("decodes to a path with a NUL byte"));
+    }
+    use std::os::unix::ffi::OsStringExt;
+    Ok(PathBuf::from(std::ffi::OsString::from_vec(bytes)))
 }
 
 impl Instance {
@@ -80,7 +137,18 @@ impl Instance {
             model_type,
             vars: VarIndex::new(&table).map_err(Failure::error)?,
             model: model_type.new_model().map_err(Failure::error)?,
+            resources: Err("no fmuResourceLocation was given".into()),
+            strings: Vec::new(),
+            string_values: Vec::new(),
         })
+    }
+
+    /// Takes `fmi2Instantiate`'s `fmuResourceLocation` (see [`resource_dir`]) and hands the
+    /// directory to the model.
+    pub fn set_resource_location(&mut self, uri: Result<&str, String>) {
+        self.resources = resource_dir(uri);
+        self.model
+            .set_resources(self.resources.as_deref().map_err(String::as_str));
     }
 
     /// The current state.
@@ -223,6 +291,8 @@ impl Instance {
     /// `fmi2Reset`: back to `instantiated` with start values (logging settings are kept).
     pub fn reset(&mut self) -> CallResult {
         self.model = self.model_type.new_model().map_err(Failure::error)?;
+        self.model
+            .set_resources(self.resources.as_deref().map_err(String::as_str));
         self.mode = Mode::Instantiated;
         self.start_time = 0.0;
         self.stop_time = None;
@@ -334,18 +404,67 @@ impl Instance {
         self.model.get_boolean(vrs, out).map_err(Failure::error)
     }
 
-    /// `fmi2GetString` / `fmi2SetString`: the models have no String variable.
-    pub fn no_string_variables(&self, vrs: &[u32]) -> CallResult {
-        match vrs.first() {
-            None => Ok(()),
-            Some(&vr) => {
-                let v = self.resolve_any(vr)?;
-                Err(Failure::error(format!(
-                    "variable {} (value reference {vr}) is of type {}, not String",
+    /// `fmi2GetString`: the strings, kept by the instance until the next `fmi2GetString`.
+    pub fn get_string(&mut self, vrs: &[u32]) -> CallResult<&[CString]> {
+        self.check_all(vrs, VarType::String)?;
+        self.string_values.resize_with(vrs.len(), String::new);
+        self.model
+            .get_string(vrs, &mut self.string_values)
+            .map_err(Failure::error)?;
+        self.strings.clear();
+        self.strings.extend(
+            self.string_values
+                .iter()
+                .map(|s| super::logging::c_string(s)),
+        );
+        Ok(&self.strings)
+    }
+
+    /// Refuses writing `v` in the current state: outputs and calculated parameters never,
+    /// fixed parameters only before the end of initialization, inputs only finite values.
+    fn check_settable(&self, v: &VarInfo, value: Option<&Value>) -> CallResult {
+        let vr = v.vr;
+        match v.causality {
+            Causality::Parameter => {
+                let fixed = v.variability == Variability::Fixed;
+                if fixed && !matches!(self.mode, Mode::Instantiated | Mode::InitializationMode) {
+                    return Err(Failure::error(format!(
+                        "parameter {} (value reference {vr}) has variability fixed and cannot be set after initialization (state {})",
+                        v.name,
+                        self.mode.name()
+                    )));
+                }
+            }
+            Causality::Input => {
+                if let Some(Value::Real(x)) = value {
+                    if !x.is_finite() {
+                        return Err(Failure::error(format!(
+                            "input {} (value reference {vr}) = {x} is not finite",
+                            v.name
+                        )));
+                    }
+                }
+            }
+            Causality::Output | Causality::CalculatedParameter => {
+                return Err(Failure::error(format!(
+                    "variable {} (value reference {vr}) is an {} and cannot be set",
                     v.name,
-                    kind_name(v.kind)
+                    if v.causality == Causality::Output {
+                        "output"
+                    } else {
+                        "calculated parameter"
+                    }
                 )))
             }
+        }
+        Ok(())
+    }
+
+    fn log_set_warnings(&self, warnings: Vec<String>) {
+        for w in warnings {
+            self.log_warning(&format!(
+                "{w}; fmi2ExitInitializationMode will refuse it unless it is corrected"
+            ));
         }
     }
 
@@ -354,48 +473,23 @@ impl Instance {
     pub fn set(&mut self, vrs: &[u32], values: &[Value], kind: VarType) -> CallResult {
         for (&vr, value) in vrs.iter().zip(values) {
             let v = self.resolve(vr, kind)?;
-            match v.causality {
-                Causality::Parameter => {
-                    let fixed = v.variability == Variability::Fixed;
-                    if fixed && !matches!(self.mode, Mode::Instantiated | Mode::InitializationMode)
-                    {
-                        return Err(Failure::error(format!(
-                            "parameter {} (value reference {vr}) has variability fixed and cannot be set after initialization (state {})",
-                            v.name,
-                            self.mode.name()
-                        )));
-                    }
-                }
-                Causality::Input => {
-                    if let Value::Real(x) = value {
-                        if !x.is_finite() {
-                            return Err(Failure::error(format!(
-                                "input {} (value reference {vr}) = {x} is not finite",
-                                v.name
-                            )));
-                        }
-                    }
-                }
-                Causality::Output | Causality::CalculatedParameter => {
-                    return Err(Failure::error(format!(
-                        "variable {} (value reference {vr}) is an {} and cannot be set",
-                        v.name,
-                        if v.causality == Causality::Output {
-                            "output"
-                        } else {
-                            "calculated parameter"
-                        }
-                    )))
-                }
-            }
+            self.check_settable(v, Some(value))?;
         }
         let mut warnings = Vec::new();
         let result = self.model.set(vrs, values, &mut warnings);
-        for w in warnings {
-            self.log_warning(&format!(
-                "{w}; fmi2ExitInitializationMode will refuse it unless it is corrected"
-            ));
+        self.log_set_warnings(warnings);
+        result.map_err(Failure::error)
+    }
+
+    /// `fmi2SetString`; every value reference is checked before any value is written.
+    pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> CallResult {
+        for &vr in vrs {
+            let v = self.resolve(vr, VarType::String)?;
+            self.check_settable(v, None)?;
         }
+        let mut warnings = Vec::new();
+        let result = self.model.set_string(vrs, values, &mut warnings);
+        self.log_set_warnings(warnings);
         result.map_err(Failure::error)
     }
 

@@ -13,6 +13,7 @@
 
 use serde::de::DeserializeOwned;
 use serde::Serialize;
+use std::path::Path;
 
 /// The FMI type of a variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -20,14 +21,20 @@ pub enum VarType {
     Real,
     Integer,
     Boolean,
+    String,
 }
 
 /// A value of a variable (Integer values are kept wide; the layer narrows to `fmi2Integer`).
+///
+/// `String` only appears in a variable table (a start value is static text); Strings set at
+/// run time reach the model as `&str` through [`Model::set_string`], never through
+/// [`Model::set`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Value {
     Real(f64),
     Integer(i64),
     Boolean(bool),
+    String(&'static str),
 }
 
 /// `causality` of a variable.
@@ -189,6 +196,9 @@ pub trait Model: Send + Sized + 'static {
     const MAX_OUTPUT_DERIVATIVE_ORDER: u32 = 0;
     /// What t = 0 and `startTime` mean for this model (documentation and messages).
     const START_TIME: &'static str;
+    /// Directories (relative to the workspace root) whose regular files the FMU carries in its
+    /// `resources/` folder (packed by fmu-build; read through [`Model::set_resources`]).
+    const RESOURCE_DIRS: &'static [&'static str] = &[];
     /// The model's part of an FMU state (the layer adds the mode and the times).
     type State: Serialize + DeserializeOwned + Send + 'static;
 
@@ -213,6 +223,29 @@ pub trait Model: Send + Sized + 'static {
     /// Reads Boolean variables (the default: a model without any).
     fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Result<(), String> {
         no_variables_of_type(vrs, out, "Boolean")
+    }
+    /// Reads String variables into `out` (cleared and refilled, so its buffers are reused;
+    /// the default: a model without any). The layer keeps the C copies the importer reads.
+    fn get_string(&mut self, vrs: &[u32], out: &mut [String]) -> Result<(), String> {
+        no_variables_of_type(vrs, out, "String")
+    }
+    /// Writes String parameters; on `Err` nothing has changed (the default: a model without
+    /// any).
+    fn set_string(
+        &mut self,
+        vrs: &[u32],
+        values: &[&str],
+        warnings: &mut Vec<String>,
+    ) -> Result<(), String> {
+        let _ = (values, warnings);
+        no_variables_of_type::<()>(vrs, &mut [], "String")
+    }
+    /// The FMU's `resources/` directory, from `fmi2Instantiate`'s `fmuResourceLocation`
+    /// (called after [`Model::new`], also after `fmi2Reset`): `Err` says why there is none
+    /// (no location given, not a `file:` URI, not decodable). Models that read no resource
+    /// ignore it (the default).
+    fn set_resources(&mut self, resources: Result<&Path, &str>) {
+        let _ = resources;
     }
     /// Writes parameters or inputs (all of one type); on `Err` nothing has changed.
     fn set(

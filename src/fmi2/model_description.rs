@@ -153,7 +153,7 @@ fn scalar_variable_xml(index: usize, v: &Variable) -> String {
     }
     for (attr, value) in [("min", v.min), ("max", v.max), ("start", v.start)] {
         if let Some(x) = value {
-            s.push_str(&format!(" {attr}=\"{}\"", format_value(x)));
+            s.push_str(&format!(" {attr}=\"{}\"", escape(&format_value(x))));
         }
     }
     s.push_str("/>\n    </ScalarVariable>\n");
@@ -193,7 +193,19 @@ pub fn model_description_xml(m: &ModelType) -> Result<String, String> {
         ));
     }
     x.push_str("    </Outputs>\n    <InitialUnknowns>\n");
-    for i in &outputs {
+    // Outputs and calculated parameters (FMI 2.0.4, 2.2.8), in index order.
+    let initial_unknowns: Vec<usize> = table
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| {
+            matches!(
+                v.causality,
+                Causality::Output | Causality::CalculatedParameter
+            )
+        })
+        .map(|(i, _)| i + 1)
+        .collect();
+    for i in &initial_unknowns {
         x.push_str(&format!("      <Unknown index=\"{i}\"/>\n"));
     }
     x.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
@@ -243,7 +255,7 @@ initializationMode and stepComplete.</p>\n",
         h.push_str("<p>The FMU provides no output derivatives.</p>\n");
     }
     h.push_str("<h2>Variables</h2>\n<table>\n<tr><th>Name</th><th>VR</th><th>Type</th><th>Causality</th><th>Variability</th><th>Start</th><th>Unit</th><th>Min</th><th>Max</th><th>Description</th></tr>\n");
-    let opt = |v: Option<Value>| v.map(format_value).unwrap_or_default();
+    let opt = |v: Option<Value>| escape(&v.map(format_value).unwrap_or_default());
     for v in &table {
         h.push_str(&format!(
             "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",

@@ -8,21 +8,24 @@ use super::model::{Value, VarType};
 /// Length of a formatted GUID, `{xxxxxxxx-xxxx-xxxx-xxxx-xxxxxxxxxxxx}`.
 pub const GUID_LEN: usize = 38;
 
-/// The FMI name of a type (`Real`, `Integer`, `Boolean`).
+/// The FMI name of a type (`Real`, `Integer`, `Boolean`, `String`).
 pub fn kind_name(kind: VarType) -> &'static str {
     match kind {
         VarType::Real => "Real",
         VarType::Integer => "Integer",
         VarType::Boolean => "Boolean",
+        VarType::String => "String",
     }
 }
 
-/// Formats a value as it appears in the XML (`xs:double`, `xs:int`, `xs:boolean`).
+/// Formats a value as it appears in the XML (`xs:double`, `xs:int`, `xs:boolean`, the text of
+/// a `xs:normalizedString`, before XML escaping).
 pub fn format_value(v: Value) -> String {
     match v {
         Value::Real(x) => format!("{x:?}"),
         Value::Integer(n) => n.to_string(),
         Value::Boolean(b) => b.to_string(),
+        Value::String(s) => s.to_string(),
     }
 }
 

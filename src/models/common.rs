@@ -49,12 +49,13 @@ pub fn to_value(v: ParamValue) -> Value {
     }
 }
 
-/// An FMI value as a parameter value.
-pub fn to_param_value(v: Value) -> ParamValue {
+/// An FMI value as a parameter value (no parameter of the table is a String).
+pub fn to_param_value(v: Value) -> Result<ParamValue, String> {
     match v {
-        Value::Real(x) => ParamValue::Real(x),
-        Value::Integer(n) => ParamValue::Integer(n),
-        Value::Boolean(b) => ParamValue::Boolean(b),
+        Value::Real(x) => Ok(ParamValue::Real(x)),
+        Value::Integer(n) => Ok(ParamValue::Integer(n)),
+        Value::Boolean(b) => Ok(ParamValue::Boolean(b)),
+        Value::String(_) => Err("internal error: a String value for a parameter".into()),
     }
 }
 
@@ -187,7 +188,7 @@ pub fn set_param(
     value: Value,
     warnings: &mut Vec<String>,
 ) -> Result<(), String> {
-    let value = to_param_value(value);
+    let value = to_param_value(value)?;
     if let Err(e) = p.check(value) {
         warnings.push(e.to_string());
     }

@@ -8,16 +8,18 @@
 
 pub mod bridge;
 pub mod common;
+pub mod train_bridge;
 pub mod vehicle2dof;
 pub mod vehicle_bridge;
 
 use crate::fmi2::ModelType;
 
 /// Every FMU of the binary.
-pub static REGISTRY: [ModelType; 3] = [
+pub static REGISTRY: [ModelType; 4] = [
     ModelType::of::<vehicle_bridge::VehicleBridge>(),
     ModelType::of::<bridge::Bridge>(),
     ModelType::of::<vehicle2dof::Vehicle2Dof>(),
+    ModelType::of::<train_bridge::TrainBridge>(),
 ];
 
 /// The registry entry with `modelIdentifier` `identifier`.
@@ -56,10 +58,17 @@ mod tests {
         for v in vehicle2dof::Var::all() {
             assert_eq!(vehicle2dof::Var::from_vr(v.vr()), Some(v), "{}", v.name());
         }
+        for v in train_bridge::Var::all() {
+            assert_eq!(train_bridge::Var::from_vr(v.vr()), Some(v), "{}", v.name());
+        }
         // And nothing else decodes.
         let bridge_vars = bridge::Var::all();
         let vehicle_vars = vehicle2dof::Var::all();
-        for vr in 0..3000 {
+        let train_vars = train_bridge::Var::all();
+        for vr in 0..5000 {
+            if let Some(v) = train_bridge::Var::from_vr(vr) {
+                assert!(train_vars.contains(&v), "{vr}");
+            }
             if let Some(v) = bridge::Var::from_vr(vr) {
                 assert!(bridge_vars.contains(&v), "{vr}");
             }

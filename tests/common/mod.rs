@@ -104,9 +104,50 @@ pub fn packed() -> &'static Packed {
         zip.start_file("binaries/linux64/VehicleBridge.so", opts)
             .unwrap();
         zip.write_all(&std::fs::read(&so).unwrap()).unwrap();
+        // The train files of TrainBridge's resources/, also in the unpacked copy: every
+        // model shares this library, and a test passes `resource_uri()` to fmi2Instantiate.
+        let resources = dir.join("unpacked/resources");
+        std::fs::create_dir_all(&resources).unwrap();
+        for (name, data) in train_resources() {
+            zip.start_file(name.as_str(), opts).unwrap();
+            zip.write_all(&data).unwrap();
+            std::fs::write(dir.join("unpacked").join(&name), &data).unwrap();
+        }
         zip.finish().unwrap();
         Packed { fmu, so: so_copy }
     })
+}
+
+/// The files of TrainBridge's `resources/` folder (as fmu-build packs them): every file of
+/// `presets/trains/`, as `("resources/<name>", bytes)`.
+pub fn train_resources() -> Vec<(String, Vec<u8>)> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("presets/trains");
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_file())
+        .collect();
+    paths.sort();
+    paths
+        .into_iter()
+        .map(|p| {
+            let name = p.file_name().unwrap().to_string_lossy().to_string();
+            (format!("resources/{name}"), std::fs::read(&p).unwrap())
+        })
+        .collect()
+}
+
+/// The `fmuResourceLocation` URI of the unpacked test FMU's `resources/` directory.
+pub fn resource_uri() -> CString {
+    let dir = packed()
+        .so
+        .parent()
+        .unwrap()
+        .parent()
+        .unwrap()
+        .parent()
+        .unwrap();
+    CString::new(format!("file://{}", dir.join("resources").display())).unwrap()
 }
 
 macro_rules! api {
@@ -315,12 +356,13 @@ impl Raw {
         let log = Box::new(Log::default());
         let callbacks = Box::new(recording_callbacks(&log));
         let name = CString::new(name).unwrap();
+        let resources = resource_uri();
         let c = unsafe {
             (api.fmi2Instantiate)(
                 name.as_ptr(),
                 fmu_type,
                 guid.as_ptr(),
-                std::ptr::null(),
+                resources.as_ptr(),
                 &*callbacks,
                 0,
                 logging_on as c_int,
@@ -436,14 +478,16 @@ pub enum ModelKind {
     VehicleBridge,
     Bridge,
     Vehicle2DOF,
+    TrainBridge,
 }
 
 impl ModelKind {
     /// Every model, in registry order.
-    pub const ALL: [ModelKind; 3] = [
+    pub const ALL: [ModelKind; 4] = [
         ModelKind::VehicleBridge,
         ModelKind::Bridge,
         ModelKind::Vehicle2DOF,
+        ModelKind::TrainBridge,
     ];
 
     /// `modelIdentifier`.
@@ -452,7 +496,13 @@ impl ModelKind {
             ModelKind::VehicleBridge => "VehicleBridge",
             ModelKind::Bridge => "Bridge",
             ModelKind::Vehicle2DOF => "Vehicle2DOF",
+            ModelKind::TrainBridge => "TrainBridge",
         }
+    }
+
+    /// Whether the model has inputs (the halves `Bridge` and `Vehicle2DOF`).
+    pub fn has_inputs(self) -> bool {
+        matches!(self, ModelKind::Bridge | ModelKind::Vehicle2DOF)
     }
 
     /// The registry entry.
@@ -491,8 +541,8 @@ pub fn guid_of(kind: ModelKind) -> CString {
 pub fn vr_of(kind: ModelKind, name: &str) -> u32 {
     // The table is built on each call; the tests look names up at every step
     // (hardening_threads: most of its time in a debug build), so keep one copy per model.
-    static TABLES: [OnceLock<Vec<(String, u32)>>; 3] =
-        [OnceLock::new(), OnceLock::new(), OnceLock::new()];
+    static TABLES: [OnceLock<Vec<(String, u32)>>; ModelKind::ALL.len()] =
+        [const { OnceLock::new() }; ModelKind::ALL.len()];
     let k = ModelKind::ALL.iter().position(|&m| m == kind).unwrap();
     TABLES[k]
         .get_or_init(|| kind.table().into_iter().map(|v| (v.name, v.vr)).collect())
