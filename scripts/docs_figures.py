@@ -53,7 +53,7 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_VBI = REPO_ROOT / "target" / "release" / "vbi"
 DEFAULT_FMU_DIR = REPO_ROOT / "target" / "fmu"
 PRESETS = ("thesis-appendix", "train-bridge", "hyperloop-tube")
-FMUS = ("VehicleBridge", "Bridge", "Vehicle2DOF")
+FMUS = ("VehicleBridge", "Bridge", "Vehicle2DOF", "TrainBridge")
 
 BLOCK = re.compile(
     r"(<!-- BEGIN generated: (?P<name>[A-Za-z0-9_-]+) -->)(?P<body>.*?)(<!-- END generated: (?P=name) -->)",
@@ -496,6 +496,7 @@ FMU_ROLE = {
     "VehicleBridge": "vehicle and beam coupled",
     "Bridge": "the modal beam under up to 8 moving point loads",
     "Vehicle2DOF": "the 2-DOF vehicle on two rails",
+    "TrainBridge": "a train (built-in or a train file, up to 64 axles) on the beam, coupled",
 }
 
 
@@ -531,7 +532,7 @@ def fmu_variables(ctx: Context, fmu: str) -> str:
                 re.escape(m.group(1)) + r"\[\d+\]" + re.escape(m.group(3)), w["name"])]
             if len({w["start"] for w in same}) != 1:
                 raise RuntimeError(f"{fmu}: {name} has different start values")
-            desc = re.sub(r"\bload 1\b", "load i", desc)
+            desc = re.sub(r"\b(load|axle|vehicle) 1\b", r"\1 i", desc)
             desc = desc.replace("the rear (1) axle", "axle i (1 = rear, 2 = front)")
         start = v["start"] if v["start"] is not None else ""
         if start and v["type"] == "Real":

@@ -1,15 +1,17 @@
-"""FMPy FMU2Slave cycles under valgrind memcheck, taking VehicleBridge.fmu, Bridge.fmu and
-Vehicle2DOF.fmu in turn (cycle i runs model i % 3, in one valgrind process): no error and no
-definitely lost block whose allocation stack passes through the FMUs' shared library.
+"""FMPy FMU2Slave cycles under valgrind memcheck, taking VehicleBridge.fmu, Bridge.fmu,
+Vehicle2DOF.fmu and TrainBridge.fmu in turn (cycle i runs model i % 4, in one valgrind process):
+no error and no definitely lost block whose allocation stack passes through the FMUs' shared
+library.
 
 Python itself reports "possibly lost" and a few definitely lost blocks of its own, so the
-valgrind output is parsed and only records with a frame in VehicleBridge.so, Bridge.so or
-Vehicle2DOF.so (the same library under the three FMUs' names), or a ``vbi::`` symbol, or unknown
+valgrind output is parsed and only records with a frame in VehicleBridge.so, Bridge.so,
+Vehicle2DOF.so or TrainBridge.so (the same library under the FMUs' names), or a ``vbi::`` symbol,
+or unknown
 code right below the allocator (the unloaded library) count. This found
 a 4 KiB leak per load of the library (the cached variable table), fixed in
 src/fmi2/variables.rs (``guid``). ``PYTHONMALLOC=malloc`` makes Python's allocations visible to valgrind.
-``VBI_VALGRIND_CYCLES`` is the total number of cycles: default 90 (30 per model), ``make test``
-90, ``make soak`` 1000 (334 + 333 + 333); ``CI`` does not change it. Skipped without valgrind
+``VBI_VALGRIND_CYCLES`` is the total number of cycles: default 120 (30 per model), ``make test``
+120, ``make soak`` 1000 (250 per model); ``CI`` does not change it. Skipped without valgrind
 unless ``CI`` is set (CI must install valgrind).
 """
 
@@ -28,8 +30,8 @@ import pytest
 from conftest import _cargo
 
 SCRIPT = Path(__file__).resolve().parent.parent / "valgrind" / "fmpy_cycles.py"
-OURS = re.compile(r"\b(?:VehicleBridge|Bridge|Vehicle2DOF)\.so\b|vbi::")
-MODELS = ("VehicleBridge", "Bridge", "Vehicle2DOF")
+OURS = re.compile(r"\b(?:VehicleBridge|Bridge|Vehicle2DOF|TrainBridge)\.so\b|vbi::")
+MODELS = ("VehicleBridge", "Bridge", "Vehicle2DOF", "TrainBridge")
 
 
 # The library is unloaded before valgrind's leak check (FMPy dlcloses it in freeInstance),
@@ -65,8 +67,8 @@ def records(log: str) -> list[str]:
     return blocks
 
 
-def test_ours_matches_the_frames_of_the_three_fmus():
-    """The filter counts a record with a frame in any of the three FMUs' libraries."""
+def test_ours_matches_the_frames_of_every_fmu():
+    """The filter counts a record with a frame in any of the FMUs' libraries."""
     for name in MODELS:
         frame = f"   by 0x4A1B2C3: fmi2DoStep (in /tmp/tmpx/binaries/linux64/{name}.so)"
         assert ours(f"16 bytes in 1 blocks are definitely lost in loss record 1 of 9\n{frame}")
@@ -84,7 +86,7 @@ def test_ours_matches_the_frames_of_the_three_fmus():
 
 @pytest.fixture(scope="session")
 def all_fmus(fmu_path):
-    """VehicleBridge.fmu and, next to it (fmu-build writes all three), Bridge.fmu and Vehicle2DOF.fmu."""
+    """VehicleBridge.fmu and, next to it (fmu-build writes them all), the other FMUs."""
     paths = [fmu_path.parent / f"{name}.fmu" for name in MODELS]
     if not all(p.exists() for p in paths):
         _cargo("run", "--release", "-p", "fmu-build")
@@ -97,7 +99,7 @@ def test_fmpy_cycles_under_valgrind(all_fmus, tmp_path):
         if os.environ.get("CI"):
             pytest.fail("valgrind is not installed (apt-get install valgrind)")
         pytest.skip("valgrind not installed")
-    cycles = int(os.environ.get("VBI_VALGRIND_CYCLES", "90"))
+    cycles = int(os.environ.get("VBI_VALGRIND_CYCLES", "120"))
     log = tmp_path / "valgrind.log"
     env = dict(os.environ, PYTHONMALLOC="malloc")
     t0 = time.monotonic()

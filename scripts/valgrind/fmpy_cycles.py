@@ -5,7 +5,9 @@
 N cycles in total (default 1000), taking the FMUs in turn (cycle i runs FMU i mod k). Each FMU is
 extracted once; each cycle loads the library, instantiates, sets a parameter (and, for an FMU with
 inputs — Bridge.fmu, Vehicle2DOF.fmu — the inputs with their order-1 derivatives, in
-initialization mode and before every step), initializes, does a few steps, reads the outputs (and
+initialization mode and before every step; for TrainBridge.fmu its train by fmi2SetString, in
+turn a built-in name and a train file of its resources, read back with fmi2GetString),
+initializes, does a few steps, reads the outputs (and
 their order-1 derivatives where the FMU provides them), saves/serializes/restores an FMU state,
 terminates and frees the instance. Prints one line per FMU with its number of cycles, then
 "fmpy_cycles: N cycles done".
@@ -30,6 +32,7 @@ class Prepared:
     derivative_outputs: list[int]
     inputs: dict[str, int]
     params: dict[str, int]
+    counts: list[int]
     cycles: int = field(default=0)
 
 
@@ -41,7 +44,8 @@ def prepare(fmu: str) -> Prepared:
     derivative_outputs = [vr for name, vr in outputs.items() if name != "a_mid"] \
         if (md.coSimulation.maxOutputDerivativeOrder or 0) >= 1 else []
     return Prepared(fmu, md, extract(fmu), list(outputs.values()), derivative_outputs,
-                    by_causality("input"), by_causality("parameter"))
+                    by_causality("input"), by_causality("parameter"),
+                    list(by_causality("calculatedParameter").values()))
 
 
 def inputs_at(p: Prepared, i: int, t: float) -> tuple[list[int], list[float], list[float]]:
@@ -81,6 +85,10 @@ def cycle(p: Prepared, i: int) -> None:
         slave.setReal([p.params["vehicle.speed"]], [40.0 + i % 10])
     if "loads.count" in p.params:
         slave.setInteger([p.params["loads.count"]], [2])
+    if "train.name" in p.params:
+        train = "HSLM-A1" if i % 2 else "ice3-velaro-e.toml"
+        slave.setString([p.params["train.name"]], [train])
+        slave.setReal([p.params["train.speed"]], [60.0 + i % 10])
     slave.setupExperiment(startTime=0.0, stopTime=1.0)
     slave.enterInitializationMode()
     set_inputs(slave, p, i, 0.0)
@@ -91,6 +99,10 @@ def cycle(p: Prepared, i: int) -> None:
         slave.doStep(currentCommunicationPoint=k * 0.01, communicationStepSize=0.01)
     values = slave.getReal(p.outputs)
     assert all(math.isfinite(v) for v in values), values
+    if "train.name" in p.params:
+        name = slave.getString([p.params["train.name"]])[0]
+        assert (name.decode() if isinstance(name, bytes) else name) == train, name
+        assert all(n > 0 for n in slave.getInteger(p.counts))
     if p.derivative_outputs:
         ders = slave.getRealOutputDerivatives(p.derivative_outputs, [1] * len(p.derivative_outputs))
         assert all(math.isfinite(v) for v in ders), ders

@@ -623,3 +623,43 @@ impl Instance {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::resource_dir;
+    use std::path::PathBuf;
+
+    #[test]
+    fn resource_locations_are_decoded_or_refused_with_the_reason() {
+        let ok = |uri: &str| resource_dir(Ok(uri)).unwrap();
+        assert_eq!(
+            ok("file:///tmp/x/resources"),
+            PathBuf::from("/tmp/x/resources")
+        );
+        assert_eq!(
+            ok("file:///tmp/x/resources/"),
+            PathBuf::from("/tmp/x/resources/")
+        );
+        assert_eq!(ok("FILE://localhost/a%20b/%C3%A9"), PathBuf::from("/a b/é"));
+        assert_eq!(ok("file:/a/b"), PathBuf::from("/a/b"));
+        // Non-UTF-8 bytes are a valid Unix path.
+        use std::os::unix::ffi::OsStrExt;
+        assert_eq!(ok("file:///a%FF").as_os_str().as_bytes(), b"/a\xff");
+        for (uri, why) in [
+            ("http://example.com/r", "is not a file: URI"),
+            ("", "is not a file: URI"),
+            ("file://host/r", "remote host \"host\""),
+            ("file:relative/r", "has no absolute path"),
+            ("file:///a%2", "bad percent escape"),
+            ("file:///a%zz", "bad percent escape"),
+            ("file:///a%00b", "NUL byte"),
+        ] {
+            let e = resource_dir(Ok(uri)).unwrap_err();
+            assert!(e.contains(why) && e.contains(uri), "{uri}: {e}");
+        }
+        assert_eq!(
+            resource_dir(Err("no location".into())).unwrap_err(),
+            "no location"
+        );
+    }
+}

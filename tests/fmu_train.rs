@@ -1,0 +1,533 @@
+//! `TrainBridge` through the raw C API of the shared library: its outputs equal
+//! [`TrainSimulation`] run directly (bit for bit, at the same times), do not depend on the
+//! communication step, and the String parameter `train.name` finds built-in trains, the train
+//! files of the FMU's resources (also under a percent-encoded location) and paths; trains
+//! beyond the slots, files that are not train files and unknown names are refused with a
+//! message; the counts are Integer calculated parameters; FMU states restore and serialize.
+
+mod common;
+
+use common::{resource_uri, vr_of, Fmi2FmuState, Fmi2Status, ModelKind, Raw};
+use std::ffi::{c_char, CStr, CString};
+use vbi::physics::train::{Train, TrainOutputs, TrainSimulation};
+use vbi::physics::Params;
+
+const K: ModelKind = ModelKind::TrainBridge;
+
+fn vr(name: &str) -> u32 {
+    vr_of(K, name)
+}
+
+fn set_string(raw: &Raw, name: &str, value: *const c_char) -> Fmi2Status {
+    unsafe { (raw.api.fmi2SetString)(raw.c, [vr(name)].as_ptr(), 1, [value].as_ptr()) }
+}
+
+fn set_train(raw: &Raw, train: &str) -> Fmi2Status {
+    let c = CString::new(train).unwrap();
+    set_string(raw, "train.name", c.as_ptr())
+}
+
+fn get_string(raw: &Raw, name: &str) -> Result<String, Fmi2Status> {
+    let mut p = [std::ptr::null::<c_char>()];
+    let s = unsafe { (raw.api.fmi2GetString)(raw.c, [vr(name)].as_ptr(), 1, p.as_mut_ptr()) };
+    if s != Fmi2Status::Ok {
+        return Err(s);
+    }
+    Ok(unsafe { CStr::from_ptr(p[0]) }
+        .to_string_lossy()
+        .into_owned())
+}
+
+fn get_integer(raw: &Raw, names: &[&str]) -> Result<Vec<i32>, Fmi2Status> {
+    let vrs: Vec<u32> = names.iter().map(|n| vr(n)).collect();
+    let mut v = vec![0; vrs.len()];
+    let s = unsafe { (raw.api.fmi2GetInteger)(raw.c, vrs.as_ptr(), vrs.len(), v.as_mut_ptr()) };
+    if s == Fmi2Status::Ok {
+        Ok(v)
+    } else {
+        Err(s)
+    }
+}
+
+/// Every output, in table order.
+fn outputs() -> Vec<(String, u32)> {
+    K.table()
+        .into_iter()
+        .filter(|v| v.causality == vbi::fmi2::model::Causality::Output)
+        .map(|v| (v.name, v.vr))
+        .collect()
+}
+
+/// The FMU's outputs as `TrainSimulation` gives them: the five mid-span values, then 64
+/// forces, 64 positions and 32 accelerations, 0 above the train's counts.
+fn expected(o: &TrainOutputs) -> Vec<f64> {
+    fn pad(v: &[f64], n: usize) -> impl Iterator<Item = f64> + '_ {
+        (0..n).map(move |i| v.get(i).copied().unwrap_or(0.0))
+    }
+    [o.w_mid, o.w_mid_rate, o.a_mid, o.m_mid, o.shear_mid]
+        .into_iter()
+        .chain(pad(&o.forces, 64))
+        .chain(pad(&o.positions, 64))
+        .chain(pad(&o.body_acc, 32))
+        .collect()
+}
+
+/// The FMU's start values: the train-bridge beam at 83.33 m/s.
+fn start_params(speed: f64) -> Params {
+    let mut p = Params::preset("train-bridge").unwrap();
+    p.vehicle.speed = speed;
+    p
+}
+
+/// A train file in a fresh directory named `dir` under the test's temporary directory.
+fn train_file(dir: &str, name: &str, text: &str) -> std::path::PathBuf {
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(dir);
+    std::fs::create_dir_all(&d).unwrap();
+    let f = d.join(name);
+    std::fs::write(&f, text).unwrap();
+    f
+}
+
+/// Runs the FMU (train `name`, speed `v`) and `TrainSimulation` (train `train`) side by side
+/// for `steps` communication steps of `h` and checks every output bit for bit.
+fn fmu_equals_physics(name: &str, train: Train, v: f64, steps: usize, h: f64) {
+    let mut raw = Raw::new_model("equal", K);
+    assert_eq!(set_train(&raw, name), Fmi2Status::Ok);
+    assert_eq!(raw.set_real(&[vr("train.speed")], &[v]), Fmi2Status::Ok);
+    raw.init(None);
+    let (axles, vehicles) = (train.axle_count(), train.vehicles.len());
+    assert_eq!(
+        get_integer(&raw, &["train.axles", "train.vehicles"]).unwrap(),
+        vec![axles as i32, vehicles as i32]
+    );
+    let mut sim = TrainSimulation::new(start_params(v), train).unwrap();
+    let vrs: Vec<u32> = outputs().into_iter().map(|(_, v)| v).collect();
+    let mut o = sim.outputs();
+    let mut t = 0.0;
+    let mut max_force: f64 = 0.0;
+    for k in 0..=steps {
+        if k > 0 {
+            assert_eq!(raw.do_step(t, h), Fmi2Status::Ok);
+            t += h;
+            sim.advance_to(t).unwrap();
+            sim.outputs_into(&mut o);
+        }
+        let got = raw.get_real(&vrs).unwrap();
+        let want = expected(&o);
+        for (i, (a, b)) in got.iter().zip(&want).enumerate() {
+            assert!(
+                a.to_bits() == b.to_bits(),
+                "{name}: {} at t = {t}: FMU {a}, TrainSimulation {b}",
+                outputs()[i].0
+            );
+        }
+        max_force = max_force.max(o.forces.iter().fold(0.0, |m, f| m.max(f.abs())));
+    }
+    // Not vacuous: the train loaded the beam.
+    assert!(max_force > 1e4, "{name}: forces {max_force}");
+    let w = raw.get_real(&[vr("w_mid")]).unwrap()[0];
+    assert!(w.abs() > 0.0, "{name}: w_mid = {w}");
+}
+
+#[test]
+fn hslm_a1_equals_train_simulation_bit_for_bit() {
+    // 3 s at 83.33 m/s: the first 250 m of the train cross the 105 m span.
+    fmu_equals_physics(
+        "HSLM-A1",
+        Train::builtin("HSLM-A1").unwrap(),
+        83.33,
+        3000,
+        1e-3,
+    );
+}
+
+#[test]
+fn the_bogie_train_of_the_resources_equals_train_simulation() {
+    let ice = Train::builtin("ICE3-Velaro-E").unwrap();
+    fmu_equals_physics("ice3-velaro-e.toml", ice.clone(), 70.0, 400, 5e-3);
+    // The built-in name gives the same train.
+    fmu_equals_physics("ice3-velaro-e", ice, 70.0, 50, 5e-3);
+}
+
+#[test]
+fn a_train_file_by_path_equals_train_simulation() {
+    let f = train_file(
+        "train-by-path",
+        "three.csv",
+        "position,load\n0,150000\n2.5,150000\n20,120000\n",
+    );
+    let train = Train::from_file(&f).unwrap();
+    fmu_equals_physics(&f.display().to_string(), train, 50.0, 200, 1e-2);
+}
+
+/// Outputs at t = 1.2 s after steps of `h` (the last one shortened to land on 1.2 s).
+fn outputs_at_after_steps(h: f64) -> Vec<f64> {
+    let mut raw = Raw::new_model("steps", K);
+    assert_eq!(set_train(&raw, "ice3-velaro-e.toml"), Fmi2Status::Ok);
+    raw.init(None);
+    let end = 1.2;
+    let mut t = 0.0;
+    while t < end {
+        let step = if t + h > end * (1.0 - 1e-12) {
+            end - t
+        } else {
+            h
+        };
+        assert_eq!(raw.do_step(t, step), Fmi2Status::Ok);
+        t += step;
+    }
+    let vrs: Vec<u32> = outputs().into_iter().map(|(_, v)| v).collect();
+    raw.get_real(&vrs).unwrap()
+}
+
+#[test]
+fn outputs_do_not_depend_on_the_communication_step() {
+    let a = outputs_at_after_steps(1e-2);
+    let names = outputs();
+    for h in [1e-3, 3.7e-3, 0.3] {
+        let b = outputs_at_after_steps(h);
+        for ((x, y), (name, _)) in a.iter().zip(&b).zip(&names) {
+            let scale = x.abs().max(y.abs()).max(1e-300);
+            assert!(
+                (x - y).abs() <= 1e-9 * scale,
+                "{name} at step {h}: {y} vs {x} at 1e-2"
+            );
+        }
+    }
+}
+
+#[test]
+fn train_name_is_a_fixed_string_parameter() {
+    let mut raw = Raw::new_model("names", K);
+    assert_eq!(get_string(&raw, "train.name"), Err(Fmi2Status::Error)); // instantiated
+    unsafe {
+        assert_eq!(
+            (raw.api.fmi2SetupExperiment)(raw.c, 0, 0.0, 0.0, 0, 0.0),
+            Fmi2Status::Ok
+        );
+        assert_eq!((raw.api.fmi2EnterInitializationMode)(raw.c), Fmi2Status::Ok);
+    }
+    assert_eq!(get_string(&raw, "train.name").unwrap(), "HSLM-A1");
+    assert_eq!(
+        get_integer(&raw, &["train.axles", "train.vehicles"]).unwrap(),
+        vec![50, 1]
+    );
+    // Two strings in one call stay valid together (the instance owns them).
+    let vrs = [vr("train.name"), vr("train.name")];
+    let mut p = [std::ptr::null::<c_char>(); 2];
+    assert_eq!(set_train(&raw, "hslm-a3"), Fmi2Status::Ok);
+    let s = unsafe { (raw.api.fmi2GetString)(raw.c, vrs.as_ptr(), 2, p.as_mut_ptr()) };
+    assert_eq!(s, Fmi2Status::Ok);
+    let first = unsafe { CStr::from_ptr(p[0]) }
+        .to_str()
+        .unwrap()
+        .to_string();
+    let second = unsafe { CStr::from_ptr(p[1]) }
+        .to_str()
+        .unwrap()
+        .to_string();
+    assert_eq!((first.as_str(), second.as_str()), ("hslm-a3", "hslm-a3"));
+    assert_eq!(
+        get_integer(&raw, &["train.axles", "train.vehicles"]).unwrap(),
+        vec![46, 1]
+    );
+    // Null pointers and a non-UTF-8 string are refused, the name unchanged.
+    assert_eq!(
+        set_string(&raw, "train.name", std::ptr::null()),
+        Fmi2Status::Error
+    );
+    assert!(raw.last_message().contains("value[0] is a null pointer"));
+    let bad = CString::new(vec![0xffu8, b'x']).unwrap();
+    assert_eq!(
+        set_string(&raw, "train.name", bad.as_ptr()),
+        Fmi2Status::Error
+    );
+    assert!(raw.last_message().contains("not valid UTF-8"));
+    let s =
+        unsafe { (raw.api.fmi2SetString)(raw.c, std::ptr::null(), 1, [c"x".as_ptr()].as_ptr()) };
+    assert_eq!(s, Fmi2Status::Error);
+    // Another type's value reference.
+    let s = unsafe {
+        (raw.api.fmi2SetString)(
+            raw.c,
+            [vr("train.speed")].as_ptr(),
+            1,
+            [c"x".as_ptr()].as_ptr(),
+        )
+    };
+    assert_eq!(s, Fmi2Status::Error);
+    assert!(raw.last_message().contains("is of type Real, not String"));
+    // A String through another type's function.
+    assert_eq!(raw.get_real(&[vr("train.name")]), Err(Fmi2Status::Error));
+    assert_eq!(get_string(&raw, "train.name").unwrap(), "hslm-a3");
+    // Calculated parameters cannot be set.
+    let s =
+        unsafe { (raw.api.fmi2SetInteger)(raw.c, [vr("train.axles")].as_ptr(), 1, [3].as_ptr()) };
+    assert_eq!(s, Fmi2Status::Error);
+    assert!(raw.last_message().contains("calculated parameter"));
+    unsafe {
+        assert_eq!((raw.api.fmi2ExitInitializationMode)(raw.c), Fmi2Status::Ok);
+    }
+    // Fixed: not settable after initialization.
+    assert_eq!(set_train(&raw, "HSLM-A1"), Fmi2Status::Error);
+    assert!(raw.last_message().contains("variability fixed"));
+    assert_eq!(get_string(&raw, "train.name").unwrap(), "hslm-a3");
+    // Slots above the counts read 0.
+    let v = raw
+        .get_real(&[
+            vr("axle[46].force"),
+            vr("axle[47].force"),
+            vr("axle[64].position"),
+        ])
+        .unwrap();
+    assert!(v[0] > 1e5 && v[1] == 0.0 && v[2] == 0.0, "{v:?}");
+    // fmi2Reset: the start values again.
+    unsafe { assert_eq!((raw.api.fmi2Reset)(raw.c), Fmi2Status::Ok) };
+    raw.init(None);
+    assert_eq!(get_string(&raw, "train.name").unwrap(), "HSLM-A1");
+}
+
+/// fmi2ExitInitializationMode with train `name` (instantiated with `location`): its status
+/// and the last message.
+fn exit_with(name: &str, location: Option<&CStr>) -> (Fmi2Status, String) {
+    let api = common::api();
+    let log = Box::new(common::Log::default());
+    let cb = Box::new(common::recording_callbacks(&log));
+    let guid = common::guid_of(K);
+    let c = unsafe {
+        (api.fmi2Instantiate)(
+            c"exit".as_ptr(),
+            1,
+            guid.as_ptr(),
+            location.map_or(std::ptr::null(), |l| l.as_ptr()),
+            &*cb,
+            0,
+            0,
+        )
+    };
+    assert!(!c.is_null());
+    let raw = Raw {
+        api,
+        c,
+        log,
+        callbacks: cb,
+    };
+    assert_eq!(set_train(&raw, name), Fmi2Status::Ok);
+    let s = raw.exit_init_status();
+    (s, raw.last_message())
+}
+
+#[test]
+fn trains_are_found_in_the_resources_and_refused_with_a_message() {
+    let res = resource_uri();
+    let ok = |name: &str, loc: Option<&CStr>| {
+        let (s, m) = exit_with(name, loc);
+        assert_eq!(s, Fmi2Status::Ok, "{name}: {m}");
+    };
+    let refused = |name: &str, loc: Option<&CStr>, needles: &[&str]| {
+        let (s, m) = exit_with(name, loc);
+        assert_eq!(s, Fmi2Status::Error, "{name}");
+        for n in needles {
+            assert!(m.contains(n), "{name}: {m:?} lacks {n:?}");
+        }
+    };
+    ok("ice3-velaro-e.toml", Some(&res));
+    ok("HSLM-A10", None);
+    // Without a usable location the resources are not searched, and the message says why.
+    refused(
+        "ice3-velaro-e.toml",
+        None,
+        &[
+            "not a built-in train",
+            "resources were not searched",
+            "no fmuResourceLocation",
+        ],
+    );
+    refused(
+        "ice3-velaro-e.toml",
+        Some(c"http://example.com/resources"),
+        &["is not a file: URI"],
+    );
+    refused(
+        "ice3-velaro-e.toml",
+        Some(c"file://far/away"),
+        &["remote host"],
+    );
+    refused(
+        "HSLM-A11",
+        Some(&res),
+        &["HSLM-A11", "HSLM-A1 ... HSLM-A10", "no file"],
+    );
+    refused("", Some(&res), &["train.name is empty"]);
+    // The safe reader: devices, directories, other extensions.
+    refused("/dev/zero", Some(&res), &["/dev/zero: not a train file"]);
+    let tmp = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("train-special");
+    std::fs::create_dir_all(tmp.join("dir.toml")).unwrap();
+    let zero = tmp.join("zero.toml");
+    if std::fs::symlink_metadata(&zero).is_err() {
+        std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
+    }
+    refused(
+        &zero.display().to_string(),
+        Some(&res),
+        &["zero.toml is a device"],
+    );
+    let dir = tmp.join("dir.toml").display().to_string();
+    refused(&dir, Some(&res), &["dir.toml is a directory"]);
+    refused(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/README.md"),
+        Some(&res),
+        &["not a train file"],
+    );
+    // A file with an error names itself and the key.
+    let bad = train_file("train-bad", "bad.toml", "name = \"b\"\n[[vehicle]]\nmodel = \"force\"\noffset = 0\naxles = [0, 3]\nloads = [1e5, 1e5]\nspeed = 3\n");
+    refused(&bad.display().to_string(), None, &["bad.toml", "speed"]);
+    // 65 axles, or 33 vehicles: refused naming the counts.
+    let mut csv = String::from("position,load\n");
+    for i in 0..65 {
+        csv.push_str(&format!("{},1e5\n", i as f64 * 2.0));
+    }
+    let long = train_file("train-long", "long.csv", &csv);
+    refused(
+        &long.display().to_string(),
+        None,
+        &[
+            "65 axles and 1 vehicles",
+            "at most 64 axles and 32 vehicles",
+        ],
+    );
+    let mut toml = String::from("name = \"many\"\n");
+    for j in 0..33 {
+        toml.push_str(&format!(
+            "[[vehicle]]\nmodel = \"force\"\noffset = {}\naxles = [0]\nloads = [1e5]\n",
+            j as f64 * 10.0
+        ));
+    }
+    let many = train_file("train-many", "many.toml", &toml);
+    refused(
+        &many.display().to_string(),
+        None,
+        &[
+            "33 axles and 33 vehicles",
+            "at most 64 axles and 32 vehicles",
+        ],
+    );
+    // A percent-encoded location (a space and a non-ASCII letter in the directory name).
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("res dir é");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy(
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/presets/trains/ice3-velaro-e.toml"
+        ),
+        dir.join("mine.toml"),
+    )
+    .unwrap();
+    let encoded: String = dir
+        .display()
+        .to_string()
+        .bytes()
+        .map(|b| match b {
+            b'/' | b'-' | b'_' | b'.' | b'a'..=b'z' | b'A'..=b'Z' | b'0'..=b'9' => {
+                (b as char).to_string()
+            }
+            _ => format!("%{b:02X}"),
+        })
+        .collect();
+    assert!(encoded.contains("%20") && encoded.contains("%C3%A9"));
+    let uri = CString::new(format!("file://{encoded}")).unwrap();
+    ok("mine.toml", Some(&uri));
+    let localhost = CString::new(format!("file://localhost{encoded}")).unwrap();
+    ok("mine.toml", Some(&localhost));
+}
+
+#[test]
+fn a_bad_speed_is_refused_naming_train_speed() {
+    let raw = Raw::new_model("speed", K);
+    assert_eq!(raw.set_real(&[vr("train.speed")], &[0.0]), Fmi2Status::Ok);
+    assert!(
+        raw.last_message().contains("train.speed"),
+        "{}",
+        raw.last_message()
+    );
+    assert_eq!(raw.exit_init_status(), Fmi2Status::Error);
+    let m = raw.last_message();
+    assert!(
+        m.contains("train.speed = 0") && !m.contains("vehicle"),
+        "{m}"
+    );
+}
+
+#[test]
+fn a_start_time_integrates_from_zero() {
+    let raw = Raw::new_model("start", K);
+    unsafe {
+        assert_eq!(
+            (raw.api.fmi2SetupExperiment)(raw.c, 0, 0.0, 0.7, 0, 0.0),
+            Fmi2Status::Ok
+        );
+        assert_eq!((raw.api.fmi2EnterInitializationMode)(raw.c), Fmi2Status::Ok);
+        assert_eq!((raw.api.fmi2ExitInitializationMode)(raw.c), Fmi2Status::Ok);
+    }
+    let mut sim =
+        TrainSimulation::new(start_params(83.33), Train::builtin("HSLM-A1").unwrap()).unwrap();
+    sim.advance_to(0.7).unwrap();
+    let vrs: Vec<u32> = outputs().into_iter().map(|(_, v)| v).collect();
+    let got = raw.get_real(&vrs).unwrap();
+    assert_eq!(got, expected(&sim.outputs()));
+}
+
+#[test]
+fn states_restore_and_serialize_bit_for_bit() {
+    let mut raw = Raw::new_model("state", K);
+    let f = train_file(
+        "train-state",
+        "mixed.toml",
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/presets/trains/ice3-velaro-e.toml"
+        ))
+        .unwrap(),
+    );
+    assert_eq!(set_train(&raw, &f.display().to_string()), Fmi2Status::Ok);
+    raw.init(None);
+    let vrs: Vec<u32> = outputs().into_iter().map(|(_, v)| v).collect();
+    let h = 2e-3;
+    for k in 0..100 {
+        assert_eq!(raw.do_step(k as f64 * h, h), Fmi2Status::Ok);
+    }
+    let bytes = raw.serialized_state();
+    let mut st: Fmi2FmuState = std::ptr::null_mut();
+    unsafe { assert_eq!((raw.api.fmi2GetFMUstate)(raw.c, &mut st), Fmi2Status::Ok) };
+    let run = |raw: &Raw| -> Vec<u64> {
+        (100..300)
+            .flat_map(|k| {
+                assert_eq!(raw.do_step(k as f64 * h, h), Fmi2Status::Ok);
+                raw.get_real(&vrs).unwrap()
+            })
+            .map(f64::to_bits)
+            .collect()
+    };
+    let first = run(&raw);
+    unsafe { assert_eq!((raw.api.fmi2SetFMUstate)(raw.c, st), Fmi2Status::Ok) };
+    assert_eq!(run(&raw), first, "after fmi2SetFMUstate");
+    unsafe { assert_eq!((raw.api.fmi2FreeFMUstate)(raw.c, &mut st), Fmi2Status::Ok) };
+    // The train file is gone: a serialized state holds the train itself.
+    std::fs::remove_file(&f).unwrap();
+    let mut other = Raw::new_model("restored", K);
+    other.init(None);
+    assert_eq!(other.restore_serialized(&bytes), Fmi2Status::Ok);
+    assert_eq!(
+        run(&other),
+        first,
+        "after deserializing in another instance"
+    );
+    assert_eq!(
+        get_integer(&other, &["train.axles", "train.vehicles"]).unwrap(),
+        vec![32, 8]
+    );
+    assert_eq!(
+        get_string(&other, "train.name").unwrap(),
+        f.display().to_string()
+    );
+}
