@@ -2247,7 +2247,7 @@ fn random_call_sequences_keep_every_invariant() {
     let ok = |k: &KindStats, f: &str| k.ok_by_fn.get(f).copied().unwrap_or(0);
     for (kind, k) in ModelKind::ALL.iter().zip(&stats.by_kind) {
         println!(
-            "fuzz: {:<13} {} sequences, {} calls; OK: DoStep {}, SetRealInputDerivatives {}, GetRealOutputDerivatives {}, DeSerializeFMUstate {}, SetFMUstate {}; states of other models refused {}",
+            "fuzz: {:<13} {} sequences, {} calls; OK: DoStep {}, SetRealInputDerivatives {}, GetRealOutputDerivatives {}, DeSerializeFMUstate {}, SetFMUstate {}, SetString {}, GetString {}; states of other models refused {}",
             kind.identifier(),
             k.sequences,
             k.calls,
@@ -2256,6 +2256,8 @@ fn random_call_sequences_keep_every_invariant() {
             ok(k, "fmi2GetRealOutputDerivatives"),
             ok(k, "fmi2DeSerializeFMUstate"),
             ok(k, "fmi2SetFMUstate"),
+            ok(k, "fmi2SetString"),
+            ok(k, "fmi2GetString"),
             k.foreign_refused
         );
     }
