@@ -6,7 +6,9 @@ Steps (each a function taking the output directory; run in the order of ``STEPS`
 
 1. ``build``         ``cargo build --release --bin vbi`` and ``cargo run --release -p fmu-build``
 2. ``fmu_default``   the FMU's DefaultExperiment with FMPy -> ``out/VehicleBridge_default.csv`` + PNGs
-3. ``vbi_presets``   ``vbi simulate --preset P`` for every preset -> ``out/P.csv`` + PNGs
+3. ``train_fmu``     TrainBridge.fmu's DefaultExperiment (HSLM-A1 at 83.33 m/s) with FMPy
+                     -> ``out/TrainBridge_default.csv`` (the train's 50 axles only)
+4. ``vbi_presets``   ``vbi simulate --preset P`` for every preset -> ``out/P.csv`` + PNGs
 
 To add a step (e.g. the speed sweep), write ``def my_step(outdir: Path) -> None`` and append
 it to ``STEPS`` at the marked place below. ``python scripts/demo.py --only NAME ...`` runs a
@@ -53,6 +55,23 @@ def fmu_default(outdir: Path) -> None:
         print(f"wrote {p}")
 
 
+def train_fmu(outdir: Path) -> None:
+    """DefaultExperiment of TrainBridge.fmu (train-bridge beam, HSLM-A1, 83.33 m/s) through FMPy;
+    the CSV keeps the slots the train uses (``train.axles``), as ``vbi simulate --train``."""
+    import numpy as np
+
+    result = simulate_fmu.simulate(FMU.parent / "TrainBridge.fmu")
+    axles = sum(1 for c in result.dtype.names
+                if c.startswith("axle[") and c.endswith(".force") and np.any(result[c]))
+    cols = ["time", "w_mid", "w_mid_rate", "a_mid", "M_mid", "V_mid"] + \
+        [f"axle[{i}].force" for i in range(1, axles + 1)]
+    data = np.column_stack([np.asarray(result[c], dtype=float) for c in cols])
+    csv = outdir / "TrainBridge_default.csv"
+    np.savetxt(csv, data, delimiter=",", header=",".join(cols), comments="", fmt="%.17g")
+    print(f"wrote {csv} ({len(result)} rows, {axles} axles); "
+          f"peak w_mid = {np.max(result['w_mid']) * 1e3:.4f} mm")
+
+
 def vbi_presets(outdir: Path) -> None:
     """``vbi simulate`` for each preset at its default end time and internal step."""
     for preset in PRESETS:
@@ -79,6 +98,7 @@ def speed_sweep(outdir: Path) -> None:
 STEPS: list[Callable[[Path], None]] = [
     build,
     fmu_default,
+    train_fmu,
     vbi_presets,
     speed_sweep,
     # ---- add further demo steps here (e.g. the speed sweep, thesis Figs 5.1-5.4) ----

@@ -10,7 +10,7 @@ mod common;
 #[path = "common/counting.rs"]
 mod counting;
 
-use counting::{allocations, Counting};
+use counting::{allocations, assert_counting, Counting};
 use std::ffi::CString;
 use vbi::fmi2::api::*;
 use vbi::fmi2::types::{Fmi2CallbackFunctions, Fmi2Status};
@@ -22,6 +22,7 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn do_step_allocates_nothing() {
     use common::{vr_of, ModelKind};
+    assert_counting();
     for kind in ModelKind::ALL {
         let log = Box::new(common::Log::default());
         let callbacks = Box::new(Fmi2CallbackFunctions {

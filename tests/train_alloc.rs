@@ -6,7 +6,7 @@
 #[path = "common/counting.rs"]
 mod counting;
 
-use counting::{allocations, Counting};
+use counting::{allocations, assert_counting, Counting};
 use vbi::physics::train::{Train, TrainOutputs, TrainSimulation, VehicleModel, VehicleSpec};
 use vbi::physics::Params;
 
@@ -51,6 +51,7 @@ fn stepping_allocates_nothing() {
     let mut out = sim.outputs();
     let mut out2 = TrainOutputs::default();
     sim.outputs_into(&mut out2);
+    assert_counting();
     let before = allocations();
     let mut peak = 0.0f64;
     for i in 1..=500 {
