@@ -316,10 +316,12 @@ pub unsafe fn instantiate(
         };
         match Instance::new(model_type, c_string(name), logger, loggingOn != FMI2_FALSE) {
             Ok(mut inst) => {
-                // SAFETY: the caller's contract for strings; null is "not given".
+                // A null location is "not given"; a bad one only matters to a model that
+                // must read a resource (it keeps the reason).
                 let location = if fmuResourceLocation.is_null() {
                     Err("no fmuResourceLocation was given (null)".to_string())
                 } else {
+                    // SAFETY: non-null; NUL-terminated by the caller's contract for strings.
                     unsafe { c_str(fmuResourceLocation, "fmuResourceLocation") }
                         .map_err(|f| f.message)
                 };

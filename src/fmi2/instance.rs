@@ -102,7 +102,9 @@ pub fn resource_dir(uri: Result<&str, String>) -> Result<PathBuf, String> {
                 .get(i + 1..i + 3)
                 .and_then(|h| std::str::from_utf8(h).ok())
                 .and_then(|h| u8::from_str_radix(h, 16).ok())
-                .ok_or_else(|| bad(&format!("has a bad percent escape at byte {}", i + 5)))?;
+                .ok_or_else(|| {
+                    bad("has a bad percent escape (% not followed by two hex digits)")
+                })?;
             bytes.push(hex);
             i += 3;
         } else {

@@ -428,6 +428,23 @@ impl SavedTrain {
 
     /// The train, validated and within the FMU's slots.
     pub fn train(&self) -> Result<Train, String> {
+        // Counts first: a decoded state may hold any number of vehicles and axles.
+        let axles: usize = self
+            .vehicles
+            .iter()
+            .map(|v| match v {
+                SavedVehicle::Force { axles, .. } => axles.len(),
+                SavedVehicle::TwoDof { .. } => 2,
+                SavedVehicle::Bogie { .. } => 4,
+            })
+            .sum();
+        if axles > MAX_AXLES || self.vehicles.len() > MAX_VEHICLES {
+            return Err(format!(
+                "train {} has {axles} axles and {} vehicles; TrainBridge takes at most {MAX_AXLES} axles and {MAX_VEHICLES} vehicles",
+                self.name,
+                self.vehicles.len()
+            ));
+        }
         let vehicles = self
             .vehicles
             .iter()
@@ -475,11 +492,6 @@ impl SavedTrain {
             name: self.name.clone(),
             vehicles,
         };
-        // Counts first: validating a huge decoded train would be slow.
-        if self.vehicles.len() > MAX_VEHICLES {
-            return Err(format!("{} vehicles", self.vehicles.len()));
-        }
-        check_counts(&train)?;
         train.validate().map_err(|e| e.to_string())?;
         Ok(train)
     }
