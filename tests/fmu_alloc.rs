@@ -2,7 +2,8 @@
 //! global allocator (this test binary only): after initialization and one warm-up step,
 //! 200 communication steps (the halves with moving, changing inputs extrapolated by their
 //! derivatives, so loads enter the beam and sub-steps are cut there) allocate nothing; nor do
-//! 300 steps of a Bridge with 64 loads whose speeds are inferred.
+//! 300 steps of a Bridge with 64 loads whose speeds are inferred; for TrainBridge neither does
+//! reading every output after each step.
 
 #[path = "common/mod.rs"]
 mod common;
@@ -10,7 +11,7 @@ mod common;
 #[path = "common/counting.rs"]
 mod counting;
 
-use counting::{allocations, Counting};
+use counting::{allocations, assert_counting, Counting};
 use std::ffi::CString;
 use vbi::fmi2::api::*;
 use vbi::fmi2::types::{Fmi2CallbackFunctions, Fmi2Status};
@@ -22,6 +23,7 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn do_step_allocates_nothing() {
     use common::{vr_of, ModelKind};
+    assert_counting();
     for kind in ModelKind::ALL {
         let log = Box::new(common::Log::default());
         let callbacks = Box::new(Fmi2CallbackFunctions {
@@ -61,7 +63,7 @@ fn do_step_allocates_nothing() {
                     (vr_of(kind, "rail[1].deflection"), 0.0, 1e-3),
                     (vr_of(kind, "rail[2].velocity"), 0.0, 1e-2),
                 ],
-                ModelKind::VehicleBridge => vec![],
+                ModelKind::VehicleBridge | ModelKind::TrainBridge => vec![],
             };
             for &(vr, x, _) in &inputs {
                 assert_eq!(fmi2SetReal(c, &vr, 1, &x), Fmi2Status::Ok);
@@ -73,13 +75,33 @@ fn do_step_allocates_nothing() {
                     Fmi2Status::Ok
                 );
             }
+            // TrainBridge: every output read after each step (HSLM-A1's axles enter the beam
+            // during the 200 steps, so its grid is cut at every entry).
+            let outputs: Vec<u32> = if kind == ModelKind::TrainBridge {
+                kind.table()
+                    .iter()
+                    .filter(|v| v.causality == vbi::fmi2::model::Causality::Output)
+                    .map(|v| v.vr)
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            let mut values = vec![0.0; outputs.len()];
             assert_eq!(fmi2DoStep(c, 0.0, h, 1), Fmi2Status::Ok);
+            assert_eq!(
+                fmi2GetReal(c, outputs.as_ptr(), outputs.len(), values.as_mut_ptr()),
+                Fmi2Status::Ok
+            );
             let before = allocations();
             for i in 1..=200 {
                 assert_eq!(
                     fmi2DoStep(c, i as f64 * h, h, 1),
                     Fmi2Status::Ok,
                     "{kind:?}"
+                );
+                assert_eq!(
+                    fmi2GetReal(c, outputs.as_ptr(), outputs.len(), values.as_mut_ptr()),
+                    Fmi2Status::Ok
                 );
             }
             let allocated = allocations() - before;
