@@ -5,7 +5,7 @@
 //! `VehicleBridge` value reference (its index in [`ParamId::ALL`]); `loads.count` is 100;
 //! `load[i].position` = 2000 + 2(i−1), `load[i].force` = 2001 + 2(i−1) (2000…2127);
 //! `load[i].deflection`, `.velocity`, `.velocityPartial` = B + 3(i−1) + 0, 1, 2 with B = 1000
-//! for i ≤ 8 (1000…1023, unchanged since `Bridge` had 8 loads) and B = 3000 for i ≥ 9
+//! for i ≤ 8 (1000…1023) and B = 3000 for i ≥ 9
 //! (3024…3191: 1000 + 3(i−1) would reach 1100 at i = 34); `w_mid`, `a_mid`, `M_mid` = 1100,
 //! 1101, 1102.
 //!
