@@ -591,6 +591,13 @@ def gen_start_time(ctx: Context) -> str:
     xv, q1v, uv = fmu_outputs_at_start(ctx, "Vehicle2DOF", t0, ["x_front", "Q1", "u"])
     g2 = ctx.half_weight("train-bridge")
     k = ctx.value("train-bridge", "vehicle.stiffness")
+    # TrainBridge at its start values: HSLM-A1 at 83.33 m/s over the train-bridge beam.
+    out_t = ctx.tmp / "start-train.csv"
+    ctx.vbi_run("simulate", "--preset", "train-bridge", "--train", "HSLM-A1", "--set",
+                "train.speed=83.33", "--t-end", str(t0), "--output-interval", str(t0),
+                "--out", str(out_t))
+    w_train_ref = float(np.genfromtxt(out_t, delimiter=",", names=True)["w_mid"][-1])
+    wt, xt = fmu_outputs_at_start(ctx, "TrainBridge", t0, ["w_mid", "axle[1].position"])
     rows = [
         ["`VehicleBridge`", f"w_mid = {sig(w * 1e3, 7)} mm, x_front = {compact(x)} m, "
          f"Q1 = {sig(q1, 8)} N",
@@ -599,6 +606,9 @@ def gen_start_time(ctx: Context) -> str:
         ["`Bridge`", f"w_mid = {compact(wb)} m", "the beam at rest"],
         ["`Vehicle2DOF`", f"x_front = {compact(xv)} m, Q1 = {sig(q1v, 8)} N, u = {sig(uv, 7)} m",
          f"x_front = v·t₀; M·g/2 = {sig(g2, 8)} N, M·g/(2k) = {sig(g2 / k, 7)} m"],
+        ["`TrainBridge`", f"w_mid = {sig(wt * 1e3, 7)} mm, axle[1].position = {compact(xt)} m",
+         f"`vbi simulate --train HSLM-A1 --set train.speed=83.33 --t-end {compact(t0)}`: "
+         f"w_mid = {sig(w_train_ref * 1e3, 7)} mm, leading axle at v·t₀"],
     ]
     return table([f"FMU (train-bridge start values), startTime = {compact(t0)} s",
                   "outputs after fmi2ExitInitializationMode", "expected"], rows)
