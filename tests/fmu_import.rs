@@ -1,5 +1,6 @@
 //! The FMU through the `fmi` crate (rust-fmi importer) as master: life cycle, variable
-//! communication steps, FMU state save/restore and serialization, two instances in two threads.
+//! communication steps, FMU state save/restore and serialization, two instances in two threads;
+//! and TrainBridge (String parameter, resources, Integer counts) against the train solver.
 
 mod common;
 
@@ -327,4 +328,77 @@ fn two_instances_in_two_threads_equal_serial_runs() {
     assert_eq!(serial, parallel);
     assert_ne!(serial[0], serial[1], "different speeds differ");
     assert_eq!(vrs.len(), OUTPUTS.len());
+}
+
+/// TrainBridge through the `fmi` crate: the train named by `fmi2SetString` is found in the
+/// FMU's `resources/` (the importer's unpacked copy), `fmi2GetString` reads the name back, the
+/// counts are Integer calculated parameters, and variable communication steps give, at every
+/// communication point, the outputs of `TrainSimulation` run directly, bit for bit.
+#[test]
+fn train_bridge_through_the_fmi_crate_equals_the_train_simulation() {
+    use vbi::physics::train::{Train, TrainSimulation};
+    use vbi::physics::Params;
+
+    let import: Fmi2Import =
+        fmi::import::from_path(common::packed_model(common::ModelKind::TrainBridge))
+            .expect("import TrainBridge.fmu");
+    let name = "ice3-velaro-e.toml";
+    let speed = 70.0;
+    let mut inst = import
+        .instantiate_cs("train", false, false)
+        .expect("instantiate");
+    Common::setup_experiment(&mut inst, None, 0.0, None).unwrap();
+    Common::enter_initialization_mode(&mut inst).unwrap();
+    let name_vr = vr(&import, "train.name");
+    inst.set_string(&[name_vr], &[std::ffi::CString::new(name).unwrap()])
+        .unwrap();
+    inst.set_real(&[vr(&import, "train.speed")], &[speed])
+        .unwrap();
+    Common::exit_initialization_mode(&mut inst).unwrap();
+    let mut back = vec![std::ffi::CString::default()];
+    inst.get_string(&[name_vr], &mut back).unwrap();
+    assert_eq!(back[0].to_str().unwrap(), name);
+
+    let resources = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("presets/trains");
+    let train = Train::from_file(&resources.join(name)).unwrap();
+    let mut counts = [0i32; 2];
+    inst.get_integer(
+        &[vr(&import, "train.axles"), vr(&import, "train.vehicles")],
+        &mut counts,
+    )
+    .unwrap();
+    assert_eq!(
+        (counts[0] as usize, counts[1] as usize),
+        (train.axle_count(), train.vehicles.len())
+    );
+
+    let mut p = Params::preset("train-bridge").unwrap();
+    p.vehicle.speed = speed;
+    let mut sim = TrainSimulation::new(p, train.clone()).unwrap();
+    let names: Vec<String> = [
+        "w_mid",
+        "a_mid",
+        "M_mid",
+        "axle[1].force",
+        "vehicle[8].acceleration",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .chain((1..=train.axle_count()).map(|i| format!("axle[{i}].force")))
+    .collect();
+    let vrs: Vec<u32> = names.iter().map(|n| vr(&import, n)).collect();
+    // Communication steps of 1, 3.7 and 10 ms in turn.
+    let mut t = 0.0;
+    for k in 0..600 {
+        let h = [1e-3, 3.7e-3, 1e-2][k % 3];
+        inst.do_step(t, h, true).expect("do_step");
+        t += h;
+        sim.advance_to(t).unwrap();
+        let o = sim.outputs();
+        let expected: Vec<f64> = [o.w_mid, o.a_mid, o.m_mid, o.forces[0], o.body_acc[7]]
+            .into_iter()
+            .chain(o.forces.iter().copied())
+            .collect();
+        assert_eq!(outputs(&mut inst, &vrs), expected, "t = {t}");
+    }
 }

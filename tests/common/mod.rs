@@ -118,6 +118,38 @@ pub fn packed() -> &'static Packed {
     })
 }
 
+/// `<Model>.fmu` of another model of the same library (its model description, the library
+/// under its identifier, TrainBridge's resources), packed once per test binary beside
+/// [`packed`]'s: for masters that unpack an FMU themselves (the `fmi` crate).
+pub fn packed_model(kind: ModelKind) -> PathBuf {
+    static PACKED: OnceLock<Mutex<Vec<(ModelKind, PathBuf)>>> = OnceLock::new();
+    let mut done = PACKED.get_or_init(Default::default).lock().unwrap();
+    if let Some((_, fmu)) = done.iter().find(|(k, _)| *k == kind) {
+        return fmu.clone();
+    }
+    let so = std::fs::read(&packed().so).unwrap();
+    let id = kind.identifier();
+    let fmu = packed().fmu.with_file_name(format!("{id}.fmu"));
+    let mut zip = zip::ZipWriter::new(std::fs::File::create(&fmu).unwrap());
+    let opts =
+        zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
+    zip.start_file("modelDescription.xml", opts).unwrap();
+    zip.write_all(kind.model_description_xml().unwrap().as_bytes())
+        .unwrap();
+    zip.start_file(format!("binaries/linux64/{id}.so"), opts)
+        .unwrap();
+    zip.write_all(&so).unwrap();
+    if kind == ModelKind::TrainBridge {
+        for (name, data) in train_resources() {
+            zip.start_file(name.as_str(), opts).unwrap();
+            zip.write_all(&data).unwrap();
+        }
+    }
+    zip.finish().unwrap();
+    done.push((kind, fmu.clone()));
+    fmu
+}
+
 /// The files of TrainBridge's `resources/` folder (as fmu-build packs them): every file of
 /// `presets/trains/`, as `("resources/<name>", bytes)`.
 pub fn train_resources() -> Vec<(String, Vec<u8>)> {
