@@ -7,7 +7,7 @@ Steps (each a function taking the output directory; run in the order of ``STEPS`
 1. ``build``         ``cargo build --release --bin vbi`` and ``cargo run --release -p fmu-build``
 2. ``fmu_default``   the FMU's DefaultExperiment with FMPy -> ``out/VehicleBridge_default.csv`` + PNGs
 3. ``train_fmu``     TrainBridge.fmu's DefaultExperiment (HSLM-A1 at 83.33 m/s) with FMPy
-                     -> ``out/TrainBridge_default.csv`` (the train's 50 axles only)
+                     -> ``out/TrainBridge_default.csv`` (the train's 50 axles only) + PNG
 4. ``vbi_presets``   ``vbi simulate --preset P`` for every preset -> ``out/P.csv`` + PNGs
 
 To add a step (e.g. the speed sweep), write ``def my_step(outdir: Path) -> None`` and append
@@ -70,6 +70,8 @@ def train_fmu(outdir: Path) -> None:
     np.savetxt(csv, data, delimiter=",", header=",".join(cols), comments="", fmt="%.17g")
     print(f"wrote {csv} ({len(result)} rows, {axles} axles); "
           f"peak w_mid = {np.max(result['w_mid']) * 1e3:.4f} mm")
+    run([VBI, "plot", "history", "--csv", csv, "--out", outdir / "TrainBridge_default.png",
+         "--title", "TrainBridge.fmu through FMPy: HSLM-A1 at 83.33 m/s, train-bridge span"])
 
 
 def vbi_presets(outdir: Path) -> None:
