@@ -14,7 +14,7 @@
 //!   constant load Pₖ [N]: Qₖ = Pₖ, no degrees of freedom.
 //! - `two-dof` (the thesis' car, [`super::simulation`]): body bounce u [m] and pitch θ [rad],
 //!   mass M [kg], inertia J [kg·m²], one spring k [N/m] and dashpot c [N·s/m] per axle,
-//!   wheelbase W [m]. Front axle at the vehicle's x (today's Q2), rear at x − W (Q1):
+//!   wheelbase W [m]. Front axle at the vehicle's x (VehicleBridge's Q2), rear at x − W (Q1):
 //!   s_front = u − (W/2)θ − w, s_rear = u + (W/2)θ − w, Q = k·s + c·ṡ,
 //!   M ü = M g − Q_front − Q_rear, J θ̈ = (W/2)(Q_front − Q_rear).
 //! - `bogie`: body (z_c, θ_c; body_mass M_c, body_inertia J_c), two bogies i = 1 (front),
