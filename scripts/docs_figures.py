@@ -461,23 +461,29 @@ def variables(md: ET.Element) -> list[dict]:
 def collapse(names: list[str]) -> str:
     """``load[1].position``, ``load[1].force`` ... ``load[64].force`` ->
     ``load[i].position``, ``load[i].force`` (i = 1…64)."""
-    items: list[list] = []  # [text, index suffix]
+    items: list[list] = []  # [text, indices, index letter]
     seen: dict[tuple, list] = {}
     for n in names:
         m = re.fullmatch(r"(\w+)\[(\d+)\](.*)", n)
         if not m:
-            items.append([f"`{n}`", ""])
+            items.append([f"`{n}`", "", ""])
             continue
         key = (m.group(1), m.group(3))
         if key not in seen:
-            seen[key] = [f"`{m.group(1)}[i]{m.group(3)}`", [], m.group(1)]
+            # Vehicles are counted by j, as in trains.md and the CLI's columns.
+            letter = "j" if m.group(1) == "vehicle" else "i"
+            seen[key] = [f"`{m.group(1)}[{letter}]{m.group(3)}`", [], letter]
             items.append(seen[key])
         seen[key][1].append(int(m.group(2)))
+
+    def suffix_of(item: list) -> str:
+        return item[1] and f" ({item[2]} = {min(item[1])}…{max(item[1])})"
+
     parts: list[str] = []
     for k, item in enumerate(items):
-        suffix = item[1] and f" (i = {min(item[1])}…{max(item[1])})"
+        suffix = suffix_of(item)
         nxt = items[k + 1] if k + 1 < len(items) else None
-        same = nxt is not None and nxt[1] and suffix == f" (i = {min(nxt[1])}…{max(nxt[1])})"
+        same = nxt is not None and nxt[1] and suffix == suffix_of(nxt)
         parts.append(item[0] + ("" if same else suffix or ""))
     return ", ".join(parts)
 
@@ -524,7 +530,8 @@ def fmu_variables(ctx: Context, fmu: str) -> str:
         m = re.fullmatch(r"(\w+)\[(\d+)\](.*)", v["name"])
         name, desc = v["name"], v["description"]
         if m:
-            name = f"{m.group(1)}[i]{m.group(3)}"
+            letter = "j" if m.group(1) == "vehicle" else "i"
+            name = f"{m.group(1)}[{letter}]{m.group(3)}"
             if name in done:
                 continue
             done.add(name)
@@ -532,7 +539,8 @@ def fmu_variables(ctx: Context, fmu: str) -> str:
                 re.escape(m.group(1)) + r"\[\d+\]" + re.escape(m.group(3)), w["name"])]
             if len({w["start"] for w in same}) != 1:
                 raise RuntimeError(f"{fmu}: {name} has different start values")
-            desc = re.sub(r"\b(load|axle|vehicle) 1\b", r"\1 i", desc)
+            desc = re.sub(r"\b(load|axle) 1\b", r"\1 i", desc)
+            desc = re.sub(r"\bvehicle 1\b", "vehicle j", desc)
             desc = desc.replace("the rear (1) axle", "axle i (1 = rear, 2 = front)")
         start = v["start"] if v["start"] is not None else ""
         if start and v["type"] == "Real":
