@@ -130,16 +130,7 @@ fn short_span() -> Params {
 
 /// A time at which the most axles are on the beam (scanned on a 1 ms grid).
 fn busiest_time(p: &Params, t: &Train) -> f64 {
-    let offsets: Vec<f64> = t
-        .vehicles
-        .iter()
-        .flat_map(|v| {
-            v.model
-                .axle_distances()
-                .into_iter()
-                .map(move |d| v.offset + d)
-        })
-        .collect();
+    let offsets = t.axle_offsets();
     let t_end = (p.beam.length + t.length()) / p.vehicle.speed;
     let count = |time: f64| {
         offsets

@@ -70,21 +70,8 @@ fn midspan_influence(p: f64, a: f64, length: f64, ei: f64) -> f64 {
 
 /// The train's quasi-static maximum of w_mid [m] (module documentation).
 pub fn quasi_static_max_w_mid(p: &Params, train: &Train) -> f64 {
-    let distances: Vec<f64> = train
-        .vehicles
-        .iter()
-        .flat_map(|v| {
-            v.model
-                .axle_distances()
-                .into_iter()
-                .map(move |d| v.offset + d)
-        })
-        .collect();
-    let loads: Vec<f64> = train
-        .vehicles
-        .iter()
-        .flat_map(|v| v.model.static_loads(p.gravity))
-        .collect();
+    let distances = train.axle_offsets();
+    let loads = train.static_loads(p.gravity);
     let (length, ei) = (p.beam.length, p.beam.ei);
     let w_at = |lead: f64| -> f64 {
         distances

@@ -167,11 +167,11 @@ impl Simulation {
     /// Validates the parameters and sets up t = 0: the front axle at x = 0, the vehicle in
     /// static equilibrium on rigid ground (u = Mg/(2k), θ = 0), the beam at rest.
     pub fn new(params: Params) -> Result<Simulation, ParamError> {
-        params.validate()?;
+        // TrainSimulation validates the parameters first, then the car built from them.
         let train = Train::two_dof(&params);
         let inner = TrainSimulation::new(params, train).map_err(|e| match e {
             TrainSetupError::Params(e) => e,
-            // The car's values are the parameters' own, validated above.
+            // The car's values are the parameters' own, valid once the parameters are.
             TrainSetupError::Train(e) => ParamError::OutOfRange {
                 name: e.key,
                 value: String::new(),

@@ -416,6 +416,27 @@ impl Train {
             .sum()
     }
 
+    /// Distance of every axle behind the leading one, train order [m].
+    pub fn axle_offsets(&self) -> Vec<f64> {
+        self.vehicles
+            .iter()
+            .flat_map(|v| {
+                v.model
+                    .axle_distances()
+                    .into_iter()
+                    .map(move |d| v.offset + d)
+            })
+            .collect()
+    }
+
+    /// Static contact force of every axle on rigid rails, train order [N].
+    pub fn static_loads(&self, gravity: f64) -> Vec<f64> {
+        self.vehicles
+            .iter()
+            .flat_map(|v| v.model.static_loads(gravity))
+            .collect()
+    }
+
     /// Distance of the last axle behind the leading one [m].
     pub fn length(&self) -> f64 {
         self.vehicles

@@ -468,11 +468,7 @@ impl Train {
             vehicles: self.vehicles.len(),
             axles: self.axle_count(),
             length: self.length(),
-            total_load: self
-                .vehicles
-                .iter()
-                .flat_map(|v| v.model.static_loads(gravity))
-                .sum(),
+            total_load: self.static_loads(gravity).iter().sum(),
         }
     }
 }
