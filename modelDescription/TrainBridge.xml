@@ -3,7 +3,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="TrainBridge"
-  guid="{7f211a36-9b5d-df2e-1c92-1852e627d0d7}"
+  guid="{a75f4ca1-e93d-9a9a-9705-e9c98c5111af}"
   description="A train (moving forces, two-dof cars, bogie cars; built-in HSLM-A1 to A10 and shipped trains, or a train file) crossing a simply supported Euler-Bernoulli beam at constant speed, coupled in one solver; modal beam, generalized-alpha time stepping"
   version="0.1.0"
   generationTool="vbi fmu-build"
@@ -83,1133 +83,1136 @@
       <Real unit="1" min="0.0" max="1.0" start="0.5"/>
     </ScalarVariable>
     <!-- 11 -->
+    <ScalarVariable name="solver.tolerance" valueReference="16" description="Relative local error per step of the error-controlled automatic step (solver.step = 0); 0 selects the fixed rule-based automatic step" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0.0" max="0.1" start="0.0"/>
+    </ScalarVariable>
+    <!-- 12 -->
     <ScalarVariable name="train.name" valueReference="100" description="The train: a built-in name (HSLM-A1 ... HSLM-A10, ICE3-Velaro-E), a train file in the FMU&apos;s resources directory, or the path of a train file (TOML or CSV position,load)" causality="parameter" variability="fixed" initial="exact">
       <String start="HSLM-A1"/>
     </ScalarVariable>
-    <!-- 12 -->
+    <!-- 13 -->
     <ScalarVariable name="train.speed" valueReference="5" description="Constant speed v of the train" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m/s" min="0.01" max="10000.0" start="83.33"/>
     </ScalarVariable>
-    <!-- 13 -->
+    <!-- 14 -->
     <ScalarVariable name="train.axles" valueReference="101" description="Number of axles of the train (at most 64); axle slots above it read 0" causality="calculatedParameter" variability="fixed">
       <Integer/>
     </ScalarVariable>
-    <!-- 14 -->
+    <!-- 15 -->
     <ScalarVariable name="train.vehicles" valueReference="102" description="Number of vehicles of the train (at most 32); vehicle slots above it read 0" causality="calculatedParameter" variability="fixed">
       <Integer/>
     </ScalarVariable>
-    <!-- 15 -->
+    <!-- 16 -->
     <ScalarVariable name="w_mid" valueReference="1000" description="Beam deflection at mid-span w(L/2, t)" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 16 -->
+    <!-- 17 -->
     <ScalarVariable name="w_mid_rate" valueReference="1001" description="Beam velocity at mid-span dw/dt(L/2, t)" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 17 -->
+    <!-- 18 -->
     <ScalarVariable name="a_mid" valueReference="1002" description="Beam acceleration at mid-span d2w/dt2(L/2, t)" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 18 -->
+    <!-- 19 -->
     <ScalarVariable name="M_mid" valueReference="1003" description="Bending moment at mid-span M(L/2, t) = -EI d2w/dx2" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 19 -->
+    <!-- 20 -->
     <ScalarVariable name="V_mid" valueReference="1004" description="Shear force at mid-span V(L/2, t) = -EI d3w/dx3" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 20 -->
+    <!-- 21 -->
     <ScalarVariable name="axle[1].force" valueReference="2000" description="Contact force of axle 1 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 21 -->
+    <!-- 22 -->
     <ScalarVariable name="axle[2].force" valueReference="2001" description="Contact force of axle 2 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 22 -->
+    <!-- 23 -->
     <ScalarVariable name="axle[3].force" valueReference="2002" description="Contact force of axle 3 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 23 -->
+    <!-- 24 -->
     <ScalarVariable name="axle[4].force" valueReference="2003" description="Contact force of axle 4 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 24 -->
+    <!-- 25 -->
     <ScalarVariable name="axle[5].force" valueReference="2004" description="Contact force of axle 5 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 25 -->
+    <!-- 26 -->
     <ScalarVariable name="axle[6].force" valueReference="2005" description="Contact force of axle 6 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 26 -->
+    <!-- 27 -->
     <ScalarVariable name="axle[7].force" valueReference="2006" description="Contact force of axle 7 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 27 -->
+    <!-- 28 -->
     <ScalarVariable name="axle[8].force" valueReference="2007" description="Contact force of axle 8 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 28 -->
+    <!-- 29 -->
     <ScalarVariable name="axle[9].force" valueReference="2008" description="Contact force of axle 9 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 29 -->
+    <!-- 30 -->
     <ScalarVariable name="axle[10].force" valueReference="2009" description="Contact force of axle 10 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 30 -->
+    <!-- 31 -->
     <ScalarVariable name="axle[11].force" valueReference="2010" description="Contact force of axle 11 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 31 -->
+    <!-- 32 -->
     <ScalarVariable name="axle[12].force" valueReference="2011" description="Contact force of axle 12 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 32 -->
+    <!-- 33 -->
     <ScalarVariable name="axle[13].force" valueReference="2012" description="Contact force of axle 13 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 33 -->
+    <!-- 34 -->
     <ScalarVariable name="axle[14].force" valueReference="2013" description="Contact force of axle 14 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 34 -->
+    <!-- 35 -->
     <ScalarVariable name="axle[15].force" valueReference="2014" description="Contact force of axle 15 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 35 -->
+    <!-- 36 -->
     <ScalarVariable name="axle[16].force" valueReference="2015" description="Contact force of axle 16 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 36 -->
+    <!-- 37 -->
     <ScalarVariable name="axle[17].force" valueReference="2016" description="Contact force of axle 17 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 37 -->
+    <!-- 38 -->
     <ScalarVariable name="axle[18].force" valueReference="2017" description="Contact force of axle 18 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 38 -->
+    <!-- 39 -->
     <ScalarVariable name="axle[19].force" valueReference="2018" description="Contact force of axle 19 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 39 -->
+    <!-- 40 -->
     <ScalarVariable name="axle[20].force" valueReference="2019" description="Contact force of axle 20 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 40 -->
+    <!-- 41 -->
     <ScalarVariable name="axle[21].force" valueReference="2020" description="Contact force of axle 21 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 41 -->
+    <!-- 42 -->
     <ScalarVariable name="axle[22].force" valueReference="2021" description="Contact force of axle 22 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 42 -->
+    <!-- 43 -->
     <ScalarVariable name="axle[23].force" valueReference="2022" description="Contact force of axle 23 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 43 -->
+    <!-- 44 -->
     <ScalarVariable name="axle[24].force" valueReference="2023" description="Contact force of axle 24 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 44 -->
+    <!-- 45 -->
     <ScalarVariable name="axle[25].force" valueReference="2024" description="Contact force of axle 25 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 45 -->
+    <!-- 46 -->
     <ScalarVariable name="axle[26].force" valueReference="2025" description="Contact force of axle 26 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 46 -->
+    <!-- 47 -->
     <ScalarVariable name="axle[27].force" valueReference="2026" description="Contact force of axle 27 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 47 -->
+    <!-- 48 -->
     <ScalarVariable name="axle[28].force" valueReference="2027" description="Contact force of axle 28 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 48 -->
+    <!-- 49 -->
     <ScalarVariable name="axle[29].force" valueReference="2028" description="Contact force of axle 29 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 49 -->
+    <!-- 50 -->
     <ScalarVariable name="axle[30].force" valueReference="2029" description="Contact force of axle 30 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 50 -->
+    <!-- 51 -->
     <ScalarVariable name="axle[31].force" valueReference="2030" description="Contact force of axle 31 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 51 -->
+    <!-- 52 -->
     <ScalarVariable name="axle[32].force" valueReference="2031" description="Contact force of axle 32 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 52 -->
+    <!-- 53 -->
     <ScalarVariable name="axle[33].force" valueReference="2032" description="Contact force of axle 33 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 53 -->
+    <!-- 54 -->
     <ScalarVariable name="axle[34].force" valueReference="2033" description="Contact force of axle 34 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 54 -->
+    <!-- 55 -->
     <ScalarVariable name="axle[35].force" valueReference="2034" description="Contact force of axle 35 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 55 -->
+    <!-- 56 -->
     <ScalarVariable name="axle[36].force" valueReference="2035" description="Contact force of axle 36 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 56 -->
+    <!-- 57 -->
     <ScalarVariable name="axle[37].force" valueReference="2036" description="Contact force of axle 37 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 57 -->
+    <!-- 58 -->
     <ScalarVariable name="axle[38].force" valueReference="2037" description="Contact force of axle 38 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 58 -->
+    <!-- 59 -->
     <ScalarVariable name="axle[39].force" valueReference="2038" description="Contact force of axle 39 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 59 -->
+    <!-- 60 -->
     <ScalarVariable name="axle[40].force" valueReference="2039" description="Contact force of axle 40 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 60 -->
+    <!-- 61 -->
     <ScalarVariable name="axle[41].force" valueReference="2040" description="Contact force of axle 41 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 61 -->
+    <!-- 62 -->
     <ScalarVariable name="axle[42].force" valueReference="2041" description="Contact force of axle 42 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 62 -->
+    <!-- 63 -->
     <ScalarVariable name="axle[43].force" valueReference="2042" description="Contact force of axle 43 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 63 -->
+    <!-- 64 -->
     <ScalarVariable name="axle[44].force" valueReference="2043" description="Contact force of axle 44 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 64 -->
+    <!-- 65 -->
     <ScalarVariable name="axle[45].force" valueReference="2044" description="Contact force of axle 45 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 65 -->
+    <!-- 66 -->
     <ScalarVariable name="axle[46].force" valueReference="2045" description="Contact force of axle 46 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 66 -->
+    <!-- 67 -->
     <ScalarVariable name="axle[47].force" valueReference="2046" description="Contact force of axle 47 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 67 -->
+    <!-- 68 -->
     <ScalarVariable name="axle[48].force" valueReference="2047" description="Contact force of axle 48 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 68 -->
+    <!-- 69 -->
     <ScalarVariable name="axle[49].force" valueReference="2048" description="Contact force of axle 49 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 69 -->
+    <!-- 70 -->
     <ScalarVariable name="axle[50].force" valueReference="2049" description="Contact force of axle 50 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 70 -->
+    <!-- 71 -->
     <ScalarVariable name="axle[51].force" valueReference="2050" description="Contact force of axle 51 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 71 -->
+    <!-- 72 -->
     <ScalarVariable name="axle[52].force" valueReference="2051" description="Contact force of axle 52 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 72 -->
+    <!-- 73 -->
     <ScalarVariable name="axle[53].force" valueReference="2052" description="Contact force of axle 53 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 73 -->
+    <!-- 74 -->
     <ScalarVariable name="axle[54].force" valueReference="2053" description="Contact force of axle 54 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 74 -->
+    <!-- 75 -->
     <ScalarVariable name="axle[55].force" valueReference="2054" description="Contact force of axle 55 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 75 -->
+    <!-- 76 -->
     <ScalarVariable name="axle[56].force" valueReference="2055" description="Contact force of axle 56 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 76 -->
+    <!-- 77 -->
     <ScalarVariable name="axle[57].force" valueReference="2056" description="Contact force of axle 57 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 77 -->
+    <!-- 78 -->
     <ScalarVariable name="axle[58].force" valueReference="2057" description="Contact force of axle 58 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 78 -->
+    <!-- 79 -->
     <ScalarVariable name="axle[59].force" valueReference="2058" description="Contact force of axle 59 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 79 -->
+    <!-- 80 -->
     <ScalarVariable name="axle[60].force" valueReference="2059" description="Contact force of axle 60 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 80 -->
+    <!-- 81 -->
     <ScalarVariable name="axle[61].force" valueReference="2060" description="Contact force of axle 61 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 81 -->
+    <!-- 82 -->
     <ScalarVariable name="axle[62].force" valueReference="2061" description="Contact force of axle 62 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 82 -->
+    <!-- 83 -->
     <ScalarVariable name="axle[63].force" valueReference="2062" description="Contact force of axle 63 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 83 -->
+    <!-- 84 -->
     <ScalarVariable name="axle[64].force" valueReference="2063" description="Contact force of axle 64 (1 = the leading axle; train order), compressive positive; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 84 -->
+    <!-- 85 -->
     <ScalarVariable name="axle[1].position" valueReference="3000" description="Position of axle 1 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 85 -->
+    <!-- 86 -->
     <ScalarVariable name="axle[2].position" valueReference="3001" description="Position of axle 2 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 86 -->
+    <!-- 87 -->
     <ScalarVariable name="axle[3].position" valueReference="3002" description="Position of axle 3 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 87 -->
+    <!-- 88 -->
     <ScalarVariable name="axle[4].position" valueReference="3003" description="Position of axle 4 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 88 -->
+    <!-- 89 -->
     <ScalarVariable name="axle[5].position" valueReference="3004" description="Position of axle 5 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 89 -->
+    <!-- 90 -->
     <ScalarVariable name="axle[6].position" valueReference="3005" description="Position of axle 6 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 90 -->
+    <!-- 91 -->
     <ScalarVariable name="axle[7].position" valueReference="3006" description="Position of axle 7 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 91 -->
+    <!-- 92 -->
     <ScalarVariable name="axle[8].position" valueReference="3007" description="Position of axle 8 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 92 -->
+    <!-- 93 -->
     <ScalarVariable name="axle[9].position" valueReference="3008" description="Position of axle 9 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 93 -->
+    <!-- 94 -->
     <ScalarVariable name="axle[10].position" valueReference="3009" description="Position of axle 10 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 94 -->
+    <!-- 95 -->
     <ScalarVariable name="axle[11].position" valueReference="3010" description="Position of axle 11 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 95 -->
+    <!-- 96 -->
     <ScalarVariable name="axle[12].position" valueReference="3011" description="Position of axle 12 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 96 -->
+    <!-- 97 -->
     <ScalarVariable name="axle[13].position" valueReference="3012" description="Position of axle 13 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 97 -->
+    <!-- 98 -->
     <ScalarVariable name="axle[14].position" valueReference="3013" description="Position of axle 14 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 98 -->
+    <!-- 99 -->
     <ScalarVariable name="axle[15].position" valueReference="3014" description="Position of axle 15 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 99 -->
+    <!-- 100 -->
     <ScalarVariable name="axle[16].position" valueReference="3015" description="Position of axle 16 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 100 -->
+    <!-- 101 -->
     <ScalarVariable name="axle[17].position" valueReference="3016" description="Position of axle 17 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 101 -->
+    <!-- 102 -->
     <ScalarVariable name="axle[18].position" valueReference="3017" description="Position of axle 18 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 102 -->
+    <!-- 103 -->
     <ScalarVariable name="axle[19].position" valueReference="3018" description="Position of axle 19 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 103 -->
+    <!-- 104 -->
     <ScalarVariable name="axle[20].position" valueReference="3019" description="Position of axle 20 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 104 -->
+    <!-- 105 -->
     <ScalarVariable name="axle[21].position" valueReference="3020" description="Position of axle 21 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 105 -->
+    <!-- 106 -->
     <ScalarVariable name="axle[22].position" valueReference="3021" description="Position of axle 22 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 106 -->
+    <!-- 107 -->
     <ScalarVariable name="axle[23].position" valueReference="3022" description="Position of axle 23 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 107 -->
+    <!-- 108 -->
     <ScalarVariable name="axle[24].position" valueReference="3023" description="Position of axle 24 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 108 -->
+    <!-- 109 -->
     <ScalarVariable name="axle[25].position" valueReference="3024" description="Position of axle 25 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 109 -->
+    <!-- 110 -->
     <ScalarVariable name="axle[26].position" valueReference="3025" description="Position of axle 26 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 110 -->
+    <!-- 111 -->
     <ScalarVariable name="axle[27].position" valueReference="3026" description="Position of axle 27 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 111 -->
+    <!-- 112 -->
     <ScalarVariable name="axle[28].position" valueReference="3027" description="Position of axle 28 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 112 -->
+    <!-- 113 -->
     <ScalarVariable name="axle[29].position" valueReference="3028" description="Position of axle 29 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 113 -->
+    <!-- 114 -->
     <ScalarVariable name="axle[30].position" valueReference="3029" description="Position of axle 30 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 114 -->
+    <!-- 115 -->
     <ScalarVariable name="axle[31].position" valueReference="3030" description="Position of axle 31 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 115 -->
+    <!-- 116 -->
     <ScalarVariable name="axle[32].position" valueReference="3031" description="Position of axle 32 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 116 -->
+    <!-- 117 -->
     <ScalarVariable name="axle[33].position" valueReference="3032" description="Position of axle 33 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 117 -->
+    <!-- 118 -->
     <ScalarVariable name="axle[34].position" valueReference="3033" description="Position of axle 34 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 118 -->
+    <!-- 119 -->
     <ScalarVariable name="axle[35].position" valueReference="3034" description="Position of axle 35 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 119 -->
+    <!-- 120 -->
     <ScalarVariable name="axle[36].position" valueReference="3035" description="Position of axle 36 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 120 -->
+    <!-- 121 -->
     <ScalarVariable name="axle[37].position" valueReference="3036" description="Position of axle 37 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 121 -->
+    <!-- 122 -->
     <ScalarVariable name="axle[38].position" valueReference="3037" description="Position of axle 38 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 122 -->
+    <!-- 123 -->
     <ScalarVariable name="axle[39].position" valueReference="3038" description="Position of axle 39 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 123 -->
+    <!-- 124 -->
     <ScalarVariable name="axle[40].position" valueReference="3039" description="Position of axle 40 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 124 -->
+    <!-- 125 -->
     <ScalarVariable name="axle[41].position" valueReference="3040" description="Position of axle 41 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 125 -->
+    <!-- 126 -->
     <ScalarVariable name="axle[42].position" valueReference="3041" description="Position of axle 42 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 126 -->
+    <!-- 127 -->
     <ScalarVariable name="axle[43].position" valueReference="3042" description="Position of axle 43 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 127 -->
+    <!-- 128 -->
     <ScalarVariable name="axle[44].position" valueReference="3043" description="Position of axle 44 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 128 -->
+    <!-- 129 -->
     <ScalarVariable name="axle[45].position" valueReference="3044" description="Position of axle 45 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 129 -->
+    <!-- 130 -->
     <ScalarVariable name="axle[46].position" valueReference="3045" description="Position of axle 46 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 130 -->
+    <!-- 131 -->
     <ScalarVariable name="axle[47].position" valueReference="3046" description="Position of axle 47 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 131 -->
+    <!-- 132 -->
     <ScalarVariable name="axle[48].position" valueReference="3047" description="Position of axle 48 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 132 -->
+    <!-- 133 -->
     <ScalarVariable name="axle[49].position" valueReference="3048" description="Position of axle 49 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 133 -->
+    <!-- 134 -->
     <ScalarVariable name="axle[50].position" valueReference="3049" description="Position of axle 50 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 134 -->
+    <!-- 135 -->
     <ScalarVariable name="axle[51].position" valueReference="3050" description="Position of axle 51 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 135 -->
+    <!-- 136 -->
     <ScalarVariable name="axle[52].position" valueReference="3051" description="Position of axle 52 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 136 -->
+    <!-- 137 -->
     <ScalarVariable name="axle[53].position" valueReference="3052" description="Position of axle 53 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 137 -->
+    <!-- 138 -->
     <ScalarVariable name="axle[54].position" valueReference="3053" description="Position of axle 54 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 138 -->
+    <!-- 139 -->
     <ScalarVariable name="axle[55].position" valueReference="3054" description="Position of axle 55 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 139 -->
+    <!-- 140 -->
     <ScalarVariable name="axle[56].position" valueReference="3055" description="Position of axle 56 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 140 -->
+    <!-- 141 -->
     <ScalarVariable name="axle[57].position" valueReference="3056" description="Position of axle 57 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 141 -->
+    <!-- 142 -->
     <ScalarVariable name="axle[58].position" valueReference="3057" description="Position of axle 58 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 142 -->
+    <!-- 143 -->
     <ScalarVariable name="axle[59].position" valueReference="3058" description="Position of axle 59 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 143 -->
+    <!-- 144 -->
     <ScalarVariable name="axle[60].position" valueReference="3059" description="Position of axle 60 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 144 -->
+    <!-- 145 -->
     <ScalarVariable name="axle[61].position" valueReference="3060" description="Position of axle 61 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 145 -->
+    <!-- 146 -->
     <ScalarVariable name="axle[62].position" valueReference="3061" description="Position of axle 62 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 146 -->
+    <!-- 147 -->
     <ScalarVariable name="axle[63].position" valueReference="3062" description="Position of axle 63 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 147 -->
+    <!-- 148 -->
     <ScalarVariable name="axle[64].position" valueReference="3063" description="Position of axle 64 along the beam, v*t - its distance behind the leading axle; 0 above train.axles" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 148 -->
+    <!-- 149 -->
     <ScalarVariable name="vehicle[1].acceleration" valueReference="4000" description="Vertical acceleration of vehicle 1 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 149 -->
+    <!-- 150 -->
     <ScalarVariable name="vehicle[2].acceleration" valueReference="4001" description="Vertical acceleration of vehicle 2 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 150 -->
+    <!-- 151 -->
     <ScalarVariable name="vehicle[3].acceleration" valueReference="4002" description="Vertical acceleration of vehicle 3 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 151 -->
+    <!-- 152 -->
     <ScalarVariable name="vehicle[4].acceleration" valueReference="4003" description="Vertical acceleration of vehicle 4 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 152 -->
+    <!-- 153 -->
     <ScalarVariable name="vehicle[5].acceleration" valueReference="4004" description="Vertical acceleration of vehicle 5 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 153 -->
+    <!-- 154 -->
     <ScalarVariable name="vehicle[6].acceleration" valueReference="4005" description="Vertical acceleration of vehicle 6 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 154 -->
+    <!-- 155 -->
     <ScalarVariable name="vehicle[7].acceleration" valueReference="4006" description="Vertical acceleration of vehicle 7 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 155 -->
+    <!-- 156 -->
     <ScalarVariable name="vehicle[8].acceleration" valueReference="4007" description="Vertical acceleration of vehicle 8 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 156 -->
+    <!-- 157 -->
     <ScalarVariable name="vehicle[9].acceleration" valueReference="4008" description="Vertical acceleration of vehicle 9 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 157 -->
+    <!-- 158 -->
     <ScalarVariable name="vehicle[10].acceleration" valueReference="4009" description="Vertical acceleration of vehicle 10 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 158 -->
+    <!-- 159 -->
     <ScalarVariable name="vehicle[11].acceleration" valueReference="4010" description="Vertical acceleration of vehicle 11 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 159 -->
+    <!-- 160 -->
     <ScalarVariable name="vehicle[12].acceleration" valueReference="4011" description="Vertical acceleration of vehicle 12 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 160 -->
+    <!-- 161 -->
     <ScalarVariable name="vehicle[13].acceleration" valueReference="4012" description="Vertical acceleration of vehicle 13 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 161 -->
+    <!-- 162 -->
     <ScalarVariable name="vehicle[14].acceleration" valueReference="4013" description="Vertical acceleration of vehicle 14 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 162 -->
+    <!-- 163 -->
     <ScalarVariable name="vehicle[15].acceleration" valueReference="4014" description="Vertical acceleration of vehicle 15 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 163 -->
+    <!-- 164 -->
     <ScalarVariable name="vehicle[16].acceleration" valueReference="4015" description="Vertical acceleration of vehicle 16 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 164 -->
+    <!-- 165 -->
     <ScalarVariable name="vehicle[17].acceleration" valueReference="4016" description="Vertical acceleration of vehicle 17 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 165 -->
+    <!-- 166 -->
     <ScalarVariable name="vehicle[18].acceleration" valueReference="4017" description="Vertical acceleration of vehicle 18 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 166 -->
+    <!-- 167 -->
     <ScalarVariable name="vehicle[19].acceleration" valueReference="4018" description="Vertical acceleration of vehicle 19 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 167 -->
+    <!-- 168 -->
     <ScalarVariable name="vehicle[20].acceleration" valueReference="4019" description="Vertical acceleration of vehicle 20 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 168 -->
+    <!-- 169 -->
     <ScalarVariable name="vehicle[21].acceleration" valueReference="4020" description="Vertical acceleration of vehicle 21 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 169 -->
+    <!-- 170 -->
     <ScalarVariable name="vehicle[22].acceleration" valueReference="4021" description="Vertical acceleration of vehicle 22 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 170 -->
+    <!-- 171 -->
     <ScalarVariable name="vehicle[23].acceleration" valueReference="4022" description="Vertical acceleration of vehicle 23 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 171 -->
+    <!-- 172 -->
     <ScalarVariable name="vehicle[24].acceleration" valueReference="4023" description="Vertical acceleration of vehicle 24 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 172 -->
+    <!-- 173 -->
     <ScalarVariable name="vehicle[25].acceleration" valueReference="4024" description="Vertical acceleration of vehicle 25 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 173 -->
+    <!-- 174 -->
     <ScalarVariable name="vehicle[26].acceleration" valueReference="4025" description="Vertical acceleration of vehicle 26 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 174 -->
+    <!-- 175 -->
     <ScalarVariable name="vehicle[27].acceleration" valueReference="4026" description="Vertical acceleration of vehicle 27 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 175 -->
+    <!-- 176 -->
     <ScalarVariable name="vehicle[28].acceleration" valueReference="4027" description="Vertical acceleration of vehicle 28 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 176 -->
+    <!-- 177 -->
     <ScalarVariable name="vehicle[29].acceleration" valueReference="4028" description="Vertical acceleration of vehicle 29 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 177 -->
+    <!-- 178 -->
     <ScalarVariable name="vehicle[30].acceleration" valueReference="4029" description="Vertical acceleration of vehicle 30 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 178 -->
+    <!-- 179 -->
     <ScalarVariable name="vehicle[31].acceleration" valueReference="4030" description="Vertical acceleration of vehicle 31 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 179 -->
+    <!-- 180 -->
     <ScalarVariable name="vehicle[32].acceleration" valueReference="4031" description="Vertical acceleration of vehicle 32 (file order) at its body&apos;s centre of gravity, positive downward; 0 for force vehicles and above train.vehicles" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 180 -->
+    <!-- 181 -->
     <ScalarVariable name="band.frequency" valueReference="103" description="Upper end of the deck-acceleration band of EN 1990 A2.4.4.2.1, max(30 Hz, 1.5*f1, f3), f1 and f3 the beam&apos;s first and third natural frequencies" causality="calculatedParameter" variability="fixed">
       <Real unit="Hz"/>
     </ScalarVariable>
-    <!-- 181 -->
+    <!-- 182 -->
     <ScalarVariable name="band.modes" valueReference="104" description="Number of the computed modes (beam.modes) with a natural frequency up to band.frequency: the modes that make section[k].a_band" causality="calculatedParameter" variability="fixed">
       <Integer/>
     </ScalarVariable>
-    <!-- 182 -->
+    <!-- 183 -->
     <ScalarVariable name="quasiStatic.w_mid" valueReference="105" description="Quasi-static maximum of w_mid: the largest mid-span deflection under the train&apos;s static axle loads at any position (the denominator of the dynamic amplification max w_mid / quasiStatic.w_mid of vbi check)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 183 -->
+    <!-- 184 -->
     <ScalarVariable name="train.length" valueReference="106" description="Distance of the train&apos;s last axle behind its leading one; the last axle leaves the beam at t = (beam.length + train.length)/train.speed" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 184 -->
+    <!-- 185 -->
     <ScalarVariable name="solver.internalStep" valueReference="107" description="Internal integration step h: solver.step if &gt; 0, else the automatic step for this beam, train and speed" causality="calculatedParameter" variability="fixed">
       <Real unit="s"/>
     </ScalarVariable>
-    <!-- 185 -->
+    <!-- 186 -->
     <ScalarVariable name="train.label" valueReference="108" description="The train&apos;s own name (a built-in name, or the name in its train file), by which vbi check names its rows" causality="calculatedParameter" variability="fixed">
       <String/>
     </ScalarVariable>
-    <!-- 186 -->
+    <!-- 187 -->
     <ScalarVariable name="check.samplingStep" valueReference="109" description="Step vbi check samples a crossing at, t = i*h: solver.internalStep for trains with suspensions, for moving-force trains (known in closed form) solver.step if &gt; 0, else 72 samples per period of the fastest motion that matters" causality="calculatedParameter" variability="fixed">
       <Real unit="s"/>
     </ScalarVariable>
-    <!-- 187 -->
+    <!-- 188 -->
     <ScalarVariable name="section[1].x" valueReference="5000" description="Position x of section 1 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 188 -->
+    <!-- 189 -->
     <ScalarVariable name="section[2].x" valueReference="5001" description="Position x of section 2 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 189 -->
+    <!-- 190 -->
     <ScalarVariable name="section[3].x" valueReference="5002" description="Position x of section 3 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 190 -->
+    <!-- 191 -->
     <ScalarVariable name="section[4].x" valueReference="5003" description="Position x of section 4 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 191 -->
+    <!-- 192 -->
     <ScalarVariable name="section[5].x" valueReference="5004" description="Position x of section 5 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 192 -->
+    <!-- 193 -->
     <ScalarVariable name="section[6].x" valueReference="5005" description="Position x of section 6 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 193 -->
+    <!-- 194 -->
     <ScalarVariable name="section[7].x" valueReference="5006" description="Position x of section 7 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 194 -->
+    <!-- 195 -->
     <ScalarVariable name="section[8].x" valueReference="5007" description="Position x of section 8 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 195 -->
+    <!-- 196 -->
     <ScalarVariable name="section[9].x" valueReference="5008" description="Position x of section 9 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 196 -->
+    <!-- 197 -->
     <ScalarVariable name="section[10].x" valueReference="5009" description="Position x of section 10 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 197 -->
+    <!-- 198 -->
     <ScalarVariable name="section[11].x" valueReference="5010" description="Position x of section 11 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 198 -->
+    <!-- 199 -->
     <ScalarVariable name="section[12].x" valueReference="5011" description="Position x of section 12 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 199 -->
+    <!-- 200 -->
     <ScalarVariable name="section[13].x" valueReference="5012" description="Position x of section 13 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 200 -->
+    <!-- 201 -->
     <ScalarVariable name="section[14].x" valueReference="5013" description="Position x of section 14 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 201 -->
+    <!-- 202 -->
     <ScalarVariable name="section[15].x" valueReference="5014" description="Position x of section 15 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 202 -->
+    <!-- 203 -->
     <ScalarVariable name="section[16].x" valueReference="5015" description="Position x of section 16 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 203 -->
+    <!-- 204 -->
     <ScalarVariable name="section[17].x" valueReference="5016" description="Position x of section 17 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 204 -->
+    <!-- 205 -->
     <ScalarVariable name="section[18].x" valueReference="5017" description="Position x of section 18 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 205 -->
+    <!-- 206 -->
     <ScalarVariable name="section[19].x" valueReference="5018" description="Position x of section 19 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 206 -->
+    <!-- 207 -->
     <ScalarVariable name="section[20].x" valueReference="5019" description="Position x of section 20 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 207 -->
+    <!-- 208 -->
     <ScalarVariable name="section[21].x" valueReference="5020" description="Position x of section 21 along the beam; the 21 sections divide the span into 20 equal parts, supports included (section 1 at x = 0, section 21 at x = beam.length)" causality="calculatedParameter" variability="fixed">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 208 -->
+    <!-- 209 -->
     <ScalarVariable name="section[1].w" valueReference="5100" description="Beam deflection w(x, t) at section 1 (x = section[1].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 209 -->
+    <!-- 210 -->
     <ScalarVariable name="section[2].w" valueReference="5101" description="Beam deflection w(x, t) at section 2 (x = section[2].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 210 -->
+    <!-- 211 -->
     <ScalarVariable name="section[3].w" valueReference="5102" description="Beam deflection w(x, t) at section 3 (x = section[3].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 211 -->
+    <!-- 212 -->
     <ScalarVariable name="section[4].w" valueReference="5103" description="Beam deflection w(x, t) at section 4 (x = section[4].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 212 -->
+    <!-- 213 -->
     <ScalarVariable name="section[5].w" valueReference="5104" description="Beam deflection w(x, t) at section 5 (x = section[5].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 213 -->
+    <!-- 214 -->
     <ScalarVariable name="section[6].w" valueReference="5105" description="Beam deflection w(x, t) at section 6 (x = section[6].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 214 -->
+    <!-- 215 -->
     <ScalarVariable name="section[7].w" valueReference="5106" description="Beam deflection w(x, t) at section 7 (x = section[7].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 215 -->
+    <!-- 216 -->
     <ScalarVariable name="section[8].w" valueReference="5107" description="Beam deflection w(x, t) at section 8 (x = section[8].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 216 -->
+    <!-- 217 -->
     <ScalarVariable name="section[9].w" valueReference="5108" description="Beam deflection w(x, t) at section 9 (x = section[9].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 217 -->
+    <!-- 218 -->
     <ScalarVariable name="section[10].w" valueReference="5109" description="Beam deflection w(x, t) at section 10 (x = section[10].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 218 -->
+    <!-- 219 -->
     <ScalarVariable name="section[11].w" valueReference="5110" description="Beam deflection w(x, t) at section 11 (x = section[11].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 219 -->
+    <!-- 220 -->
     <ScalarVariable name="section[12].w" valueReference="5111" description="Beam deflection w(x, t) at section 12 (x = section[12].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 220 -->
+    <!-- 221 -->
     <ScalarVariable name="section[13].w" valueReference="5112" description="Beam deflection w(x, t) at section 13 (x = section[13].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 221 -->
+    <!-- 222 -->
     <ScalarVariable name="section[14].w" valueReference="5113" description="Beam deflection w(x, t) at section 14 (x = section[14].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 222 -->
+    <!-- 223 -->
     <ScalarVariable name="section[15].w" valueReference="5114" description="Beam deflection w(x, t) at section 15 (x = section[15].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 223 -->
+    <!-- 224 -->
     <ScalarVariable name="section[16].w" valueReference="5115" description="Beam deflection w(x, t) at section 16 (x = section[16].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 224 -->
+    <!-- 225 -->
     <ScalarVariable name="section[17].w" valueReference="5116" description="Beam deflection w(x, t) at section 17 (x = section[17].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 225 -->
+    <!-- 226 -->
     <ScalarVariable name="section[18].w" valueReference="5117" description="Beam deflection w(x, t) at section 18 (x = section[18].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 226 -->
+    <!-- 227 -->
     <ScalarVariable name="section[19].w" valueReference="5118" description="Beam deflection w(x, t) at section 19 (x = section[19].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 227 -->
+    <!-- 228 -->
     <ScalarVariable name="section[20].w" valueReference="5119" description="Beam deflection w(x, t) at section 20 (x = section[20].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 228 -->
+    <!-- 229 -->
     <ScalarVariable name="section[21].w" valueReference="5120" description="Beam deflection w(x, t) at section 21 (x = section[21].x), positive downward, all modes" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 229 -->
+    <!-- 230 -->
     <ScalarVariable name="section[1].a_band" valueReference="5200" description="Deck acceleration at section 1 (x = section[1].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 230 -->
+    <!-- 231 -->
     <ScalarVariable name="section[2].a_band" valueReference="5201" description="Deck acceleration at section 2 (x = section[2].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 231 -->
+    <!-- 232 -->
     <ScalarVariable name="section[3].a_band" valueReference="5202" description="Deck acceleration at section 3 (x = section[3].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 232 -->
+    <!-- 233 -->
     <ScalarVariable name="section[4].a_band" valueReference="5203" description="Deck acceleration at section 4 (x = section[4].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 233 -->
+    <!-- 234 -->
     <ScalarVariable name="section[5].a_band" valueReference="5204" description="Deck acceleration at section 5 (x = section[5].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 234 -->
+    <!-- 235 -->
     <ScalarVariable name="section[6].a_band" valueReference="5205" description="Deck acceleration at section 6 (x = section[6].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 235 -->
+    <!-- 236 -->
     <ScalarVariable name="section[7].a_band" valueReference="5206" description="Deck acceleration at section 7 (x = section[7].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 236 -->
+    <!-- 237 -->
     <ScalarVariable name="section[8].a_band" valueReference="5207" description="Deck acceleration at section 8 (x = section[8].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 237 -->
+    <!-- 238 -->
     <ScalarVariable name="section[9].a_band" valueReference="5208" description="Deck acceleration at section 9 (x = section[9].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 238 -->
+    <!-- 239 -->
     <ScalarVariable name="section[10].a_band" valueReference="5209" description="Deck acceleration at section 10 (x = section[10].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 239 -->
+    <!-- 240 -->
     <ScalarVariable name="section[11].a_band" valueReference="5210" description="Deck acceleration at section 11 (x = section[11].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 240 -->
+    <!-- 241 -->
     <ScalarVariable name="section[12].a_band" valueReference="5211" description="Deck acceleration at section 12 (x = section[12].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 241 -->
+    <!-- 242 -->
     <ScalarVariable name="section[13].a_band" valueReference="5212" description="Deck acceleration at section 13 (x = section[13].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 242 -->
+    <!-- 243 -->
     <ScalarVariable name="section[14].a_band" valueReference="5213" description="Deck acceleration at section 14 (x = section[14].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 243 -->
+    <!-- 244 -->
     <ScalarVariable name="section[15].a_band" valueReference="5214" description="Deck acceleration at section 15 (x = section[15].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 244 -->
+    <!-- 245 -->
     <ScalarVariable name="section[16].a_band" valueReference="5215" description="Deck acceleration at section 16 (x = section[16].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 245 -->
+    <!-- 246 -->
     <ScalarVariable name="section[17].a_band" valueReference="5216" description="Deck acceleration at section 17 (x = section[17].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 246 -->
+    <!-- 247 -->
     <ScalarVariable name="section[18].a_band" valueReference="5217" description="Deck acceleration at section 18 (x = section[18].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 247 -->
+    <!-- 248 -->
     <ScalarVariable name="section[19].a_band" valueReference="5218" description="Deck acceleration at section 19 (x = section[19].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 248 -->
+    <!-- 249 -->
     <ScalarVariable name="section[20].a_band" valueReference="5219" description="Deck acceleration at section 20 (x = section[20].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 249 -->
+    <!-- 250 -->
     <ScalarVariable name="section[21].a_band" valueReference="5220" description="Deck acceleration at section 21 (x = section[21].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 250 -->
+    <!-- 251 -->
     <ScalarVariable name="section[1].M" valueReference="5300" description="Bending moment M = -EI d2w/dx2 at section 1 (x = section[1].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 251 -->
+    <!-- 252 -->
     <ScalarVariable name="section[2].M" valueReference="5301" description="Bending moment M = -EI d2w/dx2 at section 2 (x = section[2].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 252 -->
+    <!-- 253 -->
     <ScalarVariable name="section[3].M" valueReference="5302" description="Bending moment M = -EI d2w/dx2 at section 3 (x = section[3].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 253 -->
+    <!-- 254 -->
     <ScalarVariable name="section[4].M" valueReference="5303" description="Bending moment M = -EI d2w/dx2 at section 4 (x = section[4].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 254 -->
+    <!-- 255 -->
     <ScalarVariable name="section[5].M" valueReference="5304" description="Bending moment M = -EI d2w/dx2 at section 5 (x = section[5].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 255 -->
+    <!-- 256 -->
     <ScalarVariable name="section[6].M" valueReference="5305" description="Bending moment M = -EI d2w/dx2 at section 6 (x = section[6].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 256 -->
+    <!-- 257 -->
     <ScalarVariable name="section[7].M" valueReference="5306" description="Bending moment M = -EI d2w/dx2 at section 7 (x = section[7].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 257 -->
+    <!-- 258 -->
     <ScalarVariable name="section[8].M" valueReference="5307" description="Bending moment M = -EI d2w/dx2 at section 8 (x = section[8].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 258 -->
+    <!-- 259 -->
     <ScalarVariable name="section[9].M" valueReference="5308" description="Bending moment M = -EI d2w/dx2 at section 9 (x = section[9].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 259 -->
+    <!-- 260 -->
     <ScalarVariable name="section[10].M" valueReference="5309" description="Bending moment M = -EI d2w/dx2 at section 10 (x = section[10].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 260 -->
+    <!-- 261 -->
     <ScalarVariable name="section[11].M" valueReference="5310" description="Bending moment M = -EI d2w/dx2 at section 11 (x = section[11].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 261 -->
+    <!-- 262 -->
     <ScalarVariable name="section[12].M" valueReference="5311" description="Bending moment M = -EI d2w/dx2 at section 12 (x = section[12].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 262 -->
+    <!-- 263 -->
     <ScalarVariable name="section[13].M" valueReference="5312" description="Bending moment M = -EI d2w/dx2 at section 13 (x = section[13].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 263 -->
+    <!-- 264 -->
     <ScalarVariable name="section[14].M" valueReference="5313" description="Bending moment M = -EI d2w/dx2 at section 14 (x = section[14].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 264 -->
+    <!-- 265 -->
     <ScalarVariable name="section[15].M" valueReference="5314" description="Bending moment M = -EI d2w/dx2 at section 15 (x = section[15].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 265 -->
+    <!-- 266 -->
     <ScalarVariable name="section[16].M" valueReference="5315" description="Bending moment M = -EI d2w/dx2 at section 16 (x = section[16].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 266 -->
+    <!-- 267 -->
     <ScalarVariable name="section[17].M" valueReference="5316" description="Bending moment M = -EI d2w/dx2 at section 17 (x = section[17].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 267 -->
+    <!-- 268 -->
     <ScalarVariable name="section[18].M" valueReference="5317" description="Bending moment M = -EI d2w/dx2 at section 18 (x = section[18].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 268 -->
+    <!-- 269 -->
     <ScalarVariable name="section[19].M" valueReference="5318" description="Bending moment M = -EI d2w/dx2 at section 19 (x = section[19].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 269 -->
+    <!-- 270 -->
     <ScalarVariable name="section[20].M" valueReference="5319" description="Bending moment M = -EI d2w/dx2 at section 20 (x = section[20].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 270 -->
+    <!-- 271 -->
     <ScalarVariable name="section[21].M" valueReference="5320" description="Bending moment M = -EI d2w/dx2 at section 21 (x = section[21].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 271 -->
+    <!-- 272 -->
     <ScalarVariable name="section[1].V" valueReference="5400" description="Shear force V = -EI d3w/dx3 at section 1 (x = section[1].x; just right of a load there), with the static correction (as section[1].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 272 -->
+    <!-- 273 -->
     <ScalarVariable name="section[2].V" valueReference="5401" description="Shear force V = -EI d3w/dx3 at section 2 (x = section[2].x; just right of a load there), with the static correction (as section[2].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 273 -->
+    <!-- 274 -->
     <ScalarVariable name="section[3].V" valueReference="5402" description="Shear force V = -EI d3w/dx3 at section 3 (x = section[3].x; just right of a load there), with the static correction (as section[3].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 274 -->
+    <!-- 275 -->
     <ScalarVariable name="section[4].V" valueReference="5403" description="Shear force V = -EI d3w/dx3 at section 4 (x = section[4].x; just right of a load there), with the static correction (as section[4].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 275 -->
+    <!-- 276 -->
     <ScalarVariable name="section[5].V" valueReference="5404" description="Shear force V = -EI d3w/dx3 at section 5 (x = section[5].x; just right of a load there), with the static correction (as section[5].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 276 -->
+    <!-- 277 -->
     <ScalarVariable name="section[6].V" valueReference="5405" description="Shear force V = -EI d3w/dx3 at section 6 (x = section[6].x; just right of a load there), with the static correction (as section[6].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 277 -->
+    <!-- 278 -->
     <ScalarVariable name="section[7].V" valueReference="5406" description="Shear force V = -EI d3w/dx3 at section 7 (x = section[7].x; just right of a load there), with the static correction (as section[7].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 278 -->
+    <!-- 279 -->
     <ScalarVariable name="section[8].V" valueReference="5407" description="Shear force V = -EI d3w/dx3 at section 8 (x = section[8].x; just right of a load there), with the static correction (as section[8].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 279 -->
+    <!-- 280 -->
     <ScalarVariable name="section[9].V" valueReference="5408" description="Shear force V = -EI d3w/dx3 at section 9 (x = section[9].x; just right of a load there), with the static correction (as section[9].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 280 -->
+    <!-- 281 -->
     <ScalarVariable name="section[10].V" valueReference="5409" description="Shear force V = -EI d3w/dx3 at section 10 (x = section[10].x; just right of a load there), with the static correction (as section[10].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 281 -->
+    <!-- 282 -->
     <ScalarVariable name="section[11].V" valueReference="5410" description="Shear force V = -EI d3w/dx3 at section 11 (x = section[11].x; just right of a load there), with the static correction (as section[11].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 282 -->
+    <!-- 283 -->
     <ScalarVariable name="section[12].V" valueReference="5411" description="Shear force V = -EI d3w/dx3 at section 12 (x = section[12].x; just right of a load there), with the static correction (as section[12].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 283 -->
+    <!-- 284 -->
     <ScalarVariable name="section[13].V" valueReference="5412" description="Shear force V = -EI d3w/dx3 at section 13 (x = section[13].x; just right of a load there), with the static correction (as section[13].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 284 -->
+    <!-- 285 -->
     <ScalarVariable name="section[14].V" valueReference="5413" description="Shear force V = -EI d3w/dx3 at section 14 (x = section[14].x; just right of a load there), with the static correction (as section[14].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 285 -->
+    <!-- 286 -->
     <ScalarVariable name="section[15].V" valueReference="5414" description="Shear force V = -EI d3w/dx3 at section 15 (x = section[15].x; just right of a load there), with the static correction (as section[15].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 286 -->
+    <!-- 287 -->
     <ScalarVariable name="section[16].V" valueReference="5415" description="Shear force V = -EI d3w/dx3 at section 16 (x = section[16].x; just right of a load there), with the static correction (as section[16].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 287 -->
+    <!-- 288 -->
     <ScalarVariable name="section[17].V" valueReference="5416" description="Shear force V = -EI d3w/dx3 at section 17 (x = section[17].x; just right of a load there), with the static correction (as section[17].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 288 -->
+    <!-- 289 -->
     <ScalarVariable name="section[18].V" valueReference="5417" description="Shear force V = -EI d3w/dx3 at section 18 (x = section[18].x; just right of a load there), with the static correction (as section[18].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 289 -->
+    <!-- 290 -->
     <ScalarVariable name="section[19].V" valueReference="5418" description="Shear force V = -EI d3w/dx3 at section 19 (x = section[19].x; just right of a load there), with the static correction (as section[19].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 290 -->
+    <!-- 291 -->
     <ScalarVariable name="section[20].V" valueReference="5419" description="Shear force V = -EI d3w/dx3 at section 20 (x = section[20].x; just right of a load there), with the static correction (as section[20].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 291 -->
+    <!-- 292 -->
     <ScalarVariable name="section[21].V" valueReference="5420" description="Shear force V = -EI d3w/dx3 at section 21 (x = section[21].x; just right of a load there), with the static correction (as section[21].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="15" dependencies=""/>
       <Unknown index="16" dependencies=""/>
       <Unknown index="17" dependencies=""/>
       <Unknown index="18" dependencies=""/>
@@ -1374,7 +1377,7 @@
       <Unknown index="177" dependencies=""/>
       <Unknown index="178" dependencies=""/>
       <Unknown index="179" dependencies=""/>
-      <Unknown index="208" dependencies=""/>
+      <Unknown index="180" dependencies=""/>
       <Unknown index="209" dependencies=""/>
       <Unknown index="210" dependencies=""/>
       <Unknown index="211" dependencies=""/>
@@ -1458,9 +1461,9 @@
       <Unknown index="289" dependencies=""/>
       <Unknown index="290" dependencies=""/>
       <Unknown index="291" dependencies=""/>
+      <Unknown index="292" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="13"/>
       <Unknown index="14"/>
       <Unknown index="15"/>
       <Unknown index="16"/>
@@ -1739,6 +1742,7 @@
       <Unknown index="289"/>
       <Unknown index="290"/>
       <Unknown index="291"/>
+      <Unknown index="292"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -3,7 +3,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="VehicleBridge"
-  guid="{881738c3-b1ce-fb96-6021-0001936c4ec1}"
+  guid="{d7869022-c1bd-f11e-4ba0-addc6dfc7219}"
   description="A two-degree-of-freedom vehicle (mass, pitch inertia, two spring-dashpot axles) crossing a simply supported Euler-Bernoulli beam at constant speed; modal beam, generalized-alpha time stepping"
   version="0.1.0"
   generationTool="vbi fmu-build"
@@ -112,61 +112,64 @@
       <Real unit="1" min="0.0" max="1.0" start="0.5"/>
     </ScalarVariable>
     <!-- 17 -->
+    <ScalarVariable name="solver.tolerance" valueReference="16" description="Relative local error per step of the error-controlled automatic step (solver.step = 0); 0 selects the fixed rule-based automatic step" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0.0" max="0.1" start="0.0"/>
+    </ScalarVariable>
+    <!-- 18 -->
     <ScalarVariable name="Q1" valueReference="1000" description="Contact force Q1 of the rear axle (at x_rear)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 18 -->
+    <!-- 19 -->
     <ScalarVariable name="Q2" valueReference="1001" description="Contact force Q2 of the front axle (at x_front)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 19 -->
+    <!-- 20 -->
     <ScalarVariable name="w_mid" valueReference="1002" description="Beam deflection at mid-span w(L/2, t)" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 20 -->
+    <!-- 21 -->
     <ScalarVariable name="u" valueReference="1003" description="Vertical displacement u of the vehicle&apos;s centre of gravity" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 21 -->
+    <!-- 22 -->
     <ScalarVariable name="theta" valueReference="1004" description="Pitch rotation theta of the vehicle body" causality="output" variability="continuous">
       <Real unit="rad"/>
     </ScalarVariable>
-    <!-- 22 -->
+    <!-- 23 -->
     <ScalarVariable name="a_mid" valueReference="1005" description="Beam acceleration at mid-span d2w/dt2(L/2, t)" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- 23 -->
+    <!-- 24 -->
     <ScalarVariable name="M_mid" valueReference="1006" description="Bending moment at mid-span M(L/2, t) = -EI d2w/dx2" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 24 -->
+    <!-- 25 -->
     <ScalarVariable name="x_front" valueReference="1007" description="Position of the front axle along the beam, v*t" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 25 -->
+    <!-- 26 -->
     <ScalarVariable name="x_rear" valueReference="1008" description="Position of the rear axle along the beam, v*t - W" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 26 -->
+    <!-- 27 -->
     <ScalarVariable name="w_mid_rate" valueReference="1009" description="Beam velocity at mid-span dw/dt(L/2, t)" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 27 -->
+    <!-- 28 -->
     <ScalarVariable name="u_rate" valueReference="1010" description="Vertical velocity du/dt of the vehicle&apos;s centre of gravity" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 28 -->
+    <!-- 29 -->
     <ScalarVariable name="theta_rate" valueReference="1011" description="Pitch rate dtheta/dt of the vehicle body" causality="output" variability="continuous">
       <Real unit="rad/s"/>
     </ScalarVariable>
-    <!-- 29 -->
+    <!-- 30 -->
     <ScalarVariable name="V_mid" valueReference="1012" description="Shear force at mid-span V(L/2, t) = -EI d3w/dx3" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="17" dependencies=""/>
       <Unknown index="18" dependencies=""/>
       <Unknown index="19" dependencies=""/>
       <Unknown index="20" dependencies=""/>
@@ -179,9 +182,9 @@
       <Unknown index="27" dependencies=""/>
       <Unknown index="28" dependencies=""/>
       <Unknown index="29" dependencies=""/>
+      <Unknown index="30" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="17"/>
       <Unknown index="18"/>
       <Unknown index="19"/>
       <Unknown index="20"/>
@@ -194,6 +197,7 @@
       <Unknown index="27"/>
       <Unknown index="28"/>
       <Unknown index="29"/>
+      <Unknown index="30"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -204,10 +204,15 @@ fn a_train_file_by_path_equals_train_simulation() {
     fmu_equals_physics(&f.display().to_string(), train, 50.0, 200, 1e-2);
 }
 
-/// Outputs at t = 1.2 s after steps of `h` (the last one shortened to land on 1.2 s).
-fn outputs_at_after_steps(h: f64) -> Vec<f64> {
+/// Outputs at t = 1.2 s after steps of `h` (the last one shortened to land on 1.2 s), with
+/// `solver.tolerance` set.
+fn outputs_at_after_steps_with(h: f64, tolerance: f64) -> Vec<f64> {
     let mut raw = Raw::new_model("steps", K);
     assert_eq!(set_train(&raw, "ice3-velaro-e.toml"), Fmi2Status::Ok);
+    assert_eq!(
+        raw.set_real(&[vr("solver.tolerance")], &[tolerance]),
+        Fmi2Status::Ok
+    );
     raw.init(None);
     let end = 1.2;
     let mut t = 0.0;
@@ -226,10 +231,25 @@ fn outputs_at_after_steps(h: f64) -> Vec<f64> {
 
 #[test]
 fn outputs_do_not_depend_on_the_communication_step() {
-    let a = outputs_at_after_steps(1e-2);
+    outputs_do_not_depend_on_the_communication_step_with(0.0);
+}
+
+#[test]
+fn error_controlled_outputs_do_not_depend_on_the_communication_step() {
+    outputs_do_not_depend_on_the_communication_step_with(1e-6);
+    // And the tolerance is used: the outputs differ from the rule-based step's.
+    let (a, b) = (
+        outputs_at_after_steps_with(1e-2, 0.0),
+        outputs_at_after_steps_with(1e-2, 1e-6),
+    );
+    assert_ne!(a, b);
+}
+
+fn outputs_do_not_depend_on_the_communication_step_with(tolerance: f64) {
+    let a = outputs_at_after_steps_with(1e-2, tolerance);
     let names = outputs();
     for h in [1e-3, 3.7e-3, 0.3] {
-        let b = outputs_at_after_steps(h);
+        let b = outputs_at_after_steps_with(h, tolerance);
         for ((x, y), (name, _)) in a.iter().zip(&b).zip(&names) {
             let scale = x.abs().max(y.abs()).max(1e-300);
             assert!(

@@ -26,7 +26,7 @@ use std::any::Any;
 pub const MAGIC: [u8; 8] = *b"VBIFMUS\0";
 /// Version of the serialized layout (2: the header before the model's state, for every model;
 /// 3: a coupled simulation's state is the train stepper's, vehicle DOFs in one vector).
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 /// Header length.
 pub const HEADER_LEN: usize = 8 + 4 + GUID_LEN + 8 + 8;
 /// Tag of a live [`FmuStateBox`].

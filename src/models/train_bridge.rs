@@ -64,7 +64,7 @@ pub const START_TRAIN: &str = "HSLM-A1";
 pub const START_SPEED: f64 = 83.33;
 
 /// The beam, gravity, contact and solver parameters taken from [`ParamId::ALL`].
-pub const PARAMS: [ParamId; 10] = [
+pub const PARAMS: [ParamId; 11] = [
     ParamId::BeamLength,
     ParamId::BeamArea,
     ParamId::BeamDensity,
@@ -75,6 +75,7 @@ pub const PARAMS: [ParamId; 10] = [
     ParamId::ContactTotalDerivative,
     ParamId::SolverStep,
     ParamId::SolverRhoInfinity,
+    ParamId::SolverTolerance,
 ];
 
 const TRAIN_NAME_VR: u32 = 100;

@@ -114,6 +114,11 @@ pub struct SolverParams {
     /// acceleration (no numerical damping), smaller values damp unresolved modes harder.
     #[serde(rename = "rhoInfinity", default = "default_rho_infinity")]
     pub rho_infinity: f64,
+    /// Relative local error allowed per step of the error-controlled automatic step
+    /// (`step = 0`) [-]; 0 takes the fixed rule-based automatic step instead. Not used with a
+    /// fixed `step` (see docs/integrator.md).
+    #[serde(default = "default_tolerance")]
+    pub tolerance: f64,
 }
 
 /// Every parameter of one simulation.
@@ -140,6 +145,12 @@ fn default_gravity() -> f64 {
 fn default_rho_infinity() -> f64 {
     0.5
 }
+/// Default of `solver.tolerance`, chosen so that the presets and an HSLM-A1 crossing meet the
+/// accuracy targets of docs/integrator.md.
+pub const DEFAULT_TOLERANCE: f64 = 0.0;
+fn default_tolerance() -> f64 {
+    DEFAULT_TOLERANCE
+}
 
 impl Default for ContactParams {
     fn default() -> Self {
@@ -154,6 +165,7 @@ impl Default for SolverParams {
         Self {
             step: 0.0,
             rho_infinity: default_rho_infinity(),
+            tolerance: default_tolerance(),
         }
     }
 }
@@ -294,6 +306,7 @@ param_table! {
     ContactTotalDerivative => "contact.totalDerivative", Boolean, "", 0.0, 1.0, "true: dashpot rate is the total derivative dw/dt + v*dw/dx under the axle; false: the thesis' partial derivative";
     SolverStep => "solver.step", Real, "s", 0.0, 1.0, "Internal integration step; 0 selects the automatic step";
     SolverRhoInfinity => "solver.rhoInfinity", Real, "1", 0.0, 1.0, "Generalized-alpha spectral radius at infinite frequency (1 = Newmark average acceleration)";
+    SolverTolerance => "solver.tolerance", Real, "1", 0.0, 1e-1, "Relative local error per step of the error-controlled automatic step (solver.step = 0); 0 selects the fixed rule-based automatic step";
 }
 
 impl ParamId {
@@ -336,6 +349,7 @@ impl ParamId {
         let (lo, hi) = self.range();
         match self {
             ParamId::SolverStep => format!("0 (automatic) or [1e-9, {hi}]"),
+            ParamId::SolverTolerance => format!("0 (rule-based step) or [1e-12, {hi}]"),
             ParamId::ContactTotalDerivative => BOOLEAN_SPELLINGS.to_string(),
             _ => format!("[{lo}, {hi}]"),
         }
@@ -359,6 +373,7 @@ impl ParamId {
         let in_range = x.is_finite() && x >= lo && x <= hi;
         let ok = match self {
             ParamId::SolverStep => x == 0.0 || (in_range && x >= 1e-9),
+            ParamId::SolverTolerance => x == 0.0 || (in_range && x >= 1e-12),
             _ => in_range,
         };
         if ok {
@@ -460,6 +475,7 @@ impl Params {
             ParamId::ContactTotalDerivative => Boolean(self.contact.total_derivative),
             ParamId::SolverStep => Real(self.solver.step),
             ParamId::SolverRhoInfinity => Real(self.solver.rho_infinity),
+            ParamId::SolverTolerance => Real(self.solver.tolerance),
         }
     }
 
@@ -489,6 +505,7 @@ impl Params {
             (ParamId::ContactTotalDerivative, Boolean(b)) => self.contact.total_derivative = b,
             (ParamId::SolverStep, Real(x)) => self.solver.step = x,
             (ParamId::SolverRhoInfinity, Real(x)) => self.solver.rho_infinity = x,
+            (ParamId::SolverTolerance, Real(x)) => self.solver.tolerance = x,
             _ => return Err(wrong()),
         }
         Ok(())

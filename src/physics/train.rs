@@ -487,6 +487,11 @@ pub struct TrainState {
     pub step_in_segment: u64,
     pub prev: TrainGridPoint,
     pub next: TrainGridPoint,
+    /// Error-controlled step only: the level of the next step's size on the ladder
+    /// h₀·2^(level/4). Then the steps taken so far, and those rejected by the error control.
+    pub level: i32,
+    pub accepted: u64,
+    pub rejected: u64,
 }
 
 /// Outputs at the current time.
@@ -581,6 +586,40 @@ struct Model {
     initial_y: Vec<f64>,
     ga: GenAlpha,
     dense: DenseSolver,
+    /// The error control (`solver.step = 0` with `solver.tolerance > 0`), else `None`.
+    control: Option<StepControl>,
+}
+
+/// The error-controlled step: h = h₀·2^(level/4) on a ladder of quarter octaves from the
+/// rule-based step h₀ (`Model::step`), so that the factored blocks are reused while the level
+/// holds.
+#[derive(Clone, Copy, Debug)]
+struct StepControl {
+    tolerance: f64,
+    /// Highest level (h ≤ L/(2Nv), the quarter-wave bound of the automatic step, and ≤ 1 s).
+    max_level: i32,
+    /// |β − 1/6|: the local displacement error of a step is about |β − 1/6|·h²·|a_{n+1} − a_n|.
+    error_coefficient: f64,
+    /// The force the errors are measured against: the largest total static axle load on the
+    /// beam in any segment [N] (1 N for an unloaded beam).
+    force_scale: f64,
+}
+
+/// Lowest level of the step ladder: h₀·2⁻²⁰.
+const MIN_LEVEL: i32 = -80;
+
+impl StepControl {
+    /// The step of `level` [s].
+    fn step(h0: f64, level: i32) -> f64 {
+        h0 * (f64::from(level) / 4.0).exp2()
+    }
+
+    /// Level change proposed by an error of `error` relative to the tolerance: the local
+    /// error is O(h³), so h may change by 0.9·(tol/error)^(1/3); rounded down to the ladder.
+    fn level_change(&self, error: f64) -> i32 {
+        let factor = 0.9 * (self.tolerance / error.max(1e-300)).cbrt();
+        (4.0 * factor.log2()).floor().clamp(-12.0, 2.0) as i32
+    }
 }
 
 fn build_vehicles(train: &Train, gravity: f64) -> (Vec<VehicleDyn>, Vec<AxleDyn>, Vec<f64>) {
@@ -805,6 +844,7 @@ impl Model {
         let beam_stiffness = omega.iter().map(|w| w * w * modal_mass).collect();
         let v = p.vehicle.speed;
         let (vehicles, axles, initial_y) = build_vehicles(train, p.gravity);
+        let static_loads = train.static_loads(p.gravity);
 
         // Every axle's entry and exit, in order; equal times collapse into one boundary.
         let mut events: Vec<f64> = axles
@@ -846,6 +886,21 @@ impl Model {
         } else {
             automatic_step_with(p, train, &omega)
         };
+        let control = (p.solver.step == 0.0 && p.solver.tolerance > 0.0).then(|| {
+            let quarter_wave = length / (2.0 * n as f64 * v);
+            let h_max = quarter_wave.min(1.0);
+            let ga = GenAlpha::new(p.solver.rho_infinity);
+            let force_scale = on_beam
+                .iter()
+                .map(|on| on.iter().map(|&ai| static_loads[ai]).sum::<f64>())
+                .fold(0.0f64, f64::max);
+            StepControl {
+                tolerance: p.solver.tolerance,
+                max_level: ((4.0 * (h_max / step).log2()).floor() as i32).clamp(0, 400),
+                error_coefficient: (ga.beta - 1.0 / 6.0).abs(),
+                force_scale: if force_scale > 0.0 { force_scale } else { 1.0 },
+            }
+        });
         Model {
             n,
             length,
@@ -867,6 +922,7 @@ impl Model {
             initial_y,
             ga: GenAlpha::new(p.solver.rho_infinity),
             dense: DenseSolver::Auto,
+            control,
         }
     }
 
@@ -1563,6 +1619,9 @@ impl TrainSimulation {
                 step_in_segment: 0,
                 prev: g.clone(),
                 next: g,
+                level: 0,
+                accepted: 0,
+                rejected: 0,
             },
             params,
             train,
@@ -1596,6 +1655,17 @@ impl TrainSimulation {
     /// Internal step h [s].
     pub fn step_size(&self) -> f64 {
         self.model.step
+    }
+
+    /// Whether the step is error-controlled (`solver.step = 0`, `solver.tolerance > 0`).
+    pub fn is_error_controlled(&self) -> bool {
+        self.model.control.is_some()
+    }
+
+    /// The steps taken so far and, with the error control, the steps rejected (repeated at a
+    /// smaller size).
+    pub fn step_counts(&self) -> (u64, u64) {
+        (self.state.accepted, self.state.rejected)
     }
 
     /// Number of axles.
@@ -1649,6 +1719,9 @@ impl TrainSimulation {
             step_in_segment: 0,
             prev: g.clone(),
             next: g,
+            level: 0,
+            accepted: 0,
+            rejected: 0,
         };
         // Succeeded at construction with the same data.
         let _ = self.make_acceleration_consistent();
@@ -1697,6 +1770,22 @@ impl TrainSimulation {
             self.model.boundaries[state.segment + 1],
         );
         let j = state.step_in_segment;
+        if let Some(control) = &self.model.control {
+            if !(start <= state.next.t && state.next.t <= end) {
+                return Err(SimError::StateMismatch(format!(
+                    "grid point at t = {} is outside segment {} [{start}, {end}]",
+                    state.next.t, state.segment
+                )));
+            }
+            if !(MIN_LEVEL..=control.max_level).contains(&state.level) {
+                return Err(SimError::StateMismatch(format!(
+                    "step level {} outside [{MIN_LEVEL}, {}]",
+                    state.level, control.max_level
+                )));
+            }
+            self.state.clone_from(state);
+            return Ok(());
+        }
         let expected = if j == 0 {
             start
         } else {
@@ -1756,6 +1845,9 @@ impl TrainSimulation {
             self.state.step_in_segment = 0;
             self.make_acceleration_consistent()?;
         }
+        if let Some(control) = self.model.control {
+            return self.take_controlled_step(control);
+        }
         let seg_start = self.model.boundaries[self.state.segment];
         let seg_end = self.model.boundaries[self.state.segment + 1];
         let j = self
@@ -1791,7 +1883,86 @@ impl TrainSimulation {
         } = &mut self.state;
         step(&self.model, &mut self.work, prev, next, t_new, *segment, co)?;
         self.state.step_in_segment = j;
+        self.state.accepted += 1;
         Ok(())
+    }
+
+    /// One step of the error-controlled size: the step of the current level (or the rest of
+    /// the segment, if shorter), repeated at lower levels while its error estimate exceeds
+    /// the tolerance; the level of the next step follows from the accepted error. Depends on
+    /// the state only, so restored states continue bit for bit and the grid does not depend on
+    /// the output times.
+    fn take_controlled_step(&mut self, control: StepControl) -> Result<(), SimError> {
+        let seg_end = self.model.boundaries[self.state.segment + 1];
+        let j = self
+            .state
+            .step_in_segment
+            .checked_add(1)
+            .ok_or_else(|| SimError::StateMismatch("step counter overflow".to_string()))?;
+        let ga = self.model.ga;
+        std::mem::swap(&mut self.state.prev, &mut self.state.next);
+        loop {
+            let level = self.state.level;
+            let h_level = StepControl::step(self.model.step, level);
+            let from = self.state.prev.t;
+            let (h, t_new) = if seg_end - from <= h_level * (1.0 + 1e-6) {
+                (seg_end - from, seg_end)
+            } else {
+                (h_level, from + h_level)
+            };
+            self.direct_phases(from, h);
+            let co = Coefs {
+                am: ga.alpha_m,
+                af: ga.alpha_f,
+                gamma: ga.gamma,
+                beta: ga.beta,
+                h,
+            };
+            let TrainState {
+                prev,
+                next,
+                segment,
+                ..
+            } = &mut self.state;
+            step(&self.model, &mut self.work, prev, next, t_new, *segment, co)?;
+            let error = self.error_estimate(&control, h);
+            let change = control.level_change(error);
+            if error <= control.tolerance || level <= MIN_LEVEL {
+                // A step cut short by the segment's end says nothing about a longer one.
+                let change = if h < h_level { change.min(0) } else { change };
+                self.state.level = (level + change).clamp(MIN_LEVEL, control.max_level);
+                self.state.accepted += 1;
+                break;
+            }
+            self.state.rejected += 1;
+            self.state.level = (level + change.min(-1)).max(MIN_LEVEL);
+        }
+        self.state.step_in_segment = j;
+        Ok(())
+    }
+
+    /// The local error of the step from `prev` to `next` of size h, relative to the tolerance's
+    /// scale: each DOF's displacement error |β − 1/6|·h²·|Δa| times the stiffness it acts
+    /// through (the modal stiffness for a mode; the contact spring, through the suspension
+    /// point's participation, for a vehicle DOF), summed and divided by the force scale.
+    fn error_estimate(&self, control: &StepControl, h: f64) -> f64 {
+        let m = &self.model;
+        let (g0, g1) = (&self.state.prev, &self.state.next);
+        let n = m.n;
+        let (a0, a1, k) = (&g0.q_acc[..n], &g1.q_acc[..n], &m.beam_stiffness[..n]);
+        let mut force = 0.0;
+        for i in 0..n {
+            force += k[i] * (a1[i] - a0[i]).abs();
+        }
+        for a in m.axles.iter().filter(|a| a.sprung) {
+            let v = &m.vehicles[a.vehicle];
+            let mut d = 0.0;
+            for r in 0..v.ndof {
+                d += (a.g[r] * (g1.y_acc[v.start + r] - g0.y_acc[v.start + r])).abs();
+            }
+            force += a.k * d;
+        }
+        control.error_coefficient * h * h * force / control.force_scale
     }
 
     /// Fills `work.phase` with sin, cos of πx/L for each axle on the beam in the current
@@ -2401,5 +2572,83 @@ mod tests {
         b.advance_to(1.9).unwrap();
         assert_eq!(a.outputs(), b.outputs());
         assert_eq!(a.state(), b.state());
+    }
+
+    fn controlled(tolerance: f64) -> Params {
+        let mut p = Params::preset("train-bridge").unwrap();
+        p.solver.tolerance = tolerance;
+        p
+    }
+
+    #[test]
+    fn controlled_state_continues_bit_for_bit_and_ignores_the_output_times() {
+        let p = controlled(1e-5);
+        let t = bogie_train(3);
+        let mut a = TrainSimulation::new(p.clone(), t.clone()).unwrap();
+        assert!(a.is_error_controlled());
+        a.advance_to(0.37).unwrap();
+        let bytes = postcard::to_allocvec(&a.state()).unwrap();
+        a.advance_to(1.9).unwrap();
+        let mut b = TrainSimulation::new(p.clone(), t.clone()).unwrap();
+        b.advance_to(0.9).unwrap();
+        b.restore(&postcard::from_bytes(&bytes).unwrap()).unwrap();
+        b.advance_to(1.9).unwrap();
+        assert_eq!(a.outputs(), b.outputs());
+        assert_eq!(a.state(), b.state());
+        // The same end time reached through 997 output times: the same grid, the same bits.
+        let mut c = TrainSimulation::new(p, t).unwrap();
+        for i in 1..=997 {
+            c.advance_to(1.9 * f64::from(i) / 997.0).unwrap();
+        }
+        c.advance_to(1.9).unwrap();
+        assert_eq!(a.outputs(), c.outputs());
+        let (accepted, _) = a.step_counts();
+        assert!(accepted > 100, "{accepted}");
+    }
+
+    #[test]
+    fn controlled_steps_end_at_every_entry_and_exit() {
+        let p = controlled(1e-4);
+        let t = bogie_train(2);
+        let mut sim = TrainSimulation::new(p, t).unwrap();
+        let boundaries: Vec<f64> = sim.boundaries()[1..sim.boundaries().len() - 1].to_vec();
+        let mut hit = vec![false; boundaries.len()];
+        while sim.state.next.t < boundaries[boundaries.len() - 1] + 0.1 {
+            sim.take_step().unwrap();
+            if let Some(i) = boundaries.iter().position(|&b| b == sim.state.next.t) {
+                hit[i] = true;
+            }
+        }
+        assert!(hit.iter().all(|&h| h), "{hit:?}");
+    }
+
+    #[test]
+    fn a_tighter_tolerance_approaches_the_fine_fixed_step() {
+        // Peak mid-span deflection on a common output grid against a 20 µs fixed step (itself
+        // within about 1e-9 of the converged peak, second order): the error falls with the
+        // tolerance, and so does the step.
+        let peak = |p: &Params| {
+            let mut sim = TrainSimulation::new(p.clone(), Train::two_dof(p)).unwrap();
+            let mut w = 0.0f64;
+            for i in 1..=2400 {
+                sim.advance_to(f64::from(i) * 1e-3).unwrap();
+                w = w.max(sim.outputs().w_mid);
+            }
+            (w, sim.step_counts().0)
+        };
+        let mut fine = controlled(0.0);
+        fine.solver.step = 2e-5;
+        let (reference, _) = peak(&fine);
+        let (loose, loose_steps) = peak(&controlled(1e-4));
+        let (tight, tight_steps) = peak(&controlled(1e-6));
+        let (e_loose, e_tight) = (
+            (loose - reference).abs() / reference,
+            (tight - reference).abs() / reference,
+        );
+        assert!(
+            e_tight < 1e-6 && e_tight < 0.1 * e_loose,
+            "{e_loose:e} {e_tight:e}"
+        );
+        assert!(tight_steps > 3 * loose_steps, "{loose_steps} {tight_steps}");
     }
 }
