@@ -203,6 +203,16 @@ def default_stop_time(values: Mapping[str, Any]) -> float:
     return simulate_fmu.default_end_time(full_values(values))
 
 
+def crossing_stop_time(values: Mapping[str, Any], step: float) -> float:
+    """The rear axle's exit (L + W)/v [s], rounded up to a multiple of ``step``: the end of
+    the order study, since after the exit VehicleBridge.fmu evaluates the free vibration in
+    closed form while Bridge.fmu steps it, and the difference would no longer be the
+    coupling's alone."""
+    full = full_values(values)
+    exit_time = (full["beam.length"] + full["vehicle.wheelbase"]) / full["vehicle.speed"]
+    return math.ceil(exit_time / step - 1e-9) * step
+
+
 def internal_step(values: Mapping[str, Any]) -> float:
     """VehicleBridge's internal step h [s]: ``solver.step`` if > 0, else the automatic rule
     (``sweep_fmu.automatic_step``, the Python mirror of src/physics/simulation.rs). Bridge.fmu's
@@ -549,7 +559,8 @@ def main(argv: list[str] | None = None) -> int:
                          "(Bridge.fmu then infers the loads' speed from their positions)")
     ap.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
     ap.add_argument("--stop-time", type=float,
-                    help="stop time [s] (default: vbi's default end time)")
+                    help="stop time [s] (default: vbi's default end time; with --order-study the "
+                         "rear axle's exit)")
     ap.add_argument("--out", help="CSV file of the co-simulation")
     ap.add_argument("--no-reference", action="store_true",
                     help="do not run a reference for the difference report")
@@ -572,8 +583,11 @@ def main(argv: list[str] | None = None) -> int:
         stop = args.stop_time if args.stop_time is not None else default_stop_time(values)
         if args.order_study:
             steps = sorted((float(s) for s in args.order_study.split(",")), reverse=True)
-            # A stop time on every grid.
-            stop = round(stop / steps[0]) * steps[0]
+            # A stop time on every grid; by default the end of the crossing.
+            if args.stop_time is None:
+                stop = crossing_stop_time(values, steps[0])
+            else:
+                stop = round(stop / steps[0]) * steps[0]
             for h in steps:
                 w = step_warning(values, h, args.reference)
                 if w:

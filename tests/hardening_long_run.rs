@@ -10,12 +10,11 @@
 //!   differ by an ulp), and the final `fmi2LastSuccessfulTime` is exactly `start + n·h`.
 //! - Energy: the FMU's outputs at the end are bit-identical to a library `Simulation` driven
 //!   to the same communication points, whose energy is then checked after the crossing. With
-//!   c = ζ = 0 the free system is linear and undamped; with ρ∞ = 1 the generalized-α scheme is
-//!   Newmark's average acceleration, which conserves the discrete energy of a linear
-//!   undamped system exactly, so E may only change by rounding: tolerance 1e-9·E*
-//!   (E* = the largest |E − E_exit| scale, here the energy after the crossing, ~1e6 rounding
-//!   errors of 1e-16 each accumulate at most to ~1e-10 in a random walk). With the default
-//!   ρ∞ = 0.5 the scheme is dissipative: E must not grow.
+//!   c = ζ = 0 the free system is linear and undamped, and after the last exit it is
+//!   evaluated in closed form (each mode and the car's bounce and pitch an exact undamped
+//!   oscillation from the exit state), whatever ρ∞: E may only change by rounding, tolerance
+//!   1e-9·E* (E* = the energy after the crossing; each value is one evaluation from the exit,
+//!   nothing accumulates).
 //! - The halves, the same way: Bridge.fmu (a load crosses, then free vibration; the modal
 //!   energy from the FMU state) and Vehicle2DOF.fmu (a rail step, then rigid rails; the energy
 //!   from the outputs).
@@ -129,11 +128,8 @@ fn check(rho: f64) {
         steps(),
         t_fmu.as_secs_f64()
     );
-    if rho == 1.0 {
-        assert!(drift.abs() < 1e-9, "energy drift {drift:e}");
-    } else {
-        assert!(growth < 1e-12, "energy grew by {growth:e}");
-    }
+    assert!(drift.abs() < 1e-9, "energy drift {drift:e}");
+    assert!(growth < 1e-12, "energy grew by {growth:e}");
 }
 
 #[test]

@@ -18,7 +18,7 @@ use nalgebra::{DMatrix, DVector};
 use std::f64::consts::PI;
 use vbi::physics::integrator::GenAlpha;
 use vbi::physics::train::{Train, TrainSimulation, VehicleModel, VehicleSpec};
-use vbi::physics::{Params, Simulation};
+use vbi::physics::Params;
 
 fn force_train(axles: &[f64], loads: &[f64]) -> Train {
     Train {
@@ -182,10 +182,11 @@ impl DenseCar {
     }
 }
 
-/// Test 1: the stepper's one-car case (`Simulation`) against the dense reference at every grid
-/// point of a whole run and its free vibration, three presets, both contact formulations:
-/// modal coordinates relative to their peak, u and (W/2)·θ relative to the static u₀, within
-/// 1e-12 (rounding only: same grid, same scheme, another linear solve).
+/// Test 1: the stepper's one-car case against the dense reference at every grid point of a
+/// whole run and its free vibration (stepped here too: the closed form is test 1b), three
+/// presets, both contact formulations: modal coordinates relative to their peak, u and
+/// (W/2)·θ relative to the static u₀, within 1e-12 (rounding only: same grid, same scheme,
+/// another linear solve).
 #[test]
 fn one_two_dof_car_equals_the_dense_reference() {
     for (name, total) in ["thesis-appendix", "train-bridge", "hyperloop-tube"]
@@ -194,7 +195,8 @@ fn one_two_dof_car_equals_the_dense_reference() {
     {
         let mut p = Params::preset(name).unwrap();
         p.contact.total_derivative = total;
-        let mut sim = Simulation::new(p.clone()).unwrap();
+        let mut sim = TrainSimulation::new(p.clone(), Train::two_dof(&p)).unwrap();
+        sim.set_closed_form_free_vibration(false);
         let dense = DenseCar::new(&p);
         let n = dense.n;
         let points = dense.run(sim.step_size(), p.default_end_time());
@@ -222,6 +224,74 @@ fn one_two_dof_car_equals_the_dense_reference() {
             points.len()
         );
         assert!(worst_q <= 1e-12 && worst_body <= 1e-12, "{name}");
+    }
+}
+
+/// Test 1b: after the last exit the free vibration is evaluated in closed form; against the
+/// exact solution of the dense system (constant matrices once both axles are off: y − y_s
+/// with K y_s = F, then exp(Aτ) of the first-order system, nalgebra's Padé exponential)
+/// from the stepper's own state at the exit, for 3 s: modal coordinates relative to their peak,
+/// u and (W/2)·θ relative to u₀, within 1e-11 (two exact evaluations, rounding only), for the
+/// three presets with the beam undamped and damped (ζ = 2 %).
+#[test]
+fn the_free_vibration_is_the_exact_solution_from_the_exit() {
+    for (name, zeta) in ["thesis-appendix", "train-bridge", "hyperloop-tube"]
+        .into_iter()
+        .flat_map(|n| [(n, 0.0), (n, 0.02)])
+    {
+        let mut p = Params::preset(name).unwrap();
+        p.beam.damping_ratio = zeta;
+        let mut sim = TrainSimulation::new(p.clone(), Train::two_dof(&p)).unwrap();
+        let exit = sim.boundaries()[sim.boundaries().len() - 2];
+        sim.advance_to(exit).unwrap();
+        let s = sim.state();
+        assert_eq!(s.next.t, exit, "{name}");
+        let dense = DenseCar::new(&p);
+        let n = dense.n;
+        let [m, c, k] = dense.matrices(exit, [false, false]);
+        let y_static = k.clone().lu().solve(&dense.gravity()).unwrap();
+        let d = n + 2;
+        let minv = m.try_inverse().unwrap();
+        let mut a = DMatrix::zeros(2 * d, 2 * d);
+        a.view_mut((0, d), (d, d)).fill_with_identity();
+        a.view_mut((d, 0), (d, d)).copy_from(&(-&minv * &k));
+        a.view_mut((d, d), (d, d)).copy_from(&(-&minv * &c));
+        let mut z0 = DVector::zeros(2 * d);
+        for i in 0..n {
+            z0[i] = s.next.q[i];
+            z0[d + i] = s.next.q_rate[i];
+        }
+        for i in 0..2 {
+            z0[n + i] = s.next.y[i] - y_static[n + i];
+            z0[d + n + i] = s.next.y_rate[i];
+        }
+        let u0 = y_static[n];
+        let half = 0.5 * p.vehicle.wheelbase;
+        let (mut worst_q, mut worst_body, mut q_peak) = (0.0f64, 0.0f64, 0.0f64);
+        let mut rows = Vec::new();
+        for j in 1..=300 {
+            let tau = 0.01 * f64::from(j);
+            let z = (&a * tau).exp() * &z0;
+            sim.advance_to(exit + tau).unwrap();
+            let st = sim.state();
+            for i in 0..n {
+                q_peak = q_peak.max(z[i].abs());
+            }
+            rows.push((z, st));
+        }
+        for (z, st) in &rows {
+            for i in 0..n {
+                worst_q = worst_q.max((st.next.q[i] - z[i]).abs() / q_peak);
+            }
+            worst_body = worst_body
+                .max((st.next.y[0] - y_static[n] - z[n]).abs() / u0)
+                .max(half * (st.next.y[1] - y_static[n + 1] - z[n + 1]).abs() / u0);
+        }
+        eprintln!("{name} (zeta {zeta}): modal coordinates {worst_q:.1e}, body {worst_body:.1e}");
+        assert!(
+            q_peak > 0.0 && worst_q <= 1e-11 && worst_body <= 1e-11,
+            "{name} {zeta}"
+        );
     }
 }
 
@@ -421,6 +491,8 @@ fn far_apart_cars_superpose_in_time() {
     };
     let mut both = TrainSimulation::new(p.clone(), train).unwrap();
     let mut first = TrainSimulation::new(p.clone(), one(car(28_950.0))).unwrap();
+    // The first car's exit is the one-car run's last: stepped on, as in the train.
+    first.set_closed_form_free_vibration(false);
     let mut second = TrainSimulation::new(p.clone(), one(car(45_000.0))).unwrap();
     let v = p.vehicle.speed;
     let t2 = gap / v;

@@ -24,9 +24,11 @@ def split_fmus(fmu_path):
     return cs.BRIDGE_FMU, cs.VEHICLE_FMU
 
 
-def run(preset, step, scheme, extrapolate, sets=(), input_derivatives=True, reference_sets=()):
+def run(preset, step, scheme, extrapolate, sets=(), input_derivatives=True, reference_sets=(),
+        stop=None):
     values = cs.parameter_values(preset, sets)
-    stop = round(cs.default_stop_time(values) / step) * step
+    if stop is None:
+        stop = round(cs.default_stop_time(values) / step) * step
     return cs.errors(cs.cosimulate(values, step, stop, scheme, extrapolate,
                                    input_derivatives=input_derivatives),
                      cs.reference(cs.parameter_values(preset, tuple(sets) + tuple(reference_sets)),
@@ -50,11 +52,15 @@ def test_cosimulation_matches_vehicle_bridge(split_fmus, preset, step, tol, sche
 @pytest.mark.parametrize("scheme", cs.SCHEMES)
 def test_cosimulation_converges_as_the_step_shrinks(split_fmus, scheme):
     """Same internal step for all three FMUs (2.5e-5 s divides every H), so what is left is
-    the coupling error: first order when inputs are held, far smaller with extrapolation."""
+    the coupling error: first order when inputs are held, far smaller with extrapolation.
+    Up to the rear axle's exit (on the grid of the largest H): after it VehicleBridge.fmu
+    evaluates the free vibration in closed form while Bridge.fmu steps it, which would add
+    Bridge's own integration error (about 5e-10 m here) to the coupling's."""
     sets = ("solver.step=2.5e-5",)
     steps = [8e-4, 4e-4, 2e-4, 1e-4]
-    held = [run("hyperloop-tube", h, scheme, False, sets) for h in steps]
-    ex = [run("hyperloop-tube", h, scheme, True, sets) for h in steps]
+    stop = cs.crossing_stop_time(cs.parameter_values("hyperloop-tube", sets), steps[0])
+    held = [run("hyperloop-tube", h, scheme, False, sets, stop=stop) for h in steps]
+    ex = [run("hyperloop-tube", h, scheme, True, sets, stop=stop) for h in steps]
     q_held = [e["max_abs_err_Q_rel_dynamic"] for e in held]
     q_ex = [e["max_abs_err_Q_rel_dynamic"] for e in ex]
     assert all(b < a for a, b in zip(q_held, q_held[1:])), q_held
@@ -88,11 +94,9 @@ def test_cli_csv_and_order_study(split_fmus, tmp_path):
 
 
 def test_fine_reference_error_does_not_grow_as_the_step_shrinks(split_fmus, vbi_bin):
-    """hyperloop-tube, Gauss-Seidel + extrapolation, automatic internal steps: against
-    VehicleBridge.fmu (its own step h = 8.6e-5 s) the difference grows as H shrinks
-    (measured 5.4e-6 -> 5.2e-5 of peak w_mid from H = 1e-3 to 1e-4: the halves then integrate
-    more finely than VehicleBridge); against vbi at a fixed step h_ref = 1e-4/12 it shrinks
-    (measured 7.2e-5 -> 2.6e-5)."""
+    """hyperloop-tube, Gauss-Seidel + extrapolation, automatic internal steps: against vbi at
+    a fixed step h_ref = 1e-4/12 the error shrinks as H shrinks (see docs/coupling.md for the
+    figures, and for VehicleBridge.fmu as the reference)."""
     values = cs.parameter_values("hyperloop-tube", [])
     steps = [1e-3, 1e-4]
     stop = round(cs.default_stop_time(values) / steps[0]) * steps[0]
@@ -107,8 +111,10 @@ def test_fine_reference_error_does_not_grow_as_the_step_shrinks(split_fmus, vbi_
     assert w[1] < w[0], w
     assert ref[1]["peak_w_mid_rel_err"] < ref[0]["peak_w_mid_rel_err"], ref
     assert ref[1]["max_abs_err_Q_rel_dynamic"] <= ref[0]["max_abs_err_Q_rel_dynamic"], ref
-    # What the issue measured with the fmu reference: the difference grows.
-    assert fmu[1]["max_abs_err_w_mid_rel"] > fmu[0]["max_abs_err_w_mid_rel"], fmu
+    # The two references agree to VehicleBridge's own discretization error at h = 8.6e-5 s
+    # (measured up to 7.8e-5 of peak w_mid over the run).
+    for a, b in zip(fmu, ref):
+        assert abs(a["max_abs_err_w_mid_rel"] - b["max_abs_err_w_mid_rel"]) < 1e-4, (fmu, ref)
 
 
 def test_internal_step_and_reference_step():

@@ -14,6 +14,7 @@
 //! generalized-α integrator ([`integrator`]).
 
 pub mod beam;
+pub mod free_vibration;
 pub mod integrator;
 pub mod modes;
 pub mod moving_forces;

@@ -58,6 +58,7 @@
 // equations do; iterator chains would hide that.
 #![allow(clippy::needless_range_loop)]
 
+use super::free_vibration::{oscillator, FreeVehicle, StateMatrix};
 use super::integrator::GenAlpha;
 use super::modes::{natural_frequencies, shapes_and_slopes_from};
 use super::params::{ParamError, Params};
@@ -588,6 +589,12 @@ struct Model {
     dense: DenseSolver,
     /// The error control (`solver.step = 0` with `solver.tolerance > 0`), else `None`.
     control: Option<StepControl>,
+    /// Every vehicle over rigid rails, for the free vibration after the last exit, and the
+    /// first identical vehicle before it (whose exp(Aτ) it shares).
+    free_vehicles: Vec<FreeVehicle>,
+    free_same_as: Vec<Option<usize>>,
+    /// Whether the last segment (no axle on the beam) is evaluated in closed form.
+    closed_form_free: bool,
 }
 
 /// The error-controlled step: h = h₀·2^(level/4) on a ladder of quarter octaves from the
@@ -901,6 +908,24 @@ impl Model {
                 force_scale: if force_scale > 0.0 { force_scale } else { 1.0 },
             }
         });
+        let free_vehicles = vehicles
+            .iter()
+            .map(|v| {
+                let (mut k, mut c) = (v.k, v.c);
+                for a in axles[v.axles.clone()].iter().filter(|a| a.sprung) {
+                    for r in 0..v.ndof {
+                        for s in 0..v.ndof {
+                            k[r][s] += a.k * a.g[r] * a.g[s];
+                            c[r][s] += a.c * a.g[r] * a.g[s];
+                        }
+                    }
+                }
+                FreeVehicle::new(v.ndof, &v.mass, &k, &c)
+            })
+            .collect();
+        let free_same_as = (0..train.vehicles.len())
+            .map(|i| (0..i).find(|&j| train.vehicles[j].model == train.vehicles[i].model))
+            .collect();
         Model {
             n,
             length,
@@ -923,6 +948,9 @@ impl Model {
             ga: GenAlpha::new(p.solver.rho_infinity),
             dense: DenseSolver::Auto,
             control,
+            free_vehicles,
+            free_same_as,
+            closed_form_free: true,
         }
     }
 
@@ -995,6 +1023,8 @@ struct Workspace {
     z: DMatrix<f64>,
     psi: Vec<f64>,
     zpivot: Vec<usize>,
+    /// exp(Aτ) per coupled vehicle in the free vibration (empty without coupled vehicles).
+    free_exp: Vec<StateMatrix>,
 }
 
 impl Workspace {
@@ -1037,6 +1067,15 @@ impl Workspace {
             },
             psi: vec![0.0; n],
             zpivot: vec![0; n],
+            free_exp: if m
+                .free_vehicles
+                .iter()
+                .any(|v| matches!(v, FreeVehicle::Coupled { .. }))
+            {
+                vec![StateMatrix::zeros(); m.vehicles.len()]
+            } else {
+                Vec::new()
+            },
         }
     }
 }
@@ -1703,11 +1742,94 @@ impl TrainSimulation {
                 target,
             });
         }
+        let last = self.model.boundaries.len() - 2;
         while self.state.next.t < target {
+            if self.model.closed_form_free {
+                if self.state.segment == last {
+                    self.free_to(target);
+                    break;
+                }
+                if self.state.segment + 1 == last
+                    && self.state.next.t >= self.model.boundaries[last]
+                {
+                    // The last axle has left: from here on the exact free vibration, from
+                    // this grid point (kept in `prev`) to the requested time (in `next`).
+                    self.state.segment = last;
+                    self.state.step_in_segment = 0;
+                    self.make_acceleration_consistent()?;
+                    let TrainState { prev, next, .. } = &mut self.state;
+                    prev.copy_from(next);
+                    continue;
+                }
+            }
             self.take_step()?;
         }
         self.state.time = target;
         Ok(())
+    }
+
+    /// Chooses whether the free vibration after the last exit is evaluated in closed form
+    /// (the default) or stepped like the crossing (for tests and benchmarks; call it before
+    /// advancing).
+    pub fn set_closed_form_free_vibration(&mut self, on: bool) {
+        self.model.closed_form_free = on;
+    }
+
+    /// The exact free vibration at `target` [s] from the grid point at the last exit
+    /// (`prev`) into `next`: every mode a damped oscillator, every vehicle its own linear
+    /// system over rigid rails about its static position ([`super::free_vibration`]). A
+    /// function of that grid point and `target` only.
+    fn free_to(&mut self, target: f64) {
+        let m = &self.model;
+        let TrainState {
+            prev: anchor, next, ..
+        } = &mut self.state;
+        let tau = target - anchor.t;
+        next.t = target;
+        for i in 0..m.n {
+            (next.q[i], next.q_rate[i], next.q_acc[i]) = oscillator(
+                m.modal_mass,
+                m.beam_damping[i],
+                m.beam_stiffness[i],
+                (anchor.q[i], anchor.q_rate[i]),
+                tau,
+            );
+        }
+        for (vi, v) in m.vehicles.iter().enumerate() {
+            if v.ndof == 0 {
+                continue;
+            }
+            let r = v.start..v.start + v.ndof;
+            let mut x0 = [0.0; MAX_DOF];
+            for (k, x) in x0[..v.ndof].iter_mut().enumerate() {
+                *x = anchor.y[v.start + k] - m.initial_y[v.start + k];
+            }
+            let free = &m.free_vehicles[vi];
+            let e = if self.work.free_exp.is_empty() {
+                None
+            } else {
+                let source = m.free_same_as[vi].unwrap_or(vi);
+                if source == vi {
+                    if let Some(e) = free.exponential(tau) {
+                        self.work.free_exp[vi] = e;
+                    }
+                }
+                Some(&self.work.free_exp[source])
+            };
+            free.evaluate_with(
+                e,
+                (&x0[..v.ndof], &anchor.y_rate[r.clone()]),
+                tau,
+                (
+                    &mut next.y[r.clone()],
+                    &mut next.y_rate[r.clone()],
+                    &mut next.y_acc[r.clone()],
+                ),
+            );
+            for k in r {
+                next.y[k] += m.initial_y[k];
+            }
+        }
     }
 
     /// Back to t = 0.
@@ -1770,6 +1892,16 @@ impl TrainSimulation {
             self.model.boundaries[state.segment + 1],
         );
         let j = state.step_in_segment;
+        if self.model.closed_form_free && state.segment == self.model.boundaries.len() - 2 {
+            if state.prev.t != start {
+                return Err(SimError::StateMismatch(format!(
+                    "the free vibration starts at the last exit t = {start}, not {}",
+                    state.prev.t
+                )));
+            }
+            self.state.clone_from(state);
+            return Ok(());
+        }
         if let Some(control) = &self.model.control {
             if !(start <= state.next.t && state.next.t <= end) {
                 return Err(SimError::StateMismatch(format!(
@@ -2650,5 +2782,70 @@ mod tests {
             "{e_loose:e} {e_tight:e}"
         );
         assert!(tight_steps > 3 * loose_steps, "{loose_steps} {tight_steps}");
+    }
+
+    #[test]
+    fn the_closed_form_free_vibration_is_what_the_stepper_converges_to() {
+        // Bogie cars (coupled over rigid rails: the matrix exponential) and a damped beam:
+        // after the last exit the closed form against the stepper at 1e-5 s with the closed
+        // form off, whose O(h²) error is below 1e-6 of the peaks here.
+        let mut p = Params::preset("train-bridge").unwrap();
+        p.beam.damping_ratio = 0.02;
+        p.solver.step = 1e-5;
+        let t = bogie_train(2);
+        let mut exact = TrainSimulation::new(p.clone(), t.clone()).unwrap();
+        assert!(exact
+            .model
+            .free_vehicles
+            .iter()
+            .all(|v| matches!(v, FreeVehicle::Coupled { .. })));
+        let mut stepped = TrainSimulation::new(p, t).unwrap();
+        stepped.set_closed_form_free_vibration(false);
+        let exit = exact.boundaries()[exact.boundaries().len() - 2];
+        let (mut dw, mut w_peak, mut dq, mut q_peak, mut da, mut a_peak) =
+            (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for i in 0..=400 {
+            let time = exit + 0.005 * f64::from(i);
+            exact.advance_to(time).unwrap();
+            stepped.advance_to(time).unwrap();
+            let (a, b) = (exact.outputs(), stepped.outputs());
+            dw = dw.max((a.w_mid - b.w_mid).abs());
+            w_peak = w_peak.max(b.w_mid.abs());
+            for (fa, fb) in a.forces.iter().zip(&b.forces) {
+                dq = dq.max((fa - fb).abs());
+            }
+            q_peak = q_peak.max(b.forces.iter().fold(0.0, |m, f| m.max(f.abs())));
+            for (x, y) in a.body_acc.iter().zip(&b.body_acc) {
+                da = da.max((x - y).abs());
+                a_peak = a_peak.max(y.abs());
+            }
+        }
+        assert!(exact.state.segment == exact.boundaries().len() - 2);
+        assert!(
+            dw < 1e-6 * w_peak && dq < 1e-6 * q_peak && da < 1e-4 * a_peak,
+            "w {dw:e}/{w_peak:e} Q {dq:e}/{q_peak:e} body {da:e}/{a_peak:e}"
+        );
+    }
+
+    #[test]
+    fn the_free_vibration_restores_bit_for_bit_and_ignores_the_output_times() {
+        let p = Params::preset("train-bridge").unwrap();
+        let t = bogie_train(1);
+        let mut a = TrainSimulation::new(p.clone(), t.clone()).unwrap();
+        let exit = a.boundaries()[a.boundaries().len() - 2];
+        a.advance_to(exit + 0.3).unwrap();
+        let bytes = postcard::to_allocvec(&a.state()).unwrap();
+        a.advance_to(exit + 1.7).unwrap();
+        let mut b = TrainSimulation::new(p.clone(), t.clone()).unwrap();
+        b.restore(&postcard::from_bytes(&bytes).unwrap()).unwrap();
+        b.advance_to(exit + 1.7).unwrap();
+        assert_eq!(a.outputs(), b.outputs());
+        let mut c = TrainSimulation::new(p, t).unwrap();
+        c.advance_to(exit + 1.7).unwrap();
+        assert_eq!(a.outputs(), c.outputs());
+        // A state of the free vibration must start at the last exit.
+        let mut bad = a.state();
+        bad.prev.t += 1e-3;
+        assert!(b.restore(&bad).is_err());
     }
 }
