@@ -67,6 +67,67 @@ pub fn oscillator(m: f64, c: f64, k: f64, (x0, v0): (f64, f64), tau: f64) -> (f6
     (x, v, -2.0 * beta * v - w2 * x)
 }
 
+/// The beam's modes n = 1 … N as free oscillators, each m ẍ + 2ζωₙm ẋ + ωₙ²m x = 0 with
+/// ωₙ = n²ω₁ (the simply supported Euler–Bernoulli beam) and one ζ < 1 for all: the closed
+/// form of [`oscillator`], with sin, cos of n²ω_dτ and e^{−ζn²ω₁τ} from one `sin_cos` and one
+/// `exp` by the recurrences n² = (n−1)² + (2n−1) (angle addition; the rounding grows like n·ε,
+/// well below that of the angle n²ω_dτ itself).
+#[derive(Clone, Debug)]
+pub struct BeamModes {
+    omega1: f64,
+    zeta: f64,
+    root: f64,
+    /// Per mode: ζωₙ, ωₙ², 1/ω_d,n.
+    constants: Vec<[f64; 3]>,
+}
+
+impl BeamModes {
+    /// `modes` modes of ω₁ [rad/s] and 0 ≤ ζ < 1 (`None` otherwise: use [`oscillator`]).
+    pub fn new(omega1: f64, zeta: f64, modes: usize) -> Option<BeamModes> {
+        if !((0.0..1.0).contains(&zeta) && omega1 > 0.0) {
+            return None;
+        }
+        let root = (1.0 - zeta * zeta).sqrt();
+        let constants = (1..=modes)
+            .map(|n| {
+                let w = (n * n) as f64 * omega1;
+                [zeta * w, w * w, 1.0 / (w * root)]
+            })
+            .collect();
+        Some(BeamModes {
+            omega1,
+            zeta,
+            root,
+            constants,
+        })
+    }
+
+    /// The motion after τ ≥ 0 [s] from `x0`, `v0` (one entry per mode): writes displacements,
+    /// rates and accelerations.
+    pub fn evaluate(&self, (x0, v0): (&[f64], &[f64]), tau: f64, (x, v, acc): FreeOut<'_>) {
+        let (s1, c1) = (self.omega1 * self.root * tau).sin_cos();
+        let (s2, c2) = (2.0 * s1 * c1, c1 * c1 - s1 * s1);
+        // n²θ for n = 1 and the increment (2n + 1)θ to the next, as (sin, cos).
+        let (mut sn, mut cn) = (s1, c1);
+        let (mut sd, mut cd) = (s1 * c2 + c1 * s2, c1 * c2 - s1 * s2);
+        let r = (-self.zeta * self.omega1 * tau).exp();
+        let r2 = r * r;
+        let (mut decay, mut step) = (r, r * r2);
+        let n = self.constants.len();
+        let (x0, v0, x, v, acc) = (&x0[..n], &v0[..n], &mut x[..n], &mut v[..n], &mut acc[..n]);
+        for (i, &[beta, w2, inv_s]) in self.constants.iter().enumerate() {
+            let (ec, es) = (decay * cn, decay * sn * inv_s);
+            let xi = ec * x0[i] + es * (v0[i] + beta * x0[i]);
+            let vi = ec * v0[i] - es * (beta * v0[i] + w2 * x0[i]);
+            (x[i], v[i], acc[i]) = (xi, vi, -2.0 * beta * vi - w2 * xi);
+            (sn, cn) = (sn * cd + cn * sd, cn * cd - sn * sd);
+            (sd, cd) = (sd * c2 + cd * s2, cd * c2 - sd * s2);
+            decay *= step;
+            step *= r2;
+        }
+    }
+}
+
 /// One vehicle over rigid rails, ready to be evaluated at any time.
 #[derive(Clone, Debug)]
 pub enum FreeVehicle {
@@ -248,6 +309,36 @@ mod tests {
             "{} {slow}",
             (x2 / x1).ln()
         );
+    }
+
+    #[test]
+    fn beam_modes_equal_the_oscillator_of_each_mode() {
+        // Mode n of the series against the one-DOF closed form with ωₙ = n²ω₁, for 200 modes
+        // and times up to 3 s (angles up to 3·10⁶ rad): 1e-9 of each mode's scale |x₀| + |v₀|/ωₙ.
+        let (m, omega1) = (3.3e6, 8.95);
+        let n = 200;
+        let x0: Vec<f64> = (0..n).map(|i| 1e-3 / (1.0 + i as f64).powi(2)).collect();
+        let v0: Vec<f64> = (0..n).map(|i| 2e-3 * (-1f64).powi(i as i32)).collect();
+        for zeta in [0.0, 0.02, 0.7] {
+            for tau in [0.0, 1e-3, 0.37, 3.0] {
+                let (mut x, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+                let modes = BeamModes::new(omega1, zeta, n).unwrap();
+                modes.evaluate((&x0, &v0), tau, (&mut x, &mut v, &mut a));
+                for i in 0..n {
+                    let w = ((i + 1) * (i + 1)) as f64 * omega1;
+                    let (y, u, b) =
+                        oscillator(m, 2.0 * zeta * w * m, w * w * m, (x0[i], v0[i]), tau);
+                    let scale = x0[i].abs() + v0[i].abs() / w;
+                    assert!(
+                        (x[i] - y).abs() <= 1e-9 * scale,
+                        "{zeta} {tau} {i}: {} {y}",
+                        x[i]
+                    );
+                    assert!((v[i] - u).abs() <= 1e-9 * scale * w, "{zeta} {tau} {i}");
+                    assert!((a[i] - b).abs() <= 1e-9 * scale * w * w, "{zeta} {tau} {i}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -220,7 +220,7 @@ impl Simulation {
     /// All outputs at the current time (no allocation).
     pub fn outputs(&self) -> Outputs {
         let (mut forces, mut x, mut body_acc) = ([0.0; 2], [0.0; 2], [0.0; 1]);
-        let e = self.inner.evaluate(
+        let e = self.inner.evaluate_outputs(
             0.5 * self.params().beam.length,
             &mut forces,
             &mut x,

@@ -58,7 +58,7 @@
 // equations do; iterator chains would hide that.
 #![allow(clippy::needless_range_loop)]
 
-use super::free_vibration::{oscillator, FreeVehicle, StateMatrix};
+use super::free_vibration::{oscillator, BeamModes, FreeVehicle, StateMatrix};
 use super::integrator::GenAlpha;
 use super::modes::{natural_frequencies, shapes_and_slopes_from};
 use super::params::{ParamError, Params};
@@ -595,6 +595,10 @@ struct Model {
     free_same_as: Vec<Option<usize>>,
     /// Whether the last segment (no axle on the beam) is evaluated in closed form.
     closed_form_free: bool,
+    /// The beam's modes as free oscillators (`None` for ζ = 1: one [`oscillator`] per mode).
+    free_modes: Option<BeamModes>,
+    /// sin, cos of π·(L/2)/L, as the section evaluation computes them.
+    mid_phase: (f64, f64),
 }
 
 /// The error-controlled step: h = h₀·2^(level/4) on a ladder of quarter octaves from the
@@ -951,6 +955,8 @@ impl Model {
             free_vehicles,
             free_same_as,
             closed_form_free: true,
+            free_modes: BeamModes::new(omega[0], zeta, n),
+            mid_phase: (PI / length * (0.5 * length)).sin_cos(),
         }
     }
 
@@ -1786,14 +1792,22 @@ impl TrainSimulation {
         } = &mut self.state;
         let tau = target - anchor.t;
         next.t = target;
-        for i in 0..m.n {
-            (next.q[i], next.q_rate[i], next.q_acc[i]) = oscillator(
-                m.modal_mass,
-                m.beam_damping[i],
-                m.beam_stiffness[i],
-                (anchor.q[i], anchor.q_rate[i]),
+        if let Some(modes) = &m.free_modes {
+            modes.evaluate(
+                (&anchor.q, &anchor.q_rate),
                 tau,
+                (&mut next.q, &mut next.q_rate, &mut next.q_acc),
             );
+        } else {
+            for i in 0..m.n {
+                (next.q[i], next.q_rate[i], next.q_acc[i]) = oscillator(
+                    m.modal_mass,
+                    m.beam_damping[i],
+                    m.beam_stiffness[i],
+                    (anchor.q[i], anchor.q_rate[i]),
+                    tau,
+                );
+            }
         }
         for (vi, v) in m.vehicles.iter().enumerate() {
             if v.ndof == 0 {
@@ -2153,7 +2167,7 @@ impl TrainSimulation {
         out.forces.resize(self.model.axles.len(), 0.0);
         out.positions.resize(self.model.axles.len(), 0.0);
         out.body_acc.resize(self.model.vehicles.len(), 0.0);
-        let e = self.evaluate(
+        let e = self.evaluate_with::<false>(
             0.5 * self.model.length,
             &mut out.forces,
             &mut out.positions,
@@ -2183,7 +2197,7 @@ impl TrainSimulation {
             v.clear();
             v.resize(m.n, 0.0);
         }
-        self.evaluate(
+        self.evaluate_with::<false>(
             0.5 * m.length,
             &mut out.forces,
             &mut out.positions,
@@ -2256,12 +2270,48 @@ impl TrainSimulation {
         positions: &mut [f64],
         body_acc: &mut [f64],
     ) -> Evaluation {
+        self.evaluate_with::<true>(x_sec, forces, positions, body_acc)
+    }
+
+    /// [`Self::evaluate`] without the energy and the power (left 0): the outputs' path.
+    pub(super) fn evaluate_outputs(
+        &self,
+        x_sec: f64,
+        forces: &mut [f64],
+        positions: &mut [f64],
+        body_acc: &mut [f64],
+    ) -> Evaluation {
+        self.evaluate_with::<false>(x_sec, forces, positions, body_acc)
+    }
+
+    /// [`Self::evaluate`]; without `ENERGY` the energy and power are left 0 (the outputs' path:
+    /// the other values are the same bits).
+    fn evaluate_with<const ENERGY: bool>(
+        &self,
+        x_sec: f64,
+        forces: &mut [f64],
+        positions: &mut [f64],
+        body_acc: &mut [f64],
+    ) -> Evaluation {
         let m = &self.model;
         let (g0, g1) = (&self.state.prev, &self.state.next);
         let t = self.state.time;
         let span = g1.t - g0.t;
         let tau = if span > 0.0 { (t - g0.t) / span } else { 1.0 };
         let he = Hermite::new(tau, span);
+        // On a grid point the interpolant is the grid point itself (the Hermite basis is
+        // exactly 0, 0, 1, 0 there), so it is read directly.
+        let at_grid = tau == 1.0;
+        let modal = |i: usize| {
+            if at_grid {
+                (g1.q[i], g1.q_rate[i])
+            } else {
+                (
+                    he.value(g0.q[i], g0.q_rate[i], g1.q[i], g1.q_rate[i]),
+                    he.rate(g0.q[i], g0.q_rate[i], g1.q[i], g1.q_rate[i]),
+                )
+            }
+        };
         let x_mid = x_sec;
         let kx = PI / m.length;
         let flags = &m.on_flag[self.state.segment];
@@ -2270,23 +2320,40 @@ impl TrainSimulation {
 
         // The section.
         let (mut w, mut w_rate, mut internal, mut curvature, mut third) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        let (s1, c1) = (kx * x_mid).sin_cos();
+        let (s1, c1) = if x_mid == 0.5 * m.length {
+            m.mid_phase
+        } else {
+            (kx * x_mid).sin_cos()
+        };
         let (mut s, mut c) = (s1, c1);
         for i in 0..m.n {
             let kn = (i as f64 + 1.0) * kx;
-            let q = he.value(g0.q[i], g0.q_rate[i], g1.q[i], g1.q_rate[i]);
-            let qd = he.rate(g0.q[i], g0.q_rate[i], g1.q[i], g1.q_rate[i]);
+            let (q, qd) = modal(i);
             w += s * q;
             w_rate += s * qd;
             internal += s * (m.beam_damping[i] * qd + m.beam_stiffness[i] * q);
             curvature -= kn * kn * s * q;
             third -= kn * kn * kn * c * q;
-            energy += 0.5 * (m.modal_mass * qd * qd + m.beam_stiffness[i] * q * q);
+            if ENERGY {
+                energy += 0.5 * (m.modal_mass * qd * qd + m.beam_stiffness[i] * q * q);
+            }
             (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
         }
         let mut load = 0.0;
-        let vy = |k: usize| he.value(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k]);
-        let vyr = |k: usize| he.rate(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k]);
+        let vy = |k: usize| {
+            if at_grid {
+                g1.y[k]
+            } else {
+                he.value(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k])
+            }
+        };
+        let vyr = |k: usize| {
+            if at_grid {
+                g1.y_rate[k]
+            } else {
+                he.rate(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k])
+            }
+        };
         for (ai, a) in m.axles.iter().enumerate() {
             let x = m.speed * t - a.offset;
             positions[ai] = x;
@@ -2297,8 +2364,7 @@ impl TrainSimulation {
                 let (mut sx, mut cx) = (s1, c1);
                 for i in 0..m.n {
                     let kn = (i as f64 + 1.0) * kx;
-                    let q = he.value(g0.q[i], g0.q_rate[i], g1.q[i], g1.q_rate[i]);
-                    let qd = he.rate(g0.q[i], g0.q_rate[i], g1.q[i], g1.q_rate[i]);
+                    let (q, qd) = modal(i);
                     wa += sa * q;
                     wr += sa * qd;
                     ws += kn * ca * q;
@@ -2314,15 +2380,19 @@ impl TrainSimulation {
                     z += a.g[r] * vy(v.start + r);
                     zr += a.g[r] * vyr(v.start + r);
                 }
-                energy += 0.5 * a.k * (z - wa) * (z - wa);
+                if ENERGY {
+                    energy += 0.5 * a.k * (z - wa) * (z - wa);
+                }
                 a.q0 + a.k * (z - wa) + a.c * (zr - wr - m.chi * m.speed * ws)
             } else {
                 a.q0
             };
             forces[ai] = f;
             load += f * kern;
-            energy -= a.q0 * wa;
-            power -= m.speed * f * ws;
+            if ENERGY {
+                energy -= a.q0 * wa;
+                power -= m.speed * f * ws;
+            }
         }
         for (vi, v) in m.vehicles.iter().enumerate() {
             body_acc[vi] = if v.ndof == 0 {
@@ -2337,11 +2407,13 @@ impl TrainSimulation {
                 }
                 f / v.mass[0]
             };
-            for r in 0..v.ndof {
-                let (y, yr) = (vy(v.start + r), vyr(v.start + r));
-                energy += 0.5 * v.mass[r] * yr * yr - v.f[r] * y;
-                for c in 0..v.ndof {
-                    energy += 0.5 * y * v.k[r][c] * vy(v.start + c);
+            if ENERGY {
+                for r in 0..v.ndof {
+                    let (y, yr) = (vy(v.start + r), vyr(v.start + r));
+                    energy += 0.5 * v.mass[r] * yr * yr - v.f[r] * y;
+                    for c in 0..v.ndof {
+                        energy += 0.5 * y * v.k[r][c] * vy(v.start + c);
+                    }
                 }
             }
         }
