@@ -3,7 +3,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="TrainBridge"
-  guid="{a75f4ca1-e93d-9a9a-9705-e9c98c5111af}"
+  guid="{b5a2dcdf-d5ee-c114-7cb8-e2ccb698cf7e}"
   description="A train (moving forces, two-dof cars, bogie cars; built-in HSLM-A1 to A10 and shipped trains, or a train file) crossing a simply supported Euler-Bernoulli beam at constant speed, coupled in one solver; modal beam, generalized-alpha time stepping"
   version="0.1.0"
   generationTool="vbi fmu-build"
@@ -779,7 +779,7 @@
       <Real unit="m"/>
     </ScalarVariable>
     <!-- 185 -->
-    <ScalarVariable name="solver.internalStep" valueReference="107" description="Internal integration step h: solver.step if &gt; 0, else the automatic step for this beam, train and speed" causality="calculatedParameter" variability="fixed">
+    <ScalarVariable name="solver.internalStep" valueReference="107" description="Internal integration step h: solver.step if &gt; 0, else the automatic step for this beam, train and speed (with solver.tolerance &gt; 0 the first step of the error control, which then varies)" causality="calculatedParameter" variability="fixed">
       <Real unit="s"/>
     </ScalarVariable>
     <!-- 186 -->

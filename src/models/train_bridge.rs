@@ -323,7 +323,7 @@ impl Var {
             Var::BandModes => "Number of the computed modes (beam.modes) with a natural frequency up to band.frequency: the modes that make section[k].a_band".into(),
             Var::QuasiStaticWMid => "Quasi-static maximum of w_mid: the largest mid-span deflection under the train's static axle loads at any position (the denominator of the dynamic amplification max w_mid / quasiStatic.w_mid of vbi check)".into(),
             Var::TrainLength => "Distance of the train's last axle behind its leading one; the last axle leaves the beam at t = (beam.length + train.length)/train.speed".into(),
-            Var::InternalStep => "Internal integration step h: solver.step if > 0, else the automatic step for this beam, train and speed".into(),
+            Var::InternalStep => "Internal integration step h: solver.step if > 0, else the automatic step for this beam, train and speed (with solver.tolerance > 0 the first step of the error control, which then varies)".into(),
             Var::SamplingStep => "Step vbi check samples a crossing at, t = i*h: solver.internalStep for trains with suspensions, for moving-force trains (known in closed form) solver.step if > 0, else 72 samples per period of the fastest motion that matters".into(),
             Var::TrainLabel => "The train's own name (a built-in name, or the name in its train file), by which vbi check names its rows".into(),
             Var::SectionX(k) => format!("Position x of section {} along the beam; the {SECTIONS} sections divide the span into {} equal parts, supports included (section 1 at x = 0, section {SECTIONS} at x = beam.length)", i(k), SECTIONS - 1),
