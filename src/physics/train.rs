@@ -69,6 +69,8 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::fmt;
 
+pub mod ode;
+
 /// Largest number of DOFs of one vehicle (bogie: body + two bogies, bounce and pitch each).
 const MAX_DOF: usize = 6;
 
