@@ -3,12 +3,21 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="TrainBridge"
-  guid="{7f211a36-9b5d-df2e-1c92-1852e627d0d7}"
+  guid="{61147be4-1821-1b4b-79ea-1aadcc68d9a0}"
   description="A train (moving forces, two-dof cars, bogie cars; built-in HSLM-A1 to A10 and shipped trains, or a train file) crossing a simply supported Euler-Bernoulli beam at constant speed, coupled in one solver; modal beam, generalized-alpha time stepping"
   version="0.1.0"
   generationTool="vbi fmu-build"
   variableNamingConvention="structured"
   numberOfEventIndicators="0">
+  <ModelExchange
+    modelIdentifier="TrainBridge"
+    needsExecutionTool="false"
+    completedIntegratorStepNotNeeded="true"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="false"
+    canSerializeFMUstate="false"
+    providesDirectionalDerivative="true"/>
   <CoSimulation
     modelIdentifier="TrainBridge"
     needsExecutionTool="false"
@@ -1206,78 +1215,4174 @@
     <ScalarVariable name="section[21].V" valueReference="5420" description="Shear force V = -EI d3w/dx3 at section 21 (x = section[21].x; just right of a load there), with the static correction (as section[21].M)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
+    <!-- 292 -->
+    <ScalarVariable name="state.q[1]" valueReference="6000" description="Model Exchange state: modal coordinate q_1 of the mode sin(1*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 293 -->
+    <ScalarVariable name="state.q[2]" valueReference="6001" description="Model Exchange state: modal coordinate q_2 of the mode sin(2*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 294 -->
+    <ScalarVariable name="state.q[3]" valueReference="6002" description="Model Exchange state: modal coordinate q_3 of the mode sin(3*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 295 -->
+    <ScalarVariable name="state.q[4]" valueReference="6003" description="Model Exchange state: modal coordinate q_4 of the mode sin(4*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 296 -->
+    <ScalarVariable name="state.q[5]" valueReference="6004" description="Model Exchange state: modal coordinate q_5 of the mode sin(5*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 297 -->
+    <ScalarVariable name="state.q[6]" valueReference="6005" description="Model Exchange state: modal coordinate q_6 of the mode sin(6*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 298 -->
+    <ScalarVariable name="state.q[7]" valueReference="6006" description="Model Exchange state: modal coordinate q_7 of the mode sin(7*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 299 -->
+    <ScalarVariable name="state.q[8]" valueReference="6007" description="Model Exchange state: modal coordinate q_8 of the mode sin(8*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 300 -->
+    <ScalarVariable name="state.q[9]" valueReference="6008" description="Model Exchange state: modal coordinate q_9 of the mode sin(9*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 301 -->
+    <ScalarVariable name="state.q[10]" valueReference="6009" description="Model Exchange state: modal coordinate q_10 of the mode sin(10*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 302 -->
+    <ScalarVariable name="state.q[11]" valueReference="6010" description="Model Exchange state: modal coordinate q_11 of the mode sin(11*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 303 -->
+    <ScalarVariable name="state.q[12]" valueReference="6011" description="Model Exchange state: modal coordinate q_12 of the mode sin(12*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 304 -->
+    <ScalarVariable name="state.q[13]" valueReference="6012" description="Model Exchange state: modal coordinate q_13 of the mode sin(13*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 305 -->
+    <ScalarVariable name="state.q[14]" valueReference="6013" description="Model Exchange state: modal coordinate q_14 of the mode sin(14*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 306 -->
+    <ScalarVariable name="state.q[15]" valueReference="6014" description="Model Exchange state: modal coordinate q_15 of the mode sin(15*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 307 -->
+    <ScalarVariable name="state.q[16]" valueReference="6015" description="Model Exchange state: modal coordinate q_16 of the mode sin(16*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 308 -->
+    <ScalarVariable name="state.q[17]" valueReference="6016" description="Model Exchange state: modal coordinate q_17 of the mode sin(17*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 309 -->
+    <ScalarVariable name="state.q[18]" valueReference="6017" description="Model Exchange state: modal coordinate q_18 of the mode sin(18*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 310 -->
+    <ScalarVariable name="state.q[19]" valueReference="6018" description="Model Exchange state: modal coordinate q_19 of the mode sin(19*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 311 -->
+    <ScalarVariable name="state.q[20]" valueReference="6019" description="Model Exchange state: modal coordinate q_20 of the mode sin(20*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 312 -->
+    <ScalarVariable name="state.q[21]" valueReference="6020" description="Model Exchange state: modal coordinate q_21 of the mode sin(21*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 313 -->
+    <ScalarVariable name="state.q[22]" valueReference="6021" description="Model Exchange state: modal coordinate q_22 of the mode sin(22*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 314 -->
+    <ScalarVariable name="state.q[23]" valueReference="6022" description="Model Exchange state: modal coordinate q_23 of the mode sin(23*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 315 -->
+    <ScalarVariable name="state.q[24]" valueReference="6023" description="Model Exchange state: modal coordinate q_24 of the mode sin(24*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 316 -->
+    <ScalarVariable name="state.q[25]" valueReference="6024" description="Model Exchange state: modal coordinate q_25 of the mode sin(25*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 317 -->
+    <ScalarVariable name="state.q[26]" valueReference="6025" description="Model Exchange state: modal coordinate q_26 of the mode sin(26*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 318 -->
+    <ScalarVariable name="state.q[27]" valueReference="6026" description="Model Exchange state: modal coordinate q_27 of the mode sin(27*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 319 -->
+    <ScalarVariable name="state.q[28]" valueReference="6027" description="Model Exchange state: modal coordinate q_28 of the mode sin(28*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 320 -->
+    <ScalarVariable name="state.q[29]" valueReference="6028" description="Model Exchange state: modal coordinate q_29 of the mode sin(29*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 321 -->
+    <ScalarVariable name="state.q[30]" valueReference="6029" description="Model Exchange state: modal coordinate q_30 of the mode sin(30*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 322 -->
+    <ScalarVariable name="state.q[31]" valueReference="6030" description="Model Exchange state: modal coordinate q_31 of the mode sin(31*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 323 -->
+    <ScalarVariable name="state.q[32]" valueReference="6031" description="Model Exchange state: modal coordinate q_32 of the mode sin(32*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 324 -->
+    <ScalarVariable name="state.q[33]" valueReference="6032" description="Model Exchange state: modal coordinate q_33 of the mode sin(33*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 325 -->
+    <ScalarVariable name="state.q[34]" valueReference="6033" description="Model Exchange state: modal coordinate q_34 of the mode sin(34*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 326 -->
+    <ScalarVariable name="state.q[35]" valueReference="6034" description="Model Exchange state: modal coordinate q_35 of the mode sin(35*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 327 -->
+    <ScalarVariable name="state.q[36]" valueReference="6035" description="Model Exchange state: modal coordinate q_36 of the mode sin(36*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 328 -->
+    <ScalarVariable name="state.q[37]" valueReference="6036" description="Model Exchange state: modal coordinate q_37 of the mode sin(37*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 329 -->
+    <ScalarVariable name="state.q[38]" valueReference="6037" description="Model Exchange state: modal coordinate q_38 of the mode sin(38*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 330 -->
+    <ScalarVariable name="state.q[39]" valueReference="6038" description="Model Exchange state: modal coordinate q_39 of the mode sin(39*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 331 -->
+    <ScalarVariable name="state.q[40]" valueReference="6039" description="Model Exchange state: modal coordinate q_40 of the mode sin(40*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 332 -->
+    <ScalarVariable name="state.q[41]" valueReference="6040" description="Model Exchange state: modal coordinate q_41 of the mode sin(41*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 333 -->
+    <ScalarVariable name="state.q[42]" valueReference="6041" description="Model Exchange state: modal coordinate q_42 of the mode sin(42*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 334 -->
+    <ScalarVariable name="state.q[43]" valueReference="6042" description="Model Exchange state: modal coordinate q_43 of the mode sin(43*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 335 -->
+    <ScalarVariable name="state.q[44]" valueReference="6043" description="Model Exchange state: modal coordinate q_44 of the mode sin(44*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 336 -->
+    <ScalarVariable name="state.q[45]" valueReference="6044" description="Model Exchange state: modal coordinate q_45 of the mode sin(45*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 337 -->
+    <ScalarVariable name="state.q[46]" valueReference="6045" description="Model Exchange state: modal coordinate q_46 of the mode sin(46*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 338 -->
+    <ScalarVariable name="state.q[47]" valueReference="6046" description="Model Exchange state: modal coordinate q_47 of the mode sin(47*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 339 -->
+    <ScalarVariable name="state.q[48]" valueReference="6047" description="Model Exchange state: modal coordinate q_48 of the mode sin(48*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 340 -->
+    <ScalarVariable name="state.q[49]" valueReference="6048" description="Model Exchange state: modal coordinate q_49 of the mode sin(49*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 341 -->
+    <ScalarVariable name="state.q[50]" valueReference="6049" description="Model Exchange state: modal coordinate q_50 of the mode sin(50*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 342 -->
+    <ScalarVariable name="state.q[51]" valueReference="6050" description="Model Exchange state: modal coordinate q_51 of the mode sin(51*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 343 -->
+    <ScalarVariable name="state.q[52]" valueReference="6051" description="Model Exchange state: modal coordinate q_52 of the mode sin(52*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 344 -->
+    <ScalarVariable name="state.q[53]" valueReference="6052" description="Model Exchange state: modal coordinate q_53 of the mode sin(53*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 345 -->
+    <ScalarVariable name="state.q[54]" valueReference="6053" description="Model Exchange state: modal coordinate q_54 of the mode sin(54*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 346 -->
+    <ScalarVariable name="state.q[55]" valueReference="6054" description="Model Exchange state: modal coordinate q_55 of the mode sin(55*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 347 -->
+    <ScalarVariable name="state.q[56]" valueReference="6055" description="Model Exchange state: modal coordinate q_56 of the mode sin(56*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 348 -->
+    <ScalarVariable name="state.q[57]" valueReference="6056" description="Model Exchange state: modal coordinate q_57 of the mode sin(57*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 349 -->
+    <ScalarVariable name="state.q[58]" valueReference="6057" description="Model Exchange state: modal coordinate q_58 of the mode sin(58*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 350 -->
+    <ScalarVariable name="state.q[59]" valueReference="6058" description="Model Exchange state: modal coordinate q_59 of the mode sin(59*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 351 -->
+    <ScalarVariable name="state.q[60]" valueReference="6059" description="Model Exchange state: modal coordinate q_60 of the mode sin(60*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 352 -->
+    <ScalarVariable name="state.q[61]" valueReference="6060" description="Model Exchange state: modal coordinate q_61 of the mode sin(61*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 353 -->
+    <ScalarVariable name="state.q[62]" valueReference="6061" description="Model Exchange state: modal coordinate q_62 of the mode sin(62*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 354 -->
+    <ScalarVariable name="state.q[63]" valueReference="6062" description="Model Exchange state: modal coordinate q_63 of the mode sin(63*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 355 -->
+    <ScalarVariable name="state.q[64]" valueReference="6063" description="Model Exchange state: modal coordinate q_64 of the mode sin(64*pi*x/L); 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 356 -->
+    <ScalarVariable name="state.q_rate[1]" valueReference="6064" description="Model Exchange state: modal rate dq_1/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 357 -->
+    <ScalarVariable name="state.q_rate[2]" valueReference="6065" description="Model Exchange state: modal rate dq_2/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 358 -->
+    <ScalarVariable name="state.q_rate[3]" valueReference="6066" description="Model Exchange state: modal rate dq_3/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 359 -->
+    <ScalarVariable name="state.q_rate[4]" valueReference="6067" description="Model Exchange state: modal rate dq_4/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 360 -->
+    <ScalarVariable name="state.q_rate[5]" valueReference="6068" description="Model Exchange state: modal rate dq_5/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 361 -->
+    <ScalarVariable name="state.q_rate[6]" valueReference="6069" description="Model Exchange state: modal rate dq_6/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 362 -->
+    <ScalarVariable name="state.q_rate[7]" valueReference="6070" description="Model Exchange state: modal rate dq_7/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 363 -->
+    <ScalarVariable name="state.q_rate[8]" valueReference="6071" description="Model Exchange state: modal rate dq_8/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 364 -->
+    <ScalarVariable name="state.q_rate[9]" valueReference="6072" description="Model Exchange state: modal rate dq_9/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 365 -->
+    <ScalarVariable name="state.q_rate[10]" valueReference="6073" description="Model Exchange state: modal rate dq_10/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 366 -->
+    <ScalarVariable name="state.q_rate[11]" valueReference="6074" description="Model Exchange state: modal rate dq_11/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 367 -->
+    <ScalarVariable name="state.q_rate[12]" valueReference="6075" description="Model Exchange state: modal rate dq_12/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 368 -->
+    <ScalarVariable name="state.q_rate[13]" valueReference="6076" description="Model Exchange state: modal rate dq_13/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 369 -->
+    <ScalarVariable name="state.q_rate[14]" valueReference="6077" description="Model Exchange state: modal rate dq_14/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 370 -->
+    <ScalarVariable name="state.q_rate[15]" valueReference="6078" description="Model Exchange state: modal rate dq_15/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 371 -->
+    <ScalarVariable name="state.q_rate[16]" valueReference="6079" description="Model Exchange state: modal rate dq_16/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 372 -->
+    <ScalarVariable name="state.q_rate[17]" valueReference="6080" description="Model Exchange state: modal rate dq_17/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 373 -->
+    <ScalarVariable name="state.q_rate[18]" valueReference="6081" description="Model Exchange state: modal rate dq_18/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 374 -->
+    <ScalarVariable name="state.q_rate[19]" valueReference="6082" description="Model Exchange state: modal rate dq_19/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 375 -->
+    <ScalarVariable name="state.q_rate[20]" valueReference="6083" description="Model Exchange state: modal rate dq_20/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 376 -->
+    <ScalarVariable name="state.q_rate[21]" valueReference="6084" description="Model Exchange state: modal rate dq_21/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 377 -->
+    <ScalarVariable name="state.q_rate[22]" valueReference="6085" description="Model Exchange state: modal rate dq_22/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 378 -->
+    <ScalarVariable name="state.q_rate[23]" valueReference="6086" description="Model Exchange state: modal rate dq_23/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 379 -->
+    <ScalarVariable name="state.q_rate[24]" valueReference="6087" description="Model Exchange state: modal rate dq_24/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 380 -->
+    <ScalarVariable name="state.q_rate[25]" valueReference="6088" description="Model Exchange state: modal rate dq_25/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 381 -->
+    <ScalarVariable name="state.q_rate[26]" valueReference="6089" description="Model Exchange state: modal rate dq_26/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 382 -->
+    <ScalarVariable name="state.q_rate[27]" valueReference="6090" description="Model Exchange state: modal rate dq_27/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 383 -->
+    <ScalarVariable name="state.q_rate[28]" valueReference="6091" description="Model Exchange state: modal rate dq_28/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 384 -->
+    <ScalarVariable name="state.q_rate[29]" valueReference="6092" description="Model Exchange state: modal rate dq_29/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 385 -->
+    <ScalarVariable name="state.q_rate[30]" valueReference="6093" description="Model Exchange state: modal rate dq_30/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 386 -->
+    <ScalarVariable name="state.q_rate[31]" valueReference="6094" description="Model Exchange state: modal rate dq_31/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 387 -->
+    <ScalarVariable name="state.q_rate[32]" valueReference="6095" description="Model Exchange state: modal rate dq_32/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 388 -->
+    <ScalarVariable name="state.q_rate[33]" valueReference="6096" description="Model Exchange state: modal rate dq_33/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 389 -->
+    <ScalarVariable name="state.q_rate[34]" valueReference="6097" description="Model Exchange state: modal rate dq_34/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 390 -->
+    <ScalarVariable name="state.q_rate[35]" valueReference="6098" description="Model Exchange state: modal rate dq_35/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 391 -->
+    <ScalarVariable name="state.q_rate[36]" valueReference="6099" description="Model Exchange state: modal rate dq_36/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 392 -->
+    <ScalarVariable name="state.q_rate[37]" valueReference="6100" description="Model Exchange state: modal rate dq_37/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 393 -->
+    <ScalarVariable name="state.q_rate[38]" valueReference="6101" description="Model Exchange state: modal rate dq_38/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 394 -->
+    <ScalarVariable name="state.q_rate[39]" valueReference="6102" description="Model Exchange state: modal rate dq_39/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 395 -->
+    <ScalarVariable name="state.q_rate[40]" valueReference="6103" description="Model Exchange state: modal rate dq_40/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 396 -->
+    <ScalarVariable name="state.q_rate[41]" valueReference="6104" description="Model Exchange state: modal rate dq_41/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 397 -->
+    <ScalarVariable name="state.q_rate[42]" valueReference="6105" description="Model Exchange state: modal rate dq_42/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 398 -->
+    <ScalarVariable name="state.q_rate[43]" valueReference="6106" description="Model Exchange state: modal rate dq_43/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 399 -->
+    <ScalarVariable name="state.q_rate[44]" valueReference="6107" description="Model Exchange state: modal rate dq_44/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 400 -->
+    <ScalarVariable name="state.q_rate[45]" valueReference="6108" description="Model Exchange state: modal rate dq_45/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 401 -->
+    <ScalarVariable name="state.q_rate[46]" valueReference="6109" description="Model Exchange state: modal rate dq_46/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 402 -->
+    <ScalarVariable name="state.q_rate[47]" valueReference="6110" description="Model Exchange state: modal rate dq_47/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 403 -->
+    <ScalarVariable name="state.q_rate[48]" valueReference="6111" description="Model Exchange state: modal rate dq_48/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 404 -->
+    <ScalarVariable name="state.q_rate[49]" valueReference="6112" description="Model Exchange state: modal rate dq_49/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 405 -->
+    <ScalarVariable name="state.q_rate[50]" valueReference="6113" description="Model Exchange state: modal rate dq_50/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 406 -->
+    <ScalarVariable name="state.q_rate[51]" valueReference="6114" description="Model Exchange state: modal rate dq_51/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 407 -->
+    <ScalarVariable name="state.q_rate[52]" valueReference="6115" description="Model Exchange state: modal rate dq_52/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 408 -->
+    <ScalarVariable name="state.q_rate[53]" valueReference="6116" description="Model Exchange state: modal rate dq_53/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 409 -->
+    <ScalarVariable name="state.q_rate[54]" valueReference="6117" description="Model Exchange state: modal rate dq_54/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 410 -->
+    <ScalarVariable name="state.q_rate[55]" valueReference="6118" description="Model Exchange state: modal rate dq_55/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 411 -->
+    <ScalarVariable name="state.q_rate[56]" valueReference="6119" description="Model Exchange state: modal rate dq_56/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 412 -->
+    <ScalarVariable name="state.q_rate[57]" valueReference="6120" description="Model Exchange state: modal rate dq_57/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 413 -->
+    <ScalarVariable name="state.q_rate[58]" valueReference="6121" description="Model Exchange state: modal rate dq_58/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 414 -->
+    <ScalarVariable name="state.q_rate[59]" valueReference="6122" description="Model Exchange state: modal rate dq_59/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 415 -->
+    <ScalarVariable name="state.q_rate[60]" valueReference="6123" description="Model Exchange state: modal rate dq_60/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 416 -->
+    <ScalarVariable name="state.q_rate[61]" valueReference="6124" description="Model Exchange state: modal rate dq_61/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 417 -->
+    <ScalarVariable name="state.q_rate[62]" valueReference="6125" description="Model Exchange state: modal rate dq_62/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 418 -->
+    <ScalarVariable name="state.q_rate[63]" valueReference="6126" description="Model Exchange state: modal rate dq_63/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 419 -->
+    <ScalarVariable name="state.q_rate[64]" valueReference="6127" description="Model Exchange state: modal rate dq_64/dt; 0 above beam.modes (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 420 -->
+    <ScalarVariable name="state.y[1]" valueReference="6128" description="Model Exchange state: vehicle DOF 1 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 421 -->
+    <ScalarVariable name="state.y[2]" valueReference="6129" description="Model Exchange state: vehicle DOF 2 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 422 -->
+    <ScalarVariable name="state.y[3]" valueReference="6130" description="Model Exchange state: vehicle DOF 3 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 423 -->
+    <ScalarVariable name="state.y[4]" valueReference="6131" description="Model Exchange state: vehicle DOF 4 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 424 -->
+    <ScalarVariable name="state.y[5]" valueReference="6132" description="Model Exchange state: vehicle DOF 5 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 425 -->
+    <ScalarVariable name="state.y[6]" valueReference="6133" description="Model Exchange state: vehicle DOF 6 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 426 -->
+    <ScalarVariable name="state.y[7]" valueReference="6134" description="Model Exchange state: vehicle DOF 7 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 427 -->
+    <ScalarVariable name="state.y[8]" valueReference="6135" description="Model Exchange state: vehicle DOF 8 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 428 -->
+    <ScalarVariable name="state.y[9]" valueReference="6136" description="Model Exchange state: vehicle DOF 9 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 429 -->
+    <ScalarVariable name="state.y[10]" valueReference="6137" description="Model Exchange state: vehicle DOF 10 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 430 -->
+    <ScalarVariable name="state.y[11]" valueReference="6138" description="Model Exchange state: vehicle DOF 11 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 431 -->
+    <ScalarVariable name="state.y[12]" valueReference="6139" description="Model Exchange state: vehicle DOF 12 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 432 -->
+    <ScalarVariable name="state.y[13]" valueReference="6140" description="Model Exchange state: vehicle DOF 13 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 433 -->
+    <ScalarVariable name="state.y[14]" valueReference="6141" description="Model Exchange state: vehicle DOF 14 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 434 -->
+    <ScalarVariable name="state.y[15]" valueReference="6142" description="Model Exchange state: vehicle DOF 15 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 435 -->
+    <ScalarVariable name="state.y[16]" valueReference="6143" description="Model Exchange state: vehicle DOF 16 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 436 -->
+    <ScalarVariable name="state.y[17]" valueReference="6144" description="Model Exchange state: vehicle DOF 17 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 437 -->
+    <ScalarVariable name="state.y[18]" valueReference="6145" description="Model Exchange state: vehicle DOF 18 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 438 -->
+    <ScalarVariable name="state.y[19]" valueReference="6146" description="Model Exchange state: vehicle DOF 19 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 439 -->
+    <ScalarVariable name="state.y[20]" valueReference="6147" description="Model Exchange state: vehicle DOF 20 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 440 -->
+    <ScalarVariable name="state.y[21]" valueReference="6148" description="Model Exchange state: vehicle DOF 21 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 441 -->
+    <ScalarVariable name="state.y[22]" valueReference="6149" description="Model Exchange state: vehicle DOF 22 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 442 -->
+    <ScalarVariable name="state.y[23]" valueReference="6150" description="Model Exchange state: vehicle DOF 23 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 443 -->
+    <ScalarVariable name="state.y[24]" valueReference="6151" description="Model Exchange state: vehicle DOF 24 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 444 -->
+    <ScalarVariable name="state.y[25]" valueReference="6152" description="Model Exchange state: vehicle DOF 25 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 445 -->
+    <ScalarVariable name="state.y[26]" valueReference="6153" description="Model Exchange state: vehicle DOF 26 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 446 -->
+    <ScalarVariable name="state.y[27]" valueReference="6154" description="Model Exchange state: vehicle DOF 27 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 447 -->
+    <ScalarVariable name="state.y[28]" valueReference="6155" description="Model Exchange state: vehicle DOF 28 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 448 -->
+    <ScalarVariable name="state.y[29]" valueReference="6156" description="Model Exchange state: vehicle DOF 29 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 449 -->
+    <ScalarVariable name="state.y[30]" valueReference="6157" description="Model Exchange state: vehicle DOF 30 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 450 -->
+    <ScalarVariable name="state.y[31]" valueReference="6158" description="Model Exchange state: vehicle DOF 31 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 451 -->
+    <ScalarVariable name="state.y[32]" valueReference="6159" description="Model Exchange state: vehicle DOF 32 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 452 -->
+    <ScalarVariable name="state.y[33]" valueReference="6160" description="Model Exchange state: vehicle DOF 33 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 453 -->
+    <ScalarVariable name="state.y[34]" valueReference="6161" description="Model Exchange state: vehicle DOF 34 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 454 -->
+    <ScalarVariable name="state.y[35]" valueReference="6162" description="Model Exchange state: vehicle DOF 35 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 455 -->
+    <ScalarVariable name="state.y[36]" valueReference="6163" description="Model Exchange state: vehicle DOF 36 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 456 -->
+    <ScalarVariable name="state.y[37]" valueReference="6164" description="Model Exchange state: vehicle DOF 37 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 457 -->
+    <ScalarVariable name="state.y[38]" valueReference="6165" description="Model Exchange state: vehicle DOF 38 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 458 -->
+    <ScalarVariable name="state.y[39]" valueReference="6166" description="Model Exchange state: vehicle DOF 39 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 459 -->
+    <ScalarVariable name="state.y[40]" valueReference="6167" description="Model Exchange state: vehicle DOF 40 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 460 -->
+    <ScalarVariable name="state.y[41]" valueReference="6168" description="Model Exchange state: vehicle DOF 41 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 461 -->
+    <ScalarVariable name="state.y[42]" valueReference="6169" description="Model Exchange state: vehicle DOF 42 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 462 -->
+    <ScalarVariable name="state.y[43]" valueReference="6170" description="Model Exchange state: vehicle DOF 43 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 463 -->
+    <ScalarVariable name="state.y[44]" valueReference="6171" description="Model Exchange state: vehicle DOF 44 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 464 -->
+    <ScalarVariable name="state.y[45]" valueReference="6172" description="Model Exchange state: vehicle DOF 45 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 465 -->
+    <ScalarVariable name="state.y[46]" valueReference="6173" description="Model Exchange state: vehicle DOF 46 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 466 -->
+    <ScalarVariable name="state.y[47]" valueReference="6174" description="Model Exchange state: vehicle DOF 47 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 467 -->
+    <ScalarVariable name="state.y[48]" valueReference="6175" description="Model Exchange state: vehicle DOF 48 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 468 -->
+    <ScalarVariable name="state.y[49]" valueReference="6176" description="Model Exchange state: vehicle DOF 49 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 469 -->
+    <ScalarVariable name="state.y[50]" valueReference="6177" description="Model Exchange state: vehicle DOF 50 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 470 -->
+    <ScalarVariable name="state.y[51]" valueReference="6178" description="Model Exchange state: vehicle DOF 51 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 471 -->
+    <ScalarVariable name="state.y[52]" valueReference="6179" description="Model Exchange state: vehicle DOF 52 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 472 -->
+    <ScalarVariable name="state.y[53]" valueReference="6180" description="Model Exchange state: vehicle DOF 53 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 473 -->
+    <ScalarVariable name="state.y[54]" valueReference="6181" description="Model Exchange state: vehicle DOF 54 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 474 -->
+    <ScalarVariable name="state.y[55]" valueReference="6182" description="Model Exchange state: vehicle DOF 55 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 475 -->
+    <ScalarVariable name="state.y[56]" valueReference="6183" description="Model Exchange state: vehicle DOF 56 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 476 -->
+    <ScalarVariable name="state.y[57]" valueReference="6184" description="Model Exchange state: vehicle DOF 57 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 477 -->
+    <ScalarVariable name="state.y[58]" valueReference="6185" description="Model Exchange state: vehicle DOF 58 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 478 -->
+    <ScalarVariable name="state.y[59]" valueReference="6186" description="Model Exchange state: vehicle DOF 59 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 479 -->
+    <ScalarVariable name="state.y[60]" valueReference="6187" description="Model Exchange state: vehicle DOF 60 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 480 -->
+    <ScalarVariable name="state.y[61]" valueReference="6188" description="Model Exchange state: vehicle DOF 61 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 481 -->
+    <ScalarVariable name="state.y[62]" valueReference="6189" description="Model Exchange state: vehicle DOF 62 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 482 -->
+    <ScalarVariable name="state.y[63]" valueReference="6190" description="Model Exchange state: vehicle DOF 63 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 483 -->
+    <ScalarVariable name="state.y[64]" valueReference="6191" description="Model Exchange state: vehicle DOF 64 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 484 -->
+    <ScalarVariable name="state.y[65]" valueReference="6192" description="Model Exchange state: vehicle DOF 65 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 485 -->
+    <ScalarVariable name="state.y[66]" valueReference="6193" description="Model Exchange state: vehicle DOF 66 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 486 -->
+    <ScalarVariable name="state.y[67]" valueReference="6194" description="Model Exchange state: vehicle DOF 67 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 487 -->
+    <ScalarVariable name="state.y[68]" valueReference="6195" description="Model Exchange state: vehicle DOF 68 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 488 -->
+    <ScalarVariable name="state.y[69]" valueReference="6196" description="Model Exchange state: vehicle DOF 69 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 489 -->
+    <ScalarVariable name="state.y[70]" valueReference="6197" description="Model Exchange state: vehicle DOF 70 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 490 -->
+    <ScalarVariable name="state.y[71]" valueReference="6198" description="Model Exchange state: vehicle DOF 71 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 491 -->
+    <ScalarVariable name="state.y[72]" valueReference="6199" description="Model Exchange state: vehicle DOF 72 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 492 -->
+    <ScalarVariable name="state.y[73]" valueReference="6200" description="Model Exchange state: vehicle DOF 73 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 493 -->
+    <ScalarVariable name="state.y[74]" valueReference="6201" description="Model Exchange state: vehicle DOF 74 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 494 -->
+    <ScalarVariable name="state.y[75]" valueReference="6202" description="Model Exchange state: vehicle DOF 75 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 495 -->
+    <ScalarVariable name="state.y[76]" valueReference="6203" description="Model Exchange state: vehicle DOF 76 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 496 -->
+    <ScalarVariable name="state.y[77]" valueReference="6204" description="Model Exchange state: vehicle DOF 77 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 497 -->
+    <ScalarVariable name="state.y[78]" valueReference="6205" description="Model Exchange state: vehicle DOF 78 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 498 -->
+    <ScalarVariable name="state.y[79]" valueReference="6206" description="Model Exchange state: vehicle DOF 79 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 499 -->
+    <ScalarVariable name="state.y[80]" valueReference="6207" description="Model Exchange state: vehicle DOF 80 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 500 -->
+    <ScalarVariable name="state.y[81]" valueReference="6208" description="Model Exchange state: vehicle DOF 81 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 501 -->
+    <ScalarVariable name="state.y[82]" valueReference="6209" description="Model Exchange state: vehicle DOF 82 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 502 -->
+    <ScalarVariable name="state.y[83]" valueReference="6210" description="Model Exchange state: vehicle DOF 83 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 503 -->
+    <ScalarVariable name="state.y[84]" valueReference="6211" description="Model Exchange state: vehicle DOF 84 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 504 -->
+    <ScalarVariable name="state.y[85]" valueReference="6212" description="Model Exchange state: vehicle DOF 85 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 505 -->
+    <ScalarVariable name="state.y[86]" valueReference="6213" description="Model Exchange state: vehicle DOF 86 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 506 -->
+    <ScalarVariable name="state.y[87]" valueReference="6214" description="Model Exchange state: vehicle DOF 87 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 507 -->
+    <ScalarVariable name="state.y[88]" valueReference="6215" description="Model Exchange state: vehicle DOF 88 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 508 -->
+    <ScalarVariable name="state.y[89]" valueReference="6216" description="Model Exchange state: vehicle DOF 89 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 509 -->
+    <ScalarVariable name="state.y[90]" valueReference="6217" description="Model Exchange state: vehicle DOF 90 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 510 -->
+    <ScalarVariable name="state.y[91]" valueReference="6218" description="Model Exchange state: vehicle DOF 91 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 511 -->
+    <ScalarVariable name="state.y[92]" valueReference="6219" description="Model Exchange state: vehicle DOF 92 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 512 -->
+    <ScalarVariable name="state.y[93]" valueReference="6220" description="Model Exchange state: vehicle DOF 93 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 513 -->
+    <ScalarVariable name="state.y[94]" valueReference="6221" description="Model Exchange state: vehicle DOF 94 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 514 -->
+    <ScalarVariable name="state.y[95]" valueReference="6222" description="Model Exchange state: vehicle DOF 95 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 515 -->
+    <ScalarVariable name="state.y[96]" valueReference="6223" description="Model Exchange state: vehicle DOF 96 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 516 -->
+    <ScalarVariable name="state.y[97]" valueReference="6224" description="Model Exchange state: vehicle DOF 97 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 517 -->
+    <ScalarVariable name="state.y[98]" valueReference="6225" description="Model Exchange state: vehicle DOF 98 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 518 -->
+    <ScalarVariable name="state.y[99]" valueReference="6226" description="Model Exchange state: vehicle DOF 99 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 519 -->
+    <ScalarVariable name="state.y[100]" valueReference="6227" description="Model Exchange state: vehicle DOF 100 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 520 -->
+    <ScalarVariable name="state.y[101]" valueReference="6228" description="Model Exchange state: vehicle DOF 101 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 521 -->
+    <ScalarVariable name="state.y[102]" valueReference="6229" description="Model Exchange state: vehicle DOF 102 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 522 -->
+    <ScalarVariable name="state.y[103]" valueReference="6230" description="Model Exchange state: vehicle DOF 103 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 523 -->
+    <ScalarVariable name="state.y[104]" valueReference="6231" description="Model Exchange state: vehicle DOF 104 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 524 -->
+    <ScalarVariable name="state.y[105]" valueReference="6232" description="Model Exchange state: vehicle DOF 105 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 525 -->
+    <ScalarVariable name="state.y[106]" valueReference="6233" description="Model Exchange state: vehicle DOF 106 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 526 -->
+    <ScalarVariable name="state.y[107]" valueReference="6234" description="Model Exchange state: vehicle DOF 107 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 527 -->
+    <ScalarVariable name="state.y[108]" valueReference="6235" description="Model Exchange state: vehicle DOF 108 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 528 -->
+    <ScalarVariable name="state.y[109]" valueReference="6236" description="Model Exchange state: vehicle DOF 109 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 529 -->
+    <ScalarVariable name="state.y[110]" valueReference="6237" description="Model Exchange state: vehicle DOF 110 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 530 -->
+    <ScalarVariable name="state.y[111]" valueReference="6238" description="Model Exchange state: vehicle DOF 111 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 531 -->
+    <ScalarVariable name="state.y[112]" valueReference="6239" description="Model Exchange state: vehicle DOF 112 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 532 -->
+    <ScalarVariable name="state.y[113]" valueReference="6240" description="Model Exchange state: vehicle DOF 113 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 533 -->
+    <ScalarVariable name="state.y[114]" valueReference="6241" description="Model Exchange state: vehicle DOF 114 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 534 -->
+    <ScalarVariable name="state.y[115]" valueReference="6242" description="Model Exchange state: vehicle DOF 115 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 535 -->
+    <ScalarVariable name="state.y[116]" valueReference="6243" description="Model Exchange state: vehicle DOF 116 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 536 -->
+    <ScalarVariable name="state.y[117]" valueReference="6244" description="Model Exchange state: vehicle DOF 117 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 537 -->
+    <ScalarVariable name="state.y[118]" valueReference="6245" description="Model Exchange state: vehicle DOF 118 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 538 -->
+    <ScalarVariable name="state.y[119]" valueReference="6246" description="Model Exchange state: vehicle DOF 119 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 539 -->
+    <ScalarVariable name="state.y[120]" valueReference="6247" description="Model Exchange state: vehicle DOF 120 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 540 -->
+    <ScalarVariable name="state.y[121]" valueReference="6248" description="Model Exchange state: vehicle DOF 121 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 541 -->
+    <ScalarVariable name="state.y[122]" valueReference="6249" description="Model Exchange state: vehicle DOF 122 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 542 -->
+    <ScalarVariable name="state.y[123]" valueReference="6250" description="Model Exchange state: vehicle DOF 123 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 543 -->
+    <ScalarVariable name="state.y[124]" valueReference="6251" description="Model Exchange state: vehicle DOF 124 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 544 -->
+    <ScalarVariable name="state.y[125]" valueReference="6252" description="Model Exchange state: vehicle DOF 125 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 545 -->
+    <ScalarVariable name="state.y[126]" valueReference="6253" description="Model Exchange state: vehicle DOF 126 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 546 -->
+    <ScalarVariable name="state.y[127]" valueReference="6254" description="Model Exchange state: vehicle DOF 127 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 547 -->
+    <ScalarVariable name="state.y[128]" valueReference="6255" description="Model Exchange state: vehicle DOF 128 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 548 -->
+    <ScalarVariable name="state.y[129]" valueReference="6256" description="Model Exchange state: vehicle DOF 129 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 549 -->
+    <ScalarVariable name="state.y[130]" valueReference="6257" description="Model Exchange state: vehicle DOF 130 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 550 -->
+    <ScalarVariable name="state.y[131]" valueReference="6258" description="Model Exchange state: vehicle DOF 131 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 551 -->
+    <ScalarVariable name="state.y[132]" valueReference="6259" description="Model Exchange state: vehicle DOF 132 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 552 -->
+    <ScalarVariable name="state.y[133]" valueReference="6260" description="Model Exchange state: vehicle DOF 133 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 553 -->
+    <ScalarVariable name="state.y[134]" valueReference="6261" description="Model Exchange state: vehicle DOF 134 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 554 -->
+    <ScalarVariable name="state.y[135]" valueReference="6262" description="Model Exchange state: vehicle DOF 135 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 555 -->
+    <ScalarVariable name="state.y[136]" valueReference="6263" description="Model Exchange state: vehicle DOF 136 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 556 -->
+    <ScalarVariable name="state.y[137]" valueReference="6264" description="Model Exchange state: vehicle DOF 137 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 557 -->
+    <ScalarVariable name="state.y[138]" valueReference="6265" description="Model Exchange state: vehicle DOF 138 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 558 -->
+    <ScalarVariable name="state.y[139]" valueReference="6266" description="Model Exchange state: vehicle DOF 139 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 559 -->
+    <ScalarVariable name="state.y[140]" valueReference="6267" description="Model Exchange state: vehicle DOF 140 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 560 -->
+    <ScalarVariable name="state.y[141]" valueReference="6268" description="Model Exchange state: vehicle DOF 141 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 561 -->
+    <ScalarVariable name="state.y[142]" valueReference="6269" description="Model Exchange state: vehicle DOF 142 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 562 -->
+    <ScalarVariable name="state.y[143]" valueReference="6270" description="Model Exchange state: vehicle DOF 143 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 563 -->
+    <ScalarVariable name="state.y[144]" valueReference="6271" description="Model Exchange state: vehicle DOF 144 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 564 -->
+    <ScalarVariable name="state.y[145]" valueReference="6272" description="Model Exchange state: vehicle DOF 145 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 565 -->
+    <ScalarVariable name="state.y[146]" valueReference="6273" description="Model Exchange state: vehicle DOF 146 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 566 -->
+    <ScalarVariable name="state.y[147]" valueReference="6274" description="Model Exchange state: vehicle DOF 147 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 567 -->
+    <ScalarVariable name="state.y[148]" valueReference="6275" description="Model Exchange state: vehicle DOF 148 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 568 -->
+    <ScalarVariable name="state.y[149]" valueReference="6276" description="Model Exchange state: vehicle DOF 149 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 569 -->
+    <ScalarVariable name="state.y[150]" valueReference="6277" description="Model Exchange state: vehicle DOF 150 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 570 -->
+    <ScalarVariable name="state.y[151]" valueReference="6278" description="Model Exchange state: vehicle DOF 151 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 571 -->
+    <ScalarVariable name="state.y[152]" valueReference="6279" description="Model Exchange state: vehicle DOF 152 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 572 -->
+    <ScalarVariable name="state.y[153]" valueReference="6280" description="Model Exchange state: vehicle DOF 153 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 573 -->
+    <ScalarVariable name="state.y[154]" valueReference="6281" description="Model Exchange state: vehicle DOF 154 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 574 -->
+    <ScalarVariable name="state.y[155]" valueReference="6282" description="Model Exchange state: vehicle DOF 155 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 575 -->
+    <ScalarVariable name="state.y[156]" valueReference="6283" description="Model Exchange state: vehicle DOF 156 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 576 -->
+    <ScalarVariable name="state.y[157]" valueReference="6284" description="Model Exchange state: vehicle DOF 157 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 577 -->
+    <ScalarVariable name="state.y[158]" valueReference="6285" description="Model Exchange state: vehicle DOF 158 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 578 -->
+    <ScalarVariable name="state.y[159]" valueReference="6286" description="Model Exchange state: vehicle DOF 159 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 579 -->
+    <ScalarVariable name="state.y[160]" valueReference="6287" description="Model Exchange state: vehicle DOF 160 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 580 -->
+    <ScalarVariable name="state.y[161]" valueReference="6288" description="Model Exchange state: vehicle DOF 161 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 581 -->
+    <ScalarVariable name="state.y[162]" valueReference="6289" description="Model Exchange state: vehicle DOF 162 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 582 -->
+    <ScalarVariable name="state.y[163]" valueReference="6290" description="Model Exchange state: vehicle DOF 163 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 583 -->
+    <ScalarVariable name="state.y[164]" valueReference="6291" description="Model Exchange state: vehicle DOF 164 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 584 -->
+    <ScalarVariable name="state.y[165]" valueReference="6292" description="Model Exchange state: vehicle DOF 165 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 585 -->
+    <ScalarVariable name="state.y[166]" valueReference="6293" description="Model Exchange state: vehicle DOF 166 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 586 -->
+    <ScalarVariable name="state.y[167]" valueReference="6294" description="Model Exchange state: vehicle DOF 167 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 587 -->
+    <ScalarVariable name="state.y[168]" valueReference="6295" description="Model Exchange state: vehicle DOF 168 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 588 -->
+    <ScalarVariable name="state.y[169]" valueReference="6296" description="Model Exchange state: vehicle DOF 169 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 589 -->
+    <ScalarVariable name="state.y[170]" valueReference="6297" description="Model Exchange state: vehicle DOF 170 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 590 -->
+    <ScalarVariable name="state.y[171]" valueReference="6298" description="Model Exchange state: vehicle DOF 171 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 591 -->
+    <ScalarVariable name="state.y[172]" valueReference="6299" description="Model Exchange state: vehicle DOF 172 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 592 -->
+    <ScalarVariable name="state.y[173]" valueReference="6300" description="Model Exchange state: vehicle DOF 173 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 593 -->
+    <ScalarVariable name="state.y[174]" valueReference="6301" description="Model Exchange state: vehicle DOF 174 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 594 -->
+    <ScalarVariable name="state.y[175]" valueReference="6302" description="Model Exchange state: vehicle DOF 175 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 595 -->
+    <ScalarVariable name="state.y[176]" valueReference="6303" description="Model Exchange state: vehicle DOF 176 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 596 -->
+    <ScalarVariable name="state.y[177]" valueReference="6304" description="Model Exchange state: vehicle DOF 177 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 597 -->
+    <ScalarVariable name="state.y[178]" valueReference="6305" description="Model Exchange state: vehicle DOF 178 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 598 -->
+    <ScalarVariable name="state.y[179]" valueReference="6306" description="Model Exchange state: vehicle DOF 179 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 599 -->
+    <ScalarVariable name="state.y[180]" valueReference="6307" description="Model Exchange state: vehicle DOF 180 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 600 -->
+    <ScalarVariable name="state.y[181]" valueReference="6308" description="Model Exchange state: vehicle DOF 181 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 601 -->
+    <ScalarVariable name="state.y[182]" valueReference="6309" description="Model Exchange state: vehicle DOF 182 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 602 -->
+    <ScalarVariable name="state.y[183]" valueReference="6310" description="Model Exchange state: vehicle DOF 183 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 603 -->
+    <ScalarVariable name="state.y[184]" valueReference="6311" description="Model Exchange state: vehicle DOF 184 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 604 -->
+    <ScalarVariable name="state.y[185]" valueReference="6312" description="Model Exchange state: vehicle DOF 185 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 605 -->
+    <ScalarVariable name="state.y[186]" valueReference="6313" description="Model Exchange state: vehicle DOF 186 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 606 -->
+    <ScalarVariable name="state.y[187]" valueReference="6314" description="Model Exchange state: vehicle DOF 187 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 607 -->
+    <ScalarVariable name="state.y[188]" valueReference="6315" description="Model Exchange state: vehicle DOF 188 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 608 -->
+    <ScalarVariable name="state.y[189]" valueReference="6316" description="Model Exchange state: vehicle DOF 189 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 609 -->
+    <ScalarVariable name="state.y[190]" valueReference="6317" description="Model Exchange state: vehicle DOF 190 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 610 -->
+    <ScalarVariable name="state.y[191]" valueReference="6318" description="Model Exchange state: vehicle DOF 191 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 611 -->
+    <ScalarVariable name="state.y[192]" valueReference="6319" description="Model Exchange state: vehicle DOF 192 of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none); 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 612 -->
+    <ScalarVariable name="state.y_rate[1]" valueReference="6320" description="Model Exchange state: rate of vehicle DOF 1 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 613 -->
+    <ScalarVariable name="state.y_rate[2]" valueReference="6321" description="Model Exchange state: rate of vehicle DOF 2 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 614 -->
+    <ScalarVariable name="state.y_rate[3]" valueReference="6322" description="Model Exchange state: rate of vehicle DOF 3 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 615 -->
+    <ScalarVariable name="state.y_rate[4]" valueReference="6323" description="Model Exchange state: rate of vehicle DOF 4 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 616 -->
+    <ScalarVariable name="state.y_rate[5]" valueReference="6324" description="Model Exchange state: rate of vehicle DOF 5 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 617 -->
+    <ScalarVariable name="state.y_rate[6]" valueReference="6325" description="Model Exchange state: rate of vehicle DOF 6 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 618 -->
+    <ScalarVariable name="state.y_rate[7]" valueReference="6326" description="Model Exchange state: rate of vehicle DOF 7 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 619 -->
+    <ScalarVariable name="state.y_rate[8]" valueReference="6327" description="Model Exchange state: rate of vehicle DOF 8 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 620 -->
+    <ScalarVariable name="state.y_rate[9]" valueReference="6328" description="Model Exchange state: rate of vehicle DOF 9 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 621 -->
+    <ScalarVariable name="state.y_rate[10]" valueReference="6329" description="Model Exchange state: rate of vehicle DOF 10 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 622 -->
+    <ScalarVariable name="state.y_rate[11]" valueReference="6330" description="Model Exchange state: rate of vehicle DOF 11 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 623 -->
+    <ScalarVariable name="state.y_rate[12]" valueReference="6331" description="Model Exchange state: rate of vehicle DOF 12 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 624 -->
+    <ScalarVariable name="state.y_rate[13]" valueReference="6332" description="Model Exchange state: rate of vehicle DOF 13 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 625 -->
+    <ScalarVariable name="state.y_rate[14]" valueReference="6333" description="Model Exchange state: rate of vehicle DOF 14 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 626 -->
+    <ScalarVariable name="state.y_rate[15]" valueReference="6334" description="Model Exchange state: rate of vehicle DOF 15 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 627 -->
+    <ScalarVariable name="state.y_rate[16]" valueReference="6335" description="Model Exchange state: rate of vehicle DOF 16 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 628 -->
+    <ScalarVariable name="state.y_rate[17]" valueReference="6336" description="Model Exchange state: rate of vehicle DOF 17 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 629 -->
+    <ScalarVariable name="state.y_rate[18]" valueReference="6337" description="Model Exchange state: rate of vehicle DOF 18 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 630 -->
+    <ScalarVariable name="state.y_rate[19]" valueReference="6338" description="Model Exchange state: rate of vehicle DOF 19 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 631 -->
+    <ScalarVariable name="state.y_rate[20]" valueReference="6339" description="Model Exchange state: rate of vehicle DOF 20 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 632 -->
+    <ScalarVariable name="state.y_rate[21]" valueReference="6340" description="Model Exchange state: rate of vehicle DOF 21 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 633 -->
+    <ScalarVariable name="state.y_rate[22]" valueReference="6341" description="Model Exchange state: rate of vehicle DOF 22 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 634 -->
+    <ScalarVariable name="state.y_rate[23]" valueReference="6342" description="Model Exchange state: rate of vehicle DOF 23 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 635 -->
+    <ScalarVariable name="state.y_rate[24]" valueReference="6343" description="Model Exchange state: rate of vehicle DOF 24 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 636 -->
+    <ScalarVariable name="state.y_rate[25]" valueReference="6344" description="Model Exchange state: rate of vehicle DOF 25 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 637 -->
+    <ScalarVariable name="state.y_rate[26]" valueReference="6345" description="Model Exchange state: rate of vehicle DOF 26 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 638 -->
+    <ScalarVariable name="state.y_rate[27]" valueReference="6346" description="Model Exchange state: rate of vehicle DOF 27 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 639 -->
+    <ScalarVariable name="state.y_rate[28]" valueReference="6347" description="Model Exchange state: rate of vehicle DOF 28 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 640 -->
+    <ScalarVariable name="state.y_rate[29]" valueReference="6348" description="Model Exchange state: rate of vehicle DOF 29 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 641 -->
+    <ScalarVariable name="state.y_rate[30]" valueReference="6349" description="Model Exchange state: rate of vehicle DOF 30 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 642 -->
+    <ScalarVariable name="state.y_rate[31]" valueReference="6350" description="Model Exchange state: rate of vehicle DOF 31 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 643 -->
+    <ScalarVariable name="state.y_rate[32]" valueReference="6351" description="Model Exchange state: rate of vehicle DOF 32 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 644 -->
+    <ScalarVariable name="state.y_rate[33]" valueReference="6352" description="Model Exchange state: rate of vehicle DOF 33 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 645 -->
+    <ScalarVariable name="state.y_rate[34]" valueReference="6353" description="Model Exchange state: rate of vehicle DOF 34 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 646 -->
+    <ScalarVariable name="state.y_rate[35]" valueReference="6354" description="Model Exchange state: rate of vehicle DOF 35 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 647 -->
+    <ScalarVariable name="state.y_rate[36]" valueReference="6355" description="Model Exchange state: rate of vehicle DOF 36 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 648 -->
+    <ScalarVariable name="state.y_rate[37]" valueReference="6356" description="Model Exchange state: rate of vehicle DOF 37 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 649 -->
+    <ScalarVariable name="state.y_rate[38]" valueReference="6357" description="Model Exchange state: rate of vehicle DOF 38 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 650 -->
+    <ScalarVariable name="state.y_rate[39]" valueReference="6358" description="Model Exchange state: rate of vehicle DOF 39 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 651 -->
+    <ScalarVariable name="state.y_rate[40]" valueReference="6359" description="Model Exchange state: rate of vehicle DOF 40 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 652 -->
+    <ScalarVariable name="state.y_rate[41]" valueReference="6360" description="Model Exchange state: rate of vehicle DOF 41 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 653 -->
+    <ScalarVariable name="state.y_rate[42]" valueReference="6361" description="Model Exchange state: rate of vehicle DOF 42 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 654 -->
+    <ScalarVariable name="state.y_rate[43]" valueReference="6362" description="Model Exchange state: rate of vehicle DOF 43 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 655 -->
+    <ScalarVariable name="state.y_rate[44]" valueReference="6363" description="Model Exchange state: rate of vehicle DOF 44 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 656 -->
+    <ScalarVariable name="state.y_rate[45]" valueReference="6364" description="Model Exchange state: rate of vehicle DOF 45 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 657 -->
+    <ScalarVariable name="state.y_rate[46]" valueReference="6365" description="Model Exchange state: rate of vehicle DOF 46 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 658 -->
+    <ScalarVariable name="state.y_rate[47]" valueReference="6366" description="Model Exchange state: rate of vehicle DOF 47 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 659 -->
+    <ScalarVariable name="state.y_rate[48]" valueReference="6367" description="Model Exchange state: rate of vehicle DOF 48 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 660 -->
+    <ScalarVariable name="state.y_rate[49]" valueReference="6368" description="Model Exchange state: rate of vehicle DOF 49 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 661 -->
+    <ScalarVariable name="state.y_rate[50]" valueReference="6369" description="Model Exchange state: rate of vehicle DOF 50 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 662 -->
+    <ScalarVariable name="state.y_rate[51]" valueReference="6370" description="Model Exchange state: rate of vehicle DOF 51 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 663 -->
+    <ScalarVariable name="state.y_rate[52]" valueReference="6371" description="Model Exchange state: rate of vehicle DOF 52 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 664 -->
+    <ScalarVariable name="state.y_rate[53]" valueReference="6372" description="Model Exchange state: rate of vehicle DOF 53 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 665 -->
+    <ScalarVariable name="state.y_rate[54]" valueReference="6373" description="Model Exchange state: rate of vehicle DOF 54 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 666 -->
+    <ScalarVariable name="state.y_rate[55]" valueReference="6374" description="Model Exchange state: rate of vehicle DOF 55 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 667 -->
+    <ScalarVariable name="state.y_rate[56]" valueReference="6375" description="Model Exchange state: rate of vehicle DOF 56 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 668 -->
+    <ScalarVariable name="state.y_rate[57]" valueReference="6376" description="Model Exchange state: rate of vehicle DOF 57 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 669 -->
+    <ScalarVariable name="state.y_rate[58]" valueReference="6377" description="Model Exchange state: rate of vehicle DOF 58 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 670 -->
+    <ScalarVariable name="state.y_rate[59]" valueReference="6378" description="Model Exchange state: rate of vehicle DOF 59 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 671 -->
+    <ScalarVariable name="state.y_rate[60]" valueReference="6379" description="Model Exchange state: rate of vehicle DOF 60 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 672 -->
+    <ScalarVariable name="state.y_rate[61]" valueReference="6380" description="Model Exchange state: rate of vehicle DOF 61 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 673 -->
+    <ScalarVariable name="state.y_rate[62]" valueReference="6381" description="Model Exchange state: rate of vehicle DOF 62 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 674 -->
+    <ScalarVariable name="state.y_rate[63]" valueReference="6382" description="Model Exchange state: rate of vehicle DOF 63 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 675 -->
+    <ScalarVariable name="state.y_rate[64]" valueReference="6383" description="Model Exchange state: rate of vehicle DOF 64 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 676 -->
+    <ScalarVariable name="state.y_rate[65]" valueReference="6384" description="Model Exchange state: rate of vehicle DOF 65 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 677 -->
+    <ScalarVariable name="state.y_rate[66]" valueReference="6385" description="Model Exchange state: rate of vehicle DOF 66 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 678 -->
+    <ScalarVariable name="state.y_rate[67]" valueReference="6386" description="Model Exchange state: rate of vehicle DOF 67 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 679 -->
+    <ScalarVariable name="state.y_rate[68]" valueReference="6387" description="Model Exchange state: rate of vehicle DOF 68 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 680 -->
+    <ScalarVariable name="state.y_rate[69]" valueReference="6388" description="Model Exchange state: rate of vehicle DOF 69 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 681 -->
+    <ScalarVariable name="state.y_rate[70]" valueReference="6389" description="Model Exchange state: rate of vehicle DOF 70 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 682 -->
+    <ScalarVariable name="state.y_rate[71]" valueReference="6390" description="Model Exchange state: rate of vehicle DOF 71 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 683 -->
+    <ScalarVariable name="state.y_rate[72]" valueReference="6391" description="Model Exchange state: rate of vehicle DOF 72 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 684 -->
+    <ScalarVariable name="state.y_rate[73]" valueReference="6392" description="Model Exchange state: rate of vehicle DOF 73 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 685 -->
+    <ScalarVariable name="state.y_rate[74]" valueReference="6393" description="Model Exchange state: rate of vehicle DOF 74 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 686 -->
+    <ScalarVariable name="state.y_rate[75]" valueReference="6394" description="Model Exchange state: rate of vehicle DOF 75 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 687 -->
+    <ScalarVariable name="state.y_rate[76]" valueReference="6395" description="Model Exchange state: rate of vehicle DOF 76 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 688 -->
+    <ScalarVariable name="state.y_rate[77]" valueReference="6396" description="Model Exchange state: rate of vehicle DOF 77 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 689 -->
+    <ScalarVariable name="state.y_rate[78]" valueReference="6397" description="Model Exchange state: rate of vehicle DOF 78 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 690 -->
+    <ScalarVariable name="state.y_rate[79]" valueReference="6398" description="Model Exchange state: rate of vehicle DOF 79 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 691 -->
+    <ScalarVariable name="state.y_rate[80]" valueReference="6399" description="Model Exchange state: rate of vehicle DOF 80 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 692 -->
+    <ScalarVariable name="state.y_rate[81]" valueReference="6400" description="Model Exchange state: rate of vehicle DOF 81 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 693 -->
+    <ScalarVariable name="state.y_rate[82]" valueReference="6401" description="Model Exchange state: rate of vehicle DOF 82 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 694 -->
+    <ScalarVariable name="state.y_rate[83]" valueReference="6402" description="Model Exchange state: rate of vehicle DOF 83 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 695 -->
+    <ScalarVariable name="state.y_rate[84]" valueReference="6403" description="Model Exchange state: rate of vehicle DOF 84 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 696 -->
+    <ScalarVariable name="state.y_rate[85]" valueReference="6404" description="Model Exchange state: rate of vehicle DOF 85 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 697 -->
+    <ScalarVariable name="state.y_rate[86]" valueReference="6405" description="Model Exchange state: rate of vehicle DOF 86 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 698 -->
+    <ScalarVariable name="state.y_rate[87]" valueReference="6406" description="Model Exchange state: rate of vehicle DOF 87 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 699 -->
+    <ScalarVariable name="state.y_rate[88]" valueReference="6407" description="Model Exchange state: rate of vehicle DOF 88 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 700 -->
+    <ScalarVariable name="state.y_rate[89]" valueReference="6408" description="Model Exchange state: rate of vehicle DOF 89 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 701 -->
+    <ScalarVariable name="state.y_rate[90]" valueReference="6409" description="Model Exchange state: rate of vehicle DOF 90 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 702 -->
+    <ScalarVariable name="state.y_rate[91]" valueReference="6410" description="Model Exchange state: rate of vehicle DOF 91 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 703 -->
+    <ScalarVariable name="state.y_rate[92]" valueReference="6411" description="Model Exchange state: rate of vehicle DOF 92 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 704 -->
+    <ScalarVariable name="state.y_rate[93]" valueReference="6412" description="Model Exchange state: rate of vehicle DOF 93 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 705 -->
+    <ScalarVariable name="state.y_rate[94]" valueReference="6413" description="Model Exchange state: rate of vehicle DOF 94 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 706 -->
+    <ScalarVariable name="state.y_rate[95]" valueReference="6414" description="Model Exchange state: rate of vehicle DOF 95 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 707 -->
+    <ScalarVariable name="state.y_rate[96]" valueReference="6415" description="Model Exchange state: rate of vehicle DOF 96 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 708 -->
+    <ScalarVariable name="state.y_rate[97]" valueReference="6416" description="Model Exchange state: rate of vehicle DOF 97 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 709 -->
+    <ScalarVariable name="state.y_rate[98]" valueReference="6417" description="Model Exchange state: rate of vehicle DOF 98 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 710 -->
+    <ScalarVariable name="state.y_rate[99]" valueReference="6418" description="Model Exchange state: rate of vehicle DOF 99 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 711 -->
+    <ScalarVariable name="state.y_rate[100]" valueReference="6419" description="Model Exchange state: rate of vehicle DOF 100 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 712 -->
+    <ScalarVariable name="state.y_rate[101]" valueReference="6420" description="Model Exchange state: rate of vehicle DOF 101 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 713 -->
+    <ScalarVariable name="state.y_rate[102]" valueReference="6421" description="Model Exchange state: rate of vehicle DOF 102 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 714 -->
+    <ScalarVariable name="state.y_rate[103]" valueReference="6422" description="Model Exchange state: rate of vehicle DOF 103 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 715 -->
+    <ScalarVariable name="state.y_rate[104]" valueReference="6423" description="Model Exchange state: rate of vehicle DOF 104 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 716 -->
+    <ScalarVariable name="state.y_rate[105]" valueReference="6424" description="Model Exchange state: rate of vehicle DOF 105 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 717 -->
+    <ScalarVariable name="state.y_rate[106]" valueReference="6425" description="Model Exchange state: rate of vehicle DOF 106 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 718 -->
+    <ScalarVariable name="state.y_rate[107]" valueReference="6426" description="Model Exchange state: rate of vehicle DOF 107 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 719 -->
+    <ScalarVariable name="state.y_rate[108]" valueReference="6427" description="Model Exchange state: rate of vehicle DOF 108 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 720 -->
+    <ScalarVariable name="state.y_rate[109]" valueReference="6428" description="Model Exchange state: rate of vehicle DOF 109 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 721 -->
+    <ScalarVariable name="state.y_rate[110]" valueReference="6429" description="Model Exchange state: rate of vehicle DOF 110 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 722 -->
+    <ScalarVariable name="state.y_rate[111]" valueReference="6430" description="Model Exchange state: rate of vehicle DOF 111 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 723 -->
+    <ScalarVariable name="state.y_rate[112]" valueReference="6431" description="Model Exchange state: rate of vehicle DOF 112 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 724 -->
+    <ScalarVariable name="state.y_rate[113]" valueReference="6432" description="Model Exchange state: rate of vehicle DOF 113 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 725 -->
+    <ScalarVariable name="state.y_rate[114]" valueReference="6433" description="Model Exchange state: rate of vehicle DOF 114 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 726 -->
+    <ScalarVariable name="state.y_rate[115]" valueReference="6434" description="Model Exchange state: rate of vehicle DOF 115 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 727 -->
+    <ScalarVariable name="state.y_rate[116]" valueReference="6435" description="Model Exchange state: rate of vehicle DOF 116 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 728 -->
+    <ScalarVariable name="state.y_rate[117]" valueReference="6436" description="Model Exchange state: rate of vehicle DOF 117 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 729 -->
+    <ScalarVariable name="state.y_rate[118]" valueReference="6437" description="Model Exchange state: rate of vehicle DOF 118 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 730 -->
+    <ScalarVariable name="state.y_rate[119]" valueReference="6438" description="Model Exchange state: rate of vehicle DOF 119 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 731 -->
+    <ScalarVariable name="state.y_rate[120]" valueReference="6439" description="Model Exchange state: rate of vehicle DOF 120 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 732 -->
+    <ScalarVariable name="state.y_rate[121]" valueReference="6440" description="Model Exchange state: rate of vehicle DOF 121 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 733 -->
+    <ScalarVariable name="state.y_rate[122]" valueReference="6441" description="Model Exchange state: rate of vehicle DOF 122 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 734 -->
+    <ScalarVariable name="state.y_rate[123]" valueReference="6442" description="Model Exchange state: rate of vehicle DOF 123 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 735 -->
+    <ScalarVariable name="state.y_rate[124]" valueReference="6443" description="Model Exchange state: rate of vehicle DOF 124 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 736 -->
+    <ScalarVariable name="state.y_rate[125]" valueReference="6444" description="Model Exchange state: rate of vehicle DOF 125 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 737 -->
+    <ScalarVariable name="state.y_rate[126]" valueReference="6445" description="Model Exchange state: rate of vehicle DOF 126 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 738 -->
+    <ScalarVariable name="state.y_rate[127]" valueReference="6446" description="Model Exchange state: rate of vehicle DOF 127 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 739 -->
+    <ScalarVariable name="state.y_rate[128]" valueReference="6447" description="Model Exchange state: rate of vehicle DOF 128 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 740 -->
+    <ScalarVariable name="state.y_rate[129]" valueReference="6448" description="Model Exchange state: rate of vehicle DOF 129 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 741 -->
+    <ScalarVariable name="state.y_rate[130]" valueReference="6449" description="Model Exchange state: rate of vehicle DOF 130 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 742 -->
+    <ScalarVariable name="state.y_rate[131]" valueReference="6450" description="Model Exchange state: rate of vehicle DOF 131 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 743 -->
+    <ScalarVariable name="state.y_rate[132]" valueReference="6451" description="Model Exchange state: rate of vehicle DOF 132 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 744 -->
+    <ScalarVariable name="state.y_rate[133]" valueReference="6452" description="Model Exchange state: rate of vehicle DOF 133 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 745 -->
+    <ScalarVariable name="state.y_rate[134]" valueReference="6453" description="Model Exchange state: rate of vehicle DOF 134 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 746 -->
+    <ScalarVariable name="state.y_rate[135]" valueReference="6454" description="Model Exchange state: rate of vehicle DOF 135 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 747 -->
+    <ScalarVariable name="state.y_rate[136]" valueReference="6455" description="Model Exchange state: rate of vehicle DOF 136 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 748 -->
+    <ScalarVariable name="state.y_rate[137]" valueReference="6456" description="Model Exchange state: rate of vehicle DOF 137 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 749 -->
+    <ScalarVariable name="state.y_rate[138]" valueReference="6457" description="Model Exchange state: rate of vehicle DOF 138 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 750 -->
+    <ScalarVariable name="state.y_rate[139]" valueReference="6458" description="Model Exchange state: rate of vehicle DOF 139 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 751 -->
+    <ScalarVariable name="state.y_rate[140]" valueReference="6459" description="Model Exchange state: rate of vehicle DOF 140 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 752 -->
+    <ScalarVariable name="state.y_rate[141]" valueReference="6460" description="Model Exchange state: rate of vehicle DOF 141 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 753 -->
+    <ScalarVariable name="state.y_rate[142]" valueReference="6461" description="Model Exchange state: rate of vehicle DOF 142 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 754 -->
+    <ScalarVariable name="state.y_rate[143]" valueReference="6462" description="Model Exchange state: rate of vehicle DOF 143 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 755 -->
+    <ScalarVariable name="state.y_rate[144]" valueReference="6463" description="Model Exchange state: rate of vehicle DOF 144 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 756 -->
+    <ScalarVariable name="state.y_rate[145]" valueReference="6464" description="Model Exchange state: rate of vehicle DOF 145 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 757 -->
+    <ScalarVariable name="state.y_rate[146]" valueReference="6465" description="Model Exchange state: rate of vehicle DOF 146 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 758 -->
+    <ScalarVariable name="state.y_rate[147]" valueReference="6466" description="Model Exchange state: rate of vehicle DOF 147 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 759 -->
+    <ScalarVariable name="state.y_rate[148]" valueReference="6467" description="Model Exchange state: rate of vehicle DOF 148 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 760 -->
+    <ScalarVariable name="state.y_rate[149]" valueReference="6468" description="Model Exchange state: rate of vehicle DOF 149 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 761 -->
+    <ScalarVariable name="state.y_rate[150]" valueReference="6469" description="Model Exchange state: rate of vehicle DOF 150 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 762 -->
+    <ScalarVariable name="state.y_rate[151]" valueReference="6470" description="Model Exchange state: rate of vehicle DOF 151 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 763 -->
+    <ScalarVariable name="state.y_rate[152]" valueReference="6471" description="Model Exchange state: rate of vehicle DOF 152 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 764 -->
+    <ScalarVariable name="state.y_rate[153]" valueReference="6472" description="Model Exchange state: rate of vehicle DOF 153 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 765 -->
+    <ScalarVariable name="state.y_rate[154]" valueReference="6473" description="Model Exchange state: rate of vehicle DOF 154 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 766 -->
+    <ScalarVariable name="state.y_rate[155]" valueReference="6474" description="Model Exchange state: rate of vehicle DOF 155 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 767 -->
+    <ScalarVariable name="state.y_rate[156]" valueReference="6475" description="Model Exchange state: rate of vehicle DOF 156 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 768 -->
+    <ScalarVariable name="state.y_rate[157]" valueReference="6476" description="Model Exchange state: rate of vehicle DOF 157 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 769 -->
+    <ScalarVariable name="state.y_rate[158]" valueReference="6477" description="Model Exchange state: rate of vehicle DOF 158 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 770 -->
+    <ScalarVariable name="state.y_rate[159]" valueReference="6478" description="Model Exchange state: rate of vehicle DOF 159 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 771 -->
+    <ScalarVariable name="state.y_rate[160]" valueReference="6479" description="Model Exchange state: rate of vehicle DOF 160 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 772 -->
+    <ScalarVariable name="state.y_rate[161]" valueReference="6480" description="Model Exchange state: rate of vehicle DOF 161 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 773 -->
+    <ScalarVariable name="state.y_rate[162]" valueReference="6481" description="Model Exchange state: rate of vehicle DOF 162 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 774 -->
+    <ScalarVariable name="state.y_rate[163]" valueReference="6482" description="Model Exchange state: rate of vehicle DOF 163 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 775 -->
+    <ScalarVariable name="state.y_rate[164]" valueReference="6483" description="Model Exchange state: rate of vehicle DOF 164 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 776 -->
+    <ScalarVariable name="state.y_rate[165]" valueReference="6484" description="Model Exchange state: rate of vehicle DOF 165 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 777 -->
+    <ScalarVariable name="state.y_rate[166]" valueReference="6485" description="Model Exchange state: rate of vehicle DOF 166 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 778 -->
+    <ScalarVariable name="state.y_rate[167]" valueReference="6486" description="Model Exchange state: rate of vehicle DOF 167 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 779 -->
+    <ScalarVariable name="state.y_rate[168]" valueReference="6487" description="Model Exchange state: rate of vehicle DOF 168 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 780 -->
+    <ScalarVariable name="state.y_rate[169]" valueReference="6488" description="Model Exchange state: rate of vehicle DOF 169 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 781 -->
+    <ScalarVariable name="state.y_rate[170]" valueReference="6489" description="Model Exchange state: rate of vehicle DOF 170 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 782 -->
+    <ScalarVariable name="state.y_rate[171]" valueReference="6490" description="Model Exchange state: rate of vehicle DOF 171 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 783 -->
+    <ScalarVariable name="state.y_rate[172]" valueReference="6491" description="Model Exchange state: rate of vehicle DOF 172 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 784 -->
+    <ScalarVariable name="state.y_rate[173]" valueReference="6492" description="Model Exchange state: rate of vehicle DOF 173 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 785 -->
+    <ScalarVariable name="state.y_rate[174]" valueReference="6493" description="Model Exchange state: rate of vehicle DOF 174 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 786 -->
+    <ScalarVariable name="state.y_rate[175]" valueReference="6494" description="Model Exchange state: rate of vehicle DOF 175 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 787 -->
+    <ScalarVariable name="state.y_rate[176]" valueReference="6495" description="Model Exchange state: rate of vehicle DOF 176 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 788 -->
+    <ScalarVariable name="state.y_rate[177]" valueReference="6496" description="Model Exchange state: rate of vehicle DOF 177 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 789 -->
+    <ScalarVariable name="state.y_rate[178]" valueReference="6497" description="Model Exchange state: rate of vehicle DOF 178 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 790 -->
+    <ScalarVariable name="state.y_rate[179]" valueReference="6498" description="Model Exchange state: rate of vehicle DOF 179 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 791 -->
+    <ScalarVariable name="state.y_rate[180]" valueReference="6499" description="Model Exchange state: rate of vehicle DOF 180 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 792 -->
+    <ScalarVariable name="state.y_rate[181]" valueReference="6500" description="Model Exchange state: rate of vehicle DOF 181 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 793 -->
+    <ScalarVariable name="state.y_rate[182]" valueReference="6501" description="Model Exchange state: rate of vehicle DOF 182 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 794 -->
+    <ScalarVariable name="state.y_rate[183]" valueReference="6502" description="Model Exchange state: rate of vehicle DOF 183 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 795 -->
+    <ScalarVariable name="state.y_rate[184]" valueReference="6503" description="Model Exchange state: rate of vehicle DOF 184 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 796 -->
+    <ScalarVariable name="state.y_rate[185]" valueReference="6504" description="Model Exchange state: rate of vehicle DOF 185 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 797 -->
+    <ScalarVariable name="state.y_rate[186]" valueReference="6505" description="Model Exchange state: rate of vehicle DOF 186 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 798 -->
+    <ScalarVariable name="state.y_rate[187]" valueReference="6506" description="Model Exchange state: rate of vehicle DOF 187 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 799 -->
+    <ScalarVariable name="state.y_rate[188]" valueReference="6507" description="Model Exchange state: rate of vehicle DOF 188 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 800 -->
+    <ScalarVariable name="state.y_rate[189]" valueReference="6508" description="Model Exchange state: rate of vehicle DOF 189 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 801 -->
+    <ScalarVariable name="state.y_rate[190]" valueReference="6509" description="Model Exchange state: rate of vehicle DOF 190 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 802 -->
+    <ScalarVariable name="state.y_rate[191]" valueReference="6510" description="Model Exchange state: rate of vehicle DOF 191 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 803 -->
+    <ScalarVariable name="state.y_rate[192]" valueReference="6511" description="Model Exchange state: rate of vehicle DOF 192 [m/s or rad/s]; 0 above the train&apos;s DOFs (room for 64 modes and 192 vehicle DOFs)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <!-- 804 -->
+    <ScalarVariable name="der(state.q[1])" valueReference="7000" description="Model Exchange: time derivative of state.q[1]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="292"/>
+    </ScalarVariable>
+    <!-- 805 -->
+    <ScalarVariable name="der(state.q[2])" valueReference="7001" description="Model Exchange: time derivative of state.q[2]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="293"/>
+    </ScalarVariable>
+    <!-- 806 -->
+    <ScalarVariable name="der(state.q[3])" valueReference="7002" description="Model Exchange: time derivative of state.q[3]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="294"/>
+    </ScalarVariable>
+    <!-- 807 -->
+    <ScalarVariable name="der(state.q[4])" valueReference="7003" description="Model Exchange: time derivative of state.q[4]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="295"/>
+    </ScalarVariable>
+    <!-- 808 -->
+    <ScalarVariable name="der(state.q[5])" valueReference="7004" description="Model Exchange: time derivative of state.q[5]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="296"/>
+    </ScalarVariable>
+    <!-- 809 -->
+    <ScalarVariable name="der(state.q[6])" valueReference="7005" description="Model Exchange: time derivative of state.q[6]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="297"/>
+    </ScalarVariable>
+    <!-- 810 -->
+    <ScalarVariable name="der(state.q[7])" valueReference="7006" description="Model Exchange: time derivative of state.q[7]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="298"/>
+    </ScalarVariable>
+    <!-- 811 -->
+    <ScalarVariable name="der(state.q[8])" valueReference="7007" description="Model Exchange: time derivative of state.q[8]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="299"/>
+    </ScalarVariable>
+    <!-- 812 -->
+    <ScalarVariable name="der(state.q[9])" valueReference="7008" description="Model Exchange: time derivative of state.q[9]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="300"/>
+    </ScalarVariable>
+    <!-- 813 -->
+    <ScalarVariable name="der(state.q[10])" valueReference="7009" description="Model Exchange: time derivative of state.q[10]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="301"/>
+    </ScalarVariable>
+    <!-- 814 -->
+    <ScalarVariable name="der(state.q[11])" valueReference="7010" description="Model Exchange: time derivative of state.q[11]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="302"/>
+    </ScalarVariable>
+    <!-- 815 -->
+    <ScalarVariable name="der(state.q[12])" valueReference="7011" description="Model Exchange: time derivative of state.q[12]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="303"/>
+    </ScalarVariable>
+    <!-- 816 -->
+    <ScalarVariable name="der(state.q[13])" valueReference="7012" description="Model Exchange: time derivative of state.q[13]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="304"/>
+    </ScalarVariable>
+    <!-- 817 -->
+    <ScalarVariable name="der(state.q[14])" valueReference="7013" description="Model Exchange: time derivative of state.q[14]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="305"/>
+    </ScalarVariable>
+    <!-- 818 -->
+    <ScalarVariable name="der(state.q[15])" valueReference="7014" description="Model Exchange: time derivative of state.q[15]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="306"/>
+    </ScalarVariable>
+    <!-- 819 -->
+    <ScalarVariable name="der(state.q[16])" valueReference="7015" description="Model Exchange: time derivative of state.q[16]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="307"/>
+    </ScalarVariable>
+    <!-- 820 -->
+    <ScalarVariable name="der(state.q[17])" valueReference="7016" description="Model Exchange: time derivative of state.q[17]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="308"/>
+    </ScalarVariable>
+    <!-- 821 -->
+    <ScalarVariable name="der(state.q[18])" valueReference="7017" description="Model Exchange: time derivative of state.q[18]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="309"/>
+    </ScalarVariable>
+    <!-- 822 -->
+    <ScalarVariable name="der(state.q[19])" valueReference="7018" description="Model Exchange: time derivative of state.q[19]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="310"/>
+    </ScalarVariable>
+    <!-- 823 -->
+    <ScalarVariable name="der(state.q[20])" valueReference="7019" description="Model Exchange: time derivative of state.q[20]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="311"/>
+    </ScalarVariable>
+    <!-- 824 -->
+    <ScalarVariable name="der(state.q[21])" valueReference="7020" description="Model Exchange: time derivative of state.q[21]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="312"/>
+    </ScalarVariable>
+    <!-- 825 -->
+    <ScalarVariable name="der(state.q[22])" valueReference="7021" description="Model Exchange: time derivative of state.q[22]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="313"/>
+    </ScalarVariable>
+    <!-- 826 -->
+    <ScalarVariable name="der(state.q[23])" valueReference="7022" description="Model Exchange: time derivative of state.q[23]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="314"/>
+    </ScalarVariable>
+    <!-- 827 -->
+    <ScalarVariable name="der(state.q[24])" valueReference="7023" description="Model Exchange: time derivative of state.q[24]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="315"/>
+    </ScalarVariable>
+    <!-- 828 -->
+    <ScalarVariable name="der(state.q[25])" valueReference="7024" description="Model Exchange: time derivative of state.q[25]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="316"/>
+    </ScalarVariable>
+    <!-- 829 -->
+    <ScalarVariable name="der(state.q[26])" valueReference="7025" description="Model Exchange: time derivative of state.q[26]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="317"/>
+    </ScalarVariable>
+    <!-- 830 -->
+    <ScalarVariable name="der(state.q[27])" valueReference="7026" description="Model Exchange: time derivative of state.q[27]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="318"/>
+    </ScalarVariable>
+    <!-- 831 -->
+    <ScalarVariable name="der(state.q[28])" valueReference="7027" description="Model Exchange: time derivative of state.q[28]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="319"/>
+    </ScalarVariable>
+    <!-- 832 -->
+    <ScalarVariable name="der(state.q[29])" valueReference="7028" description="Model Exchange: time derivative of state.q[29]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="320"/>
+    </ScalarVariable>
+    <!-- 833 -->
+    <ScalarVariable name="der(state.q[30])" valueReference="7029" description="Model Exchange: time derivative of state.q[30]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="321"/>
+    </ScalarVariable>
+    <!-- 834 -->
+    <ScalarVariable name="der(state.q[31])" valueReference="7030" description="Model Exchange: time derivative of state.q[31]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="322"/>
+    </ScalarVariable>
+    <!-- 835 -->
+    <ScalarVariable name="der(state.q[32])" valueReference="7031" description="Model Exchange: time derivative of state.q[32]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="323"/>
+    </ScalarVariable>
+    <!-- 836 -->
+    <ScalarVariable name="der(state.q[33])" valueReference="7032" description="Model Exchange: time derivative of state.q[33]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="324"/>
+    </ScalarVariable>
+    <!-- 837 -->
+    <ScalarVariable name="der(state.q[34])" valueReference="7033" description="Model Exchange: time derivative of state.q[34]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="325"/>
+    </ScalarVariable>
+    <!-- 838 -->
+    <ScalarVariable name="der(state.q[35])" valueReference="7034" description="Model Exchange: time derivative of state.q[35]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="326"/>
+    </ScalarVariable>
+    <!-- 839 -->
+    <ScalarVariable name="der(state.q[36])" valueReference="7035" description="Model Exchange: time derivative of state.q[36]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="327"/>
+    </ScalarVariable>
+    <!-- 840 -->
+    <ScalarVariable name="der(state.q[37])" valueReference="7036" description="Model Exchange: time derivative of state.q[37]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="328"/>
+    </ScalarVariable>
+    <!-- 841 -->
+    <ScalarVariable name="der(state.q[38])" valueReference="7037" description="Model Exchange: time derivative of state.q[38]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="329"/>
+    </ScalarVariable>
+    <!-- 842 -->
+    <ScalarVariable name="der(state.q[39])" valueReference="7038" description="Model Exchange: time derivative of state.q[39]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="330"/>
+    </ScalarVariable>
+    <!-- 843 -->
+    <ScalarVariable name="der(state.q[40])" valueReference="7039" description="Model Exchange: time derivative of state.q[40]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="331"/>
+    </ScalarVariable>
+    <!-- 844 -->
+    <ScalarVariable name="der(state.q[41])" valueReference="7040" description="Model Exchange: time derivative of state.q[41]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="332"/>
+    </ScalarVariable>
+    <!-- 845 -->
+    <ScalarVariable name="der(state.q[42])" valueReference="7041" description="Model Exchange: time derivative of state.q[42]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="333"/>
+    </ScalarVariable>
+    <!-- 846 -->
+    <ScalarVariable name="der(state.q[43])" valueReference="7042" description="Model Exchange: time derivative of state.q[43]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="334"/>
+    </ScalarVariable>
+    <!-- 847 -->
+    <ScalarVariable name="der(state.q[44])" valueReference="7043" description="Model Exchange: time derivative of state.q[44]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="335"/>
+    </ScalarVariable>
+    <!-- 848 -->
+    <ScalarVariable name="der(state.q[45])" valueReference="7044" description="Model Exchange: time derivative of state.q[45]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="336"/>
+    </ScalarVariable>
+    <!-- 849 -->
+    <ScalarVariable name="der(state.q[46])" valueReference="7045" description="Model Exchange: time derivative of state.q[46]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="337"/>
+    </ScalarVariable>
+    <!-- 850 -->
+    <ScalarVariable name="der(state.q[47])" valueReference="7046" description="Model Exchange: time derivative of state.q[47]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="338"/>
+    </ScalarVariable>
+    <!-- 851 -->
+    <ScalarVariable name="der(state.q[48])" valueReference="7047" description="Model Exchange: time derivative of state.q[48]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="339"/>
+    </ScalarVariable>
+    <!-- 852 -->
+    <ScalarVariable name="der(state.q[49])" valueReference="7048" description="Model Exchange: time derivative of state.q[49]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="340"/>
+    </ScalarVariable>
+    <!-- 853 -->
+    <ScalarVariable name="der(state.q[50])" valueReference="7049" description="Model Exchange: time derivative of state.q[50]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="341"/>
+    </ScalarVariable>
+    <!-- 854 -->
+    <ScalarVariable name="der(state.q[51])" valueReference="7050" description="Model Exchange: time derivative of state.q[51]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="342"/>
+    </ScalarVariable>
+    <!-- 855 -->
+    <ScalarVariable name="der(state.q[52])" valueReference="7051" description="Model Exchange: time derivative of state.q[52]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="343"/>
+    </ScalarVariable>
+    <!-- 856 -->
+    <ScalarVariable name="der(state.q[53])" valueReference="7052" description="Model Exchange: time derivative of state.q[53]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="344"/>
+    </ScalarVariable>
+    <!-- 857 -->
+    <ScalarVariable name="der(state.q[54])" valueReference="7053" description="Model Exchange: time derivative of state.q[54]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="345"/>
+    </ScalarVariable>
+    <!-- 858 -->
+    <ScalarVariable name="der(state.q[55])" valueReference="7054" description="Model Exchange: time derivative of state.q[55]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="346"/>
+    </ScalarVariable>
+    <!-- 859 -->
+    <ScalarVariable name="der(state.q[56])" valueReference="7055" description="Model Exchange: time derivative of state.q[56]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="347"/>
+    </ScalarVariable>
+    <!-- 860 -->
+    <ScalarVariable name="der(state.q[57])" valueReference="7056" description="Model Exchange: time derivative of state.q[57]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="348"/>
+    </ScalarVariable>
+    <!-- 861 -->
+    <ScalarVariable name="der(state.q[58])" valueReference="7057" description="Model Exchange: time derivative of state.q[58]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="349"/>
+    </ScalarVariable>
+    <!-- 862 -->
+    <ScalarVariable name="der(state.q[59])" valueReference="7058" description="Model Exchange: time derivative of state.q[59]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="350"/>
+    </ScalarVariable>
+    <!-- 863 -->
+    <ScalarVariable name="der(state.q[60])" valueReference="7059" description="Model Exchange: time derivative of state.q[60]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="351"/>
+    </ScalarVariable>
+    <!-- 864 -->
+    <ScalarVariable name="der(state.q[61])" valueReference="7060" description="Model Exchange: time derivative of state.q[61]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="352"/>
+    </ScalarVariable>
+    <!-- 865 -->
+    <ScalarVariable name="der(state.q[62])" valueReference="7061" description="Model Exchange: time derivative of state.q[62]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="353"/>
+    </ScalarVariable>
+    <!-- 866 -->
+    <ScalarVariable name="der(state.q[63])" valueReference="7062" description="Model Exchange: time derivative of state.q[63]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="354"/>
+    </ScalarVariable>
+    <!-- 867 -->
+    <ScalarVariable name="der(state.q[64])" valueReference="7063" description="Model Exchange: time derivative of state.q[64]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="355"/>
+    </ScalarVariable>
+    <!-- 868 -->
+    <ScalarVariable name="der(state.q_rate[1])" valueReference="7064" description="Model Exchange: time derivative of state.q_rate[1]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="356"/>
+    </ScalarVariable>
+    <!-- 869 -->
+    <ScalarVariable name="der(state.q_rate[2])" valueReference="7065" description="Model Exchange: time derivative of state.q_rate[2]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="357"/>
+    </ScalarVariable>
+    <!-- 870 -->
+    <ScalarVariable name="der(state.q_rate[3])" valueReference="7066" description="Model Exchange: time derivative of state.q_rate[3]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="358"/>
+    </ScalarVariable>
+    <!-- 871 -->
+    <ScalarVariable name="der(state.q_rate[4])" valueReference="7067" description="Model Exchange: time derivative of state.q_rate[4]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="359"/>
+    </ScalarVariable>
+    <!-- 872 -->
+    <ScalarVariable name="der(state.q_rate[5])" valueReference="7068" description="Model Exchange: time derivative of state.q_rate[5]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="360"/>
+    </ScalarVariable>
+    <!-- 873 -->
+    <ScalarVariable name="der(state.q_rate[6])" valueReference="7069" description="Model Exchange: time derivative of state.q_rate[6]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="361"/>
+    </ScalarVariable>
+    <!-- 874 -->
+    <ScalarVariable name="der(state.q_rate[7])" valueReference="7070" description="Model Exchange: time derivative of state.q_rate[7]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="362"/>
+    </ScalarVariable>
+    <!-- 875 -->
+    <ScalarVariable name="der(state.q_rate[8])" valueReference="7071" description="Model Exchange: time derivative of state.q_rate[8]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="363"/>
+    </ScalarVariable>
+    <!-- 876 -->
+    <ScalarVariable name="der(state.q_rate[9])" valueReference="7072" description="Model Exchange: time derivative of state.q_rate[9]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="364"/>
+    </ScalarVariable>
+    <!-- 877 -->
+    <ScalarVariable name="der(state.q_rate[10])" valueReference="7073" description="Model Exchange: time derivative of state.q_rate[10]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="365"/>
+    </ScalarVariable>
+    <!-- 878 -->
+    <ScalarVariable name="der(state.q_rate[11])" valueReference="7074" description="Model Exchange: time derivative of state.q_rate[11]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="366"/>
+    </ScalarVariable>
+    <!-- 879 -->
+    <ScalarVariable name="der(state.q_rate[12])" valueReference="7075" description="Model Exchange: time derivative of state.q_rate[12]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="367"/>
+    </ScalarVariable>
+    <!-- 880 -->
+    <ScalarVariable name="der(state.q_rate[13])" valueReference="7076" description="Model Exchange: time derivative of state.q_rate[13]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="368"/>
+    </ScalarVariable>
+    <!-- 881 -->
+    <ScalarVariable name="der(state.q_rate[14])" valueReference="7077" description="Model Exchange: time derivative of state.q_rate[14]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="369"/>
+    </ScalarVariable>
+    <!-- 882 -->
+    <ScalarVariable name="der(state.q_rate[15])" valueReference="7078" description="Model Exchange: time derivative of state.q_rate[15]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="370"/>
+    </ScalarVariable>
+    <!-- 883 -->
+    <ScalarVariable name="der(state.q_rate[16])" valueReference="7079" description="Model Exchange: time derivative of state.q_rate[16]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="371"/>
+    </ScalarVariable>
+    <!-- 884 -->
+    <ScalarVariable name="der(state.q_rate[17])" valueReference="7080" description="Model Exchange: time derivative of state.q_rate[17]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="372"/>
+    </ScalarVariable>
+    <!-- 885 -->
+    <ScalarVariable name="der(state.q_rate[18])" valueReference="7081" description="Model Exchange: time derivative of state.q_rate[18]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="373"/>
+    </ScalarVariable>
+    <!-- 886 -->
+    <ScalarVariable name="der(state.q_rate[19])" valueReference="7082" description="Model Exchange: time derivative of state.q_rate[19]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="374"/>
+    </ScalarVariable>
+    <!-- 887 -->
+    <ScalarVariable name="der(state.q_rate[20])" valueReference="7083" description="Model Exchange: time derivative of state.q_rate[20]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="375"/>
+    </ScalarVariable>
+    <!-- 888 -->
+    <ScalarVariable name="der(state.q_rate[21])" valueReference="7084" description="Model Exchange: time derivative of state.q_rate[21]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="376"/>
+    </ScalarVariable>
+    <!-- 889 -->
+    <ScalarVariable name="der(state.q_rate[22])" valueReference="7085" description="Model Exchange: time derivative of state.q_rate[22]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="377"/>
+    </ScalarVariable>
+    <!-- 890 -->
+    <ScalarVariable name="der(state.q_rate[23])" valueReference="7086" description="Model Exchange: time derivative of state.q_rate[23]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="378"/>
+    </ScalarVariable>
+    <!-- 891 -->
+    <ScalarVariable name="der(state.q_rate[24])" valueReference="7087" description="Model Exchange: time derivative of state.q_rate[24]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="379"/>
+    </ScalarVariable>
+    <!-- 892 -->
+    <ScalarVariable name="der(state.q_rate[25])" valueReference="7088" description="Model Exchange: time derivative of state.q_rate[25]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="380"/>
+    </ScalarVariable>
+    <!-- 893 -->
+    <ScalarVariable name="der(state.q_rate[26])" valueReference="7089" description="Model Exchange: time derivative of state.q_rate[26]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="381"/>
+    </ScalarVariable>
+    <!-- 894 -->
+    <ScalarVariable name="der(state.q_rate[27])" valueReference="7090" description="Model Exchange: time derivative of state.q_rate[27]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="382"/>
+    </ScalarVariable>
+    <!-- 895 -->
+    <ScalarVariable name="der(state.q_rate[28])" valueReference="7091" description="Model Exchange: time derivative of state.q_rate[28]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="383"/>
+    </ScalarVariable>
+    <!-- 896 -->
+    <ScalarVariable name="der(state.q_rate[29])" valueReference="7092" description="Model Exchange: time derivative of state.q_rate[29]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="384"/>
+    </ScalarVariable>
+    <!-- 897 -->
+    <ScalarVariable name="der(state.q_rate[30])" valueReference="7093" description="Model Exchange: time derivative of state.q_rate[30]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="385"/>
+    </ScalarVariable>
+    <!-- 898 -->
+    <ScalarVariable name="der(state.q_rate[31])" valueReference="7094" description="Model Exchange: time derivative of state.q_rate[31]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="386"/>
+    </ScalarVariable>
+    <!-- 899 -->
+    <ScalarVariable name="der(state.q_rate[32])" valueReference="7095" description="Model Exchange: time derivative of state.q_rate[32]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="387"/>
+    </ScalarVariable>
+    <!-- 900 -->
+    <ScalarVariable name="der(state.q_rate[33])" valueReference="7096" description="Model Exchange: time derivative of state.q_rate[33]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="388"/>
+    </ScalarVariable>
+    <!-- 901 -->
+    <ScalarVariable name="der(state.q_rate[34])" valueReference="7097" description="Model Exchange: time derivative of state.q_rate[34]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="389"/>
+    </ScalarVariable>
+    <!-- 902 -->
+    <ScalarVariable name="der(state.q_rate[35])" valueReference="7098" description="Model Exchange: time derivative of state.q_rate[35]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="390"/>
+    </ScalarVariable>
+    <!-- 903 -->
+    <ScalarVariable name="der(state.q_rate[36])" valueReference="7099" description="Model Exchange: time derivative of state.q_rate[36]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="391"/>
+    </ScalarVariable>
+    <!-- 904 -->
+    <ScalarVariable name="der(state.q_rate[37])" valueReference="7100" description="Model Exchange: time derivative of state.q_rate[37]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="392"/>
+    </ScalarVariable>
+    <!-- 905 -->
+    <ScalarVariable name="der(state.q_rate[38])" valueReference="7101" description="Model Exchange: time derivative of state.q_rate[38]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="393"/>
+    </ScalarVariable>
+    <!-- 906 -->
+    <ScalarVariable name="der(state.q_rate[39])" valueReference="7102" description="Model Exchange: time derivative of state.q_rate[39]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="394"/>
+    </ScalarVariable>
+    <!-- 907 -->
+    <ScalarVariable name="der(state.q_rate[40])" valueReference="7103" description="Model Exchange: time derivative of state.q_rate[40]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="395"/>
+    </ScalarVariable>
+    <!-- 908 -->
+    <ScalarVariable name="der(state.q_rate[41])" valueReference="7104" description="Model Exchange: time derivative of state.q_rate[41]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="396"/>
+    </ScalarVariable>
+    <!-- 909 -->
+    <ScalarVariable name="der(state.q_rate[42])" valueReference="7105" description="Model Exchange: time derivative of state.q_rate[42]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="397"/>
+    </ScalarVariable>
+    <!-- 910 -->
+    <ScalarVariable name="der(state.q_rate[43])" valueReference="7106" description="Model Exchange: time derivative of state.q_rate[43]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="398"/>
+    </ScalarVariable>
+    <!-- 911 -->
+    <ScalarVariable name="der(state.q_rate[44])" valueReference="7107" description="Model Exchange: time derivative of state.q_rate[44]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="399"/>
+    </ScalarVariable>
+    <!-- 912 -->
+    <ScalarVariable name="der(state.q_rate[45])" valueReference="7108" description="Model Exchange: time derivative of state.q_rate[45]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="400"/>
+    </ScalarVariable>
+    <!-- 913 -->
+    <ScalarVariable name="der(state.q_rate[46])" valueReference="7109" description="Model Exchange: time derivative of state.q_rate[46]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="401"/>
+    </ScalarVariable>
+    <!-- 914 -->
+    <ScalarVariable name="der(state.q_rate[47])" valueReference="7110" description="Model Exchange: time derivative of state.q_rate[47]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="402"/>
+    </ScalarVariable>
+    <!-- 915 -->
+    <ScalarVariable name="der(state.q_rate[48])" valueReference="7111" description="Model Exchange: time derivative of state.q_rate[48]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="403"/>
+    </ScalarVariable>
+    <!-- 916 -->
+    <ScalarVariable name="der(state.q_rate[49])" valueReference="7112" description="Model Exchange: time derivative of state.q_rate[49]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="404"/>
+    </ScalarVariable>
+    <!-- 917 -->
+    <ScalarVariable name="der(state.q_rate[50])" valueReference="7113" description="Model Exchange: time derivative of state.q_rate[50]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="405"/>
+    </ScalarVariable>
+    <!-- 918 -->
+    <ScalarVariable name="der(state.q_rate[51])" valueReference="7114" description="Model Exchange: time derivative of state.q_rate[51]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="406"/>
+    </ScalarVariable>
+    <!-- 919 -->
+    <ScalarVariable name="der(state.q_rate[52])" valueReference="7115" description="Model Exchange: time derivative of state.q_rate[52]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="407"/>
+    </ScalarVariable>
+    <!-- 920 -->
+    <ScalarVariable name="der(state.q_rate[53])" valueReference="7116" description="Model Exchange: time derivative of state.q_rate[53]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="408"/>
+    </ScalarVariable>
+    <!-- 921 -->
+    <ScalarVariable name="der(state.q_rate[54])" valueReference="7117" description="Model Exchange: time derivative of state.q_rate[54]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="409"/>
+    </ScalarVariable>
+    <!-- 922 -->
+    <ScalarVariable name="der(state.q_rate[55])" valueReference="7118" description="Model Exchange: time derivative of state.q_rate[55]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="410"/>
+    </ScalarVariable>
+    <!-- 923 -->
+    <ScalarVariable name="der(state.q_rate[56])" valueReference="7119" description="Model Exchange: time derivative of state.q_rate[56]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="411"/>
+    </ScalarVariable>
+    <!-- 924 -->
+    <ScalarVariable name="der(state.q_rate[57])" valueReference="7120" description="Model Exchange: time derivative of state.q_rate[57]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="412"/>
+    </ScalarVariable>
+    <!-- 925 -->
+    <ScalarVariable name="der(state.q_rate[58])" valueReference="7121" description="Model Exchange: time derivative of state.q_rate[58]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="413"/>
+    </ScalarVariable>
+    <!-- 926 -->
+    <ScalarVariable name="der(state.q_rate[59])" valueReference="7122" description="Model Exchange: time derivative of state.q_rate[59]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="414"/>
+    </ScalarVariable>
+    <!-- 927 -->
+    <ScalarVariable name="der(state.q_rate[60])" valueReference="7123" description="Model Exchange: time derivative of state.q_rate[60]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="415"/>
+    </ScalarVariable>
+    <!-- 928 -->
+    <ScalarVariable name="der(state.q_rate[61])" valueReference="7124" description="Model Exchange: time derivative of state.q_rate[61]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="416"/>
+    </ScalarVariable>
+    <!-- 929 -->
+    <ScalarVariable name="der(state.q_rate[62])" valueReference="7125" description="Model Exchange: time derivative of state.q_rate[62]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="417"/>
+    </ScalarVariable>
+    <!-- 930 -->
+    <ScalarVariable name="der(state.q_rate[63])" valueReference="7126" description="Model Exchange: time derivative of state.q_rate[63]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="418"/>
+    </ScalarVariable>
+    <!-- 931 -->
+    <ScalarVariable name="der(state.q_rate[64])" valueReference="7127" description="Model Exchange: time derivative of state.q_rate[64]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="419"/>
+    </ScalarVariable>
+    <!-- 932 -->
+    <ScalarVariable name="der(state.y[1])" valueReference="7128" description="Model Exchange: time derivative of state.y[1]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="420"/>
+    </ScalarVariable>
+    <!-- 933 -->
+    <ScalarVariable name="der(state.y[2])" valueReference="7129" description="Model Exchange: time derivative of state.y[2]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="421"/>
+    </ScalarVariable>
+    <!-- 934 -->
+    <ScalarVariable name="der(state.y[3])" valueReference="7130" description="Model Exchange: time derivative of state.y[3]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="422"/>
+    </ScalarVariable>
+    <!-- 935 -->
+    <ScalarVariable name="der(state.y[4])" valueReference="7131" description="Model Exchange: time derivative of state.y[4]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="423"/>
+    </ScalarVariable>
+    <!-- 936 -->
+    <ScalarVariable name="der(state.y[5])" valueReference="7132" description="Model Exchange: time derivative of state.y[5]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="424"/>
+    </ScalarVariable>
+    <!-- 937 -->
+    <ScalarVariable name="der(state.y[6])" valueReference="7133" description="Model Exchange: time derivative of state.y[6]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="425"/>
+    </ScalarVariable>
+    <!-- 938 -->
+    <ScalarVariable name="der(state.y[7])" valueReference="7134" description="Model Exchange: time derivative of state.y[7]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="426"/>
+    </ScalarVariable>
+    <!-- 939 -->
+    <ScalarVariable name="der(state.y[8])" valueReference="7135" description="Model Exchange: time derivative of state.y[8]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="427"/>
+    </ScalarVariable>
+    <!-- 940 -->
+    <ScalarVariable name="der(state.y[9])" valueReference="7136" description="Model Exchange: time derivative of state.y[9]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="428"/>
+    </ScalarVariable>
+    <!-- 941 -->
+    <ScalarVariable name="der(state.y[10])" valueReference="7137" description="Model Exchange: time derivative of state.y[10]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="429"/>
+    </ScalarVariable>
+    <!-- 942 -->
+    <ScalarVariable name="der(state.y[11])" valueReference="7138" description="Model Exchange: time derivative of state.y[11]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="430"/>
+    </ScalarVariable>
+    <!-- 943 -->
+    <ScalarVariable name="der(state.y[12])" valueReference="7139" description="Model Exchange: time derivative of state.y[12]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="431"/>
+    </ScalarVariable>
+    <!-- 944 -->
+    <ScalarVariable name="der(state.y[13])" valueReference="7140" description="Model Exchange: time derivative of state.y[13]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="432"/>
+    </ScalarVariable>
+    <!-- 945 -->
+    <ScalarVariable name="der(state.y[14])" valueReference="7141" description="Model Exchange: time derivative of state.y[14]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="433"/>
+    </ScalarVariable>
+    <!-- 946 -->
+    <ScalarVariable name="der(state.y[15])" valueReference="7142" description="Model Exchange: time derivative of state.y[15]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="434"/>
+    </ScalarVariable>
+    <!-- 947 -->
+    <ScalarVariable name="der(state.y[16])" valueReference="7143" description="Model Exchange: time derivative of state.y[16]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="435"/>
+    </ScalarVariable>
+    <!-- 948 -->
+    <ScalarVariable name="der(state.y[17])" valueReference="7144" description="Model Exchange: time derivative of state.y[17]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="436"/>
+    </ScalarVariable>
+    <!-- 949 -->
+    <ScalarVariable name="der(state.y[18])" valueReference="7145" description="Model Exchange: time derivative of state.y[18]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="437"/>
+    </ScalarVariable>
+    <!-- 950 -->
+    <ScalarVariable name="der(state.y[19])" valueReference="7146" description="Model Exchange: time derivative of state.y[19]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="438"/>
+    </ScalarVariable>
+    <!-- 951 -->
+    <ScalarVariable name="der(state.y[20])" valueReference="7147" description="Model Exchange: time derivative of state.y[20]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="439"/>
+    </ScalarVariable>
+    <!-- 952 -->
+    <ScalarVariable name="der(state.y[21])" valueReference="7148" description="Model Exchange: time derivative of state.y[21]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="440"/>
+    </ScalarVariable>
+    <!-- 953 -->
+    <ScalarVariable name="der(state.y[22])" valueReference="7149" description="Model Exchange: time derivative of state.y[22]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="441"/>
+    </ScalarVariable>
+    <!-- 954 -->
+    <ScalarVariable name="der(state.y[23])" valueReference="7150" description="Model Exchange: time derivative of state.y[23]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="442"/>
+    </ScalarVariable>
+    <!-- 955 -->
+    <ScalarVariable name="der(state.y[24])" valueReference="7151" description="Model Exchange: time derivative of state.y[24]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="443"/>
+    </ScalarVariable>
+    <!-- 956 -->
+    <ScalarVariable name="der(state.y[25])" valueReference="7152" description="Model Exchange: time derivative of state.y[25]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="444"/>
+    </ScalarVariable>
+    <!-- 957 -->
+    <ScalarVariable name="der(state.y[26])" valueReference="7153" description="Model Exchange: time derivative of state.y[26]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="445"/>
+    </ScalarVariable>
+    <!-- 958 -->
+    <ScalarVariable name="der(state.y[27])" valueReference="7154" description="Model Exchange: time derivative of state.y[27]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="446"/>
+    </ScalarVariable>
+    <!-- 959 -->
+    <ScalarVariable name="der(state.y[28])" valueReference="7155" description="Model Exchange: time derivative of state.y[28]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="447"/>
+    </ScalarVariable>
+    <!-- 960 -->
+    <ScalarVariable name="der(state.y[29])" valueReference="7156" description="Model Exchange: time derivative of state.y[29]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="448"/>
+    </ScalarVariable>
+    <!-- 961 -->
+    <ScalarVariable name="der(state.y[30])" valueReference="7157" description="Model Exchange: time derivative of state.y[30]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="449"/>
+    </ScalarVariable>
+    <!-- 962 -->
+    <ScalarVariable name="der(state.y[31])" valueReference="7158" description="Model Exchange: time derivative of state.y[31]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="450"/>
+    </ScalarVariable>
+    <!-- 963 -->
+    <ScalarVariable name="der(state.y[32])" valueReference="7159" description="Model Exchange: time derivative of state.y[32]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="451"/>
+    </ScalarVariable>
+    <!-- 964 -->
+    <ScalarVariable name="der(state.y[33])" valueReference="7160" description="Model Exchange: time derivative of state.y[33]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="452"/>
+    </ScalarVariable>
+    <!-- 965 -->
+    <ScalarVariable name="der(state.y[34])" valueReference="7161" description="Model Exchange: time derivative of state.y[34]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="453"/>
+    </ScalarVariable>
+    <!-- 966 -->
+    <ScalarVariable name="der(state.y[35])" valueReference="7162" description="Model Exchange: time derivative of state.y[35]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="454"/>
+    </ScalarVariable>
+    <!-- 967 -->
+    <ScalarVariable name="der(state.y[36])" valueReference="7163" description="Model Exchange: time derivative of state.y[36]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="455"/>
+    </ScalarVariable>
+    <!-- 968 -->
+    <ScalarVariable name="der(state.y[37])" valueReference="7164" description="Model Exchange: time derivative of state.y[37]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="456"/>
+    </ScalarVariable>
+    <!-- 969 -->
+    <ScalarVariable name="der(state.y[38])" valueReference="7165" description="Model Exchange: time derivative of state.y[38]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="457"/>
+    </ScalarVariable>
+    <!-- 970 -->
+    <ScalarVariable name="der(state.y[39])" valueReference="7166" description="Model Exchange: time derivative of state.y[39]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="458"/>
+    </ScalarVariable>
+    <!-- 971 -->
+    <ScalarVariable name="der(state.y[40])" valueReference="7167" description="Model Exchange: time derivative of state.y[40]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="459"/>
+    </ScalarVariable>
+    <!-- 972 -->
+    <ScalarVariable name="der(state.y[41])" valueReference="7168" description="Model Exchange: time derivative of state.y[41]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="460"/>
+    </ScalarVariable>
+    <!-- 973 -->
+    <ScalarVariable name="der(state.y[42])" valueReference="7169" description="Model Exchange: time derivative of state.y[42]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="461"/>
+    </ScalarVariable>
+    <!-- 974 -->
+    <ScalarVariable name="der(state.y[43])" valueReference="7170" description="Model Exchange: time derivative of state.y[43]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="462"/>
+    </ScalarVariable>
+    <!-- 975 -->
+    <ScalarVariable name="der(state.y[44])" valueReference="7171" description="Model Exchange: time derivative of state.y[44]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="463"/>
+    </ScalarVariable>
+    <!-- 976 -->
+    <ScalarVariable name="der(state.y[45])" valueReference="7172" description="Model Exchange: time derivative of state.y[45]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="464"/>
+    </ScalarVariable>
+    <!-- 977 -->
+    <ScalarVariable name="der(state.y[46])" valueReference="7173" description="Model Exchange: time derivative of state.y[46]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="465"/>
+    </ScalarVariable>
+    <!-- 978 -->
+    <ScalarVariable name="der(state.y[47])" valueReference="7174" description="Model Exchange: time derivative of state.y[47]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="466"/>
+    </ScalarVariable>
+    <!-- 979 -->
+    <ScalarVariable name="der(state.y[48])" valueReference="7175" description="Model Exchange: time derivative of state.y[48]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="467"/>
+    </ScalarVariable>
+    <!-- 980 -->
+    <ScalarVariable name="der(state.y[49])" valueReference="7176" description="Model Exchange: time derivative of state.y[49]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="468"/>
+    </ScalarVariable>
+    <!-- 981 -->
+    <ScalarVariable name="der(state.y[50])" valueReference="7177" description="Model Exchange: time derivative of state.y[50]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="469"/>
+    </ScalarVariable>
+    <!-- 982 -->
+    <ScalarVariable name="der(state.y[51])" valueReference="7178" description="Model Exchange: time derivative of state.y[51]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="470"/>
+    </ScalarVariable>
+    <!-- 983 -->
+    <ScalarVariable name="der(state.y[52])" valueReference="7179" description="Model Exchange: time derivative of state.y[52]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="471"/>
+    </ScalarVariable>
+    <!-- 984 -->
+    <ScalarVariable name="der(state.y[53])" valueReference="7180" description="Model Exchange: time derivative of state.y[53]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="472"/>
+    </ScalarVariable>
+    <!-- 985 -->
+    <ScalarVariable name="der(state.y[54])" valueReference="7181" description="Model Exchange: time derivative of state.y[54]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="473"/>
+    </ScalarVariable>
+    <!-- 986 -->
+    <ScalarVariable name="der(state.y[55])" valueReference="7182" description="Model Exchange: time derivative of state.y[55]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="474"/>
+    </ScalarVariable>
+    <!-- 987 -->
+    <ScalarVariable name="der(state.y[56])" valueReference="7183" description="Model Exchange: time derivative of state.y[56]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="475"/>
+    </ScalarVariable>
+    <!-- 988 -->
+    <ScalarVariable name="der(state.y[57])" valueReference="7184" description="Model Exchange: time derivative of state.y[57]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="476"/>
+    </ScalarVariable>
+    <!-- 989 -->
+    <ScalarVariable name="der(state.y[58])" valueReference="7185" description="Model Exchange: time derivative of state.y[58]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="477"/>
+    </ScalarVariable>
+    <!-- 990 -->
+    <ScalarVariable name="der(state.y[59])" valueReference="7186" description="Model Exchange: time derivative of state.y[59]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="478"/>
+    </ScalarVariable>
+    <!-- 991 -->
+    <ScalarVariable name="der(state.y[60])" valueReference="7187" description="Model Exchange: time derivative of state.y[60]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="479"/>
+    </ScalarVariable>
+    <!-- 992 -->
+    <ScalarVariable name="der(state.y[61])" valueReference="7188" description="Model Exchange: time derivative of state.y[61]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="480"/>
+    </ScalarVariable>
+    <!-- 993 -->
+    <ScalarVariable name="der(state.y[62])" valueReference="7189" description="Model Exchange: time derivative of state.y[62]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="481"/>
+    </ScalarVariable>
+    <!-- 994 -->
+    <ScalarVariable name="der(state.y[63])" valueReference="7190" description="Model Exchange: time derivative of state.y[63]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="482"/>
+    </ScalarVariable>
+    <!-- 995 -->
+    <ScalarVariable name="der(state.y[64])" valueReference="7191" description="Model Exchange: time derivative of state.y[64]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="483"/>
+    </ScalarVariable>
+    <!-- 996 -->
+    <ScalarVariable name="der(state.y[65])" valueReference="7192" description="Model Exchange: time derivative of state.y[65]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="484"/>
+    </ScalarVariable>
+    <!-- 997 -->
+    <ScalarVariable name="der(state.y[66])" valueReference="7193" description="Model Exchange: time derivative of state.y[66]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="485"/>
+    </ScalarVariable>
+    <!-- 998 -->
+    <ScalarVariable name="der(state.y[67])" valueReference="7194" description="Model Exchange: time derivative of state.y[67]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="486"/>
+    </ScalarVariable>
+    <!-- 999 -->
+    <ScalarVariable name="der(state.y[68])" valueReference="7195" description="Model Exchange: time derivative of state.y[68]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="487"/>
+    </ScalarVariable>
+    <!-- 1000 -->
+    <ScalarVariable name="der(state.y[69])" valueReference="7196" description="Model Exchange: time derivative of state.y[69]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="488"/>
+    </ScalarVariable>
+    <!-- 1001 -->
+    <ScalarVariable name="der(state.y[70])" valueReference="7197" description="Model Exchange: time derivative of state.y[70]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="489"/>
+    </ScalarVariable>
+    <!-- 1002 -->
+    <ScalarVariable name="der(state.y[71])" valueReference="7198" description="Model Exchange: time derivative of state.y[71]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="490"/>
+    </ScalarVariable>
+    <!-- 1003 -->
+    <ScalarVariable name="der(state.y[72])" valueReference="7199" description="Model Exchange: time derivative of state.y[72]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="491"/>
+    </ScalarVariable>
+    <!-- 1004 -->
+    <ScalarVariable name="der(state.y[73])" valueReference="7200" description="Model Exchange: time derivative of state.y[73]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="492"/>
+    </ScalarVariable>
+    <!-- 1005 -->
+    <ScalarVariable name="der(state.y[74])" valueReference="7201" description="Model Exchange: time derivative of state.y[74]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="493"/>
+    </ScalarVariable>
+    <!-- 1006 -->
+    <ScalarVariable name="der(state.y[75])" valueReference="7202" description="Model Exchange: time derivative of state.y[75]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="494"/>
+    </ScalarVariable>
+    <!-- 1007 -->
+    <ScalarVariable name="der(state.y[76])" valueReference="7203" description="Model Exchange: time derivative of state.y[76]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="495"/>
+    </ScalarVariable>
+    <!-- 1008 -->
+    <ScalarVariable name="der(state.y[77])" valueReference="7204" description="Model Exchange: time derivative of state.y[77]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="496"/>
+    </ScalarVariable>
+    <!-- 1009 -->
+    <ScalarVariable name="der(state.y[78])" valueReference="7205" description="Model Exchange: time derivative of state.y[78]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="497"/>
+    </ScalarVariable>
+    <!-- 1010 -->
+    <ScalarVariable name="der(state.y[79])" valueReference="7206" description="Model Exchange: time derivative of state.y[79]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="498"/>
+    </ScalarVariable>
+    <!-- 1011 -->
+    <ScalarVariable name="der(state.y[80])" valueReference="7207" description="Model Exchange: time derivative of state.y[80]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="499"/>
+    </ScalarVariable>
+    <!-- 1012 -->
+    <ScalarVariable name="der(state.y[81])" valueReference="7208" description="Model Exchange: time derivative of state.y[81]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="500"/>
+    </ScalarVariable>
+    <!-- 1013 -->
+    <ScalarVariable name="der(state.y[82])" valueReference="7209" description="Model Exchange: time derivative of state.y[82]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="501"/>
+    </ScalarVariable>
+    <!-- 1014 -->
+    <ScalarVariable name="der(state.y[83])" valueReference="7210" description="Model Exchange: time derivative of state.y[83]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="502"/>
+    </ScalarVariable>
+    <!-- 1015 -->
+    <ScalarVariable name="der(state.y[84])" valueReference="7211" description="Model Exchange: time derivative of state.y[84]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="503"/>
+    </ScalarVariable>
+    <!-- 1016 -->
+    <ScalarVariable name="der(state.y[85])" valueReference="7212" description="Model Exchange: time derivative of state.y[85]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="504"/>
+    </ScalarVariable>
+    <!-- 1017 -->
+    <ScalarVariable name="der(state.y[86])" valueReference="7213" description="Model Exchange: time derivative of state.y[86]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="505"/>
+    </ScalarVariable>
+    <!-- 1018 -->
+    <ScalarVariable name="der(state.y[87])" valueReference="7214" description="Model Exchange: time derivative of state.y[87]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="506"/>
+    </ScalarVariable>
+    <!-- 1019 -->
+    <ScalarVariable name="der(state.y[88])" valueReference="7215" description="Model Exchange: time derivative of state.y[88]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="507"/>
+    </ScalarVariable>
+    <!-- 1020 -->
+    <ScalarVariable name="der(state.y[89])" valueReference="7216" description="Model Exchange: time derivative of state.y[89]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="508"/>
+    </ScalarVariable>
+    <!-- 1021 -->
+    <ScalarVariable name="der(state.y[90])" valueReference="7217" description="Model Exchange: time derivative of state.y[90]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="509"/>
+    </ScalarVariable>
+    <!-- 1022 -->
+    <ScalarVariable name="der(state.y[91])" valueReference="7218" description="Model Exchange: time derivative of state.y[91]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="510"/>
+    </ScalarVariable>
+    <!-- 1023 -->
+    <ScalarVariable name="der(state.y[92])" valueReference="7219" description="Model Exchange: time derivative of state.y[92]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="511"/>
+    </ScalarVariable>
+    <!-- 1024 -->
+    <ScalarVariable name="der(state.y[93])" valueReference="7220" description="Model Exchange: time derivative of state.y[93]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="512"/>
+    </ScalarVariable>
+    <!-- 1025 -->
+    <ScalarVariable name="der(state.y[94])" valueReference="7221" description="Model Exchange: time derivative of state.y[94]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="513"/>
+    </ScalarVariable>
+    <!-- 1026 -->
+    <ScalarVariable name="der(state.y[95])" valueReference="7222" description="Model Exchange: time derivative of state.y[95]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="514"/>
+    </ScalarVariable>
+    <!-- 1027 -->
+    <ScalarVariable name="der(state.y[96])" valueReference="7223" description="Model Exchange: time derivative of state.y[96]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="515"/>
+    </ScalarVariable>
+    <!-- 1028 -->
+    <ScalarVariable name="der(state.y[97])" valueReference="7224" description="Model Exchange: time derivative of state.y[97]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="516"/>
+    </ScalarVariable>
+    <!-- 1029 -->
+    <ScalarVariable name="der(state.y[98])" valueReference="7225" description="Model Exchange: time derivative of state.y[98]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="517"/>
+    </ScalarVariable>
+    <!-- 1030 -->
+    <ScalarVariable name="der(state.y[99])" valueReference="7226" description="Model Exchange: time derivative of state.y[99]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="518"/>
+    </ScalarVariable>
+    <!-- 1031 -->
+    <ScalarVariable name="der(state.y[100])" valueReference="7227" description="Model Exchange: time derivative of state.y[100]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="519"/>
+    </ScalarVariable>
+    <!-- 1032 -->
+    <ScalarVariable name="der(state.y[101])" valueReference="7228" description="Model Exchange: time derivative of state.y[101]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="520"/>
+    </ScalarVariable>
+    <!-- 1033 -->
+    <ScalarVariable name="der(state.y[102])" valueReference="7229" description="Model Exchange: time derivative of state.y[102]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="521"/>
+    </ScalarVariable>
+    <!-- 1034 -->
+    <ScalarVariable name="der(state.y[103])" valueReference="7230" description="Model Exchange: time derivative of state.y[103]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="522"/>
+    </ScalarVariable>
+    <!-- 1035 -->
+    <ScalarVariable name="der(state.y[104])" valueReference="7231" description="Model Exchange: time derivative of state.y[104]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="523"/>
+    </ScalarVariable>
+    <!-- 1036 -->
+    <ScalarVariable name="der(state.y[105])" valueReference="7232" description="Model Exchange: time derivative of state.y[105]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="524"/>
+    </ScalarVariable>
+    <!-- 1037 -->
+    <ScalarVariable name="der(state.y[106])" valueReference="7233" description="Model Exchange: time derivative of state.y[106]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="525"/>
+    </ScalarVariable>
+    <!-- 1038 -->
+    <ScalarVariable name="der(state.y[107])" valueReference="7234" description="Model Exchange: time derivative of state.y[107]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="526"/>
+    </ScalarVariable>
+    <!-- 1039 -->
+    <ScalarVariable name="der(state.y[108])" valueReference="7235" description="Model Exchange: time derivative of state.y[108]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="527"/>
+    </ScalarVariable>
+    <!-- 1040 -->
+    <ScalarVariable name="der(state.y[109])" valueReference="7236" description="Model Exchange: time derivative of state.y[109]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="528"/>
+    </ScalarVariable>
+    <!-- 1041 -->
+    <ScalarVariable name="der(state.y[110])" valueReference="7237" description="Model Exchange: time derivative of state.y[110]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="529"/>
+    </ScalarVariable>
+    <!-- 1042 -->
+    <ScalarVariable name="der(state.y[111])" valueReference="7238" description="Model Exchange: time derivative of state.y[111]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="530"/>
+    </ScalarVariable>
+    <!-- 1043 -->
+    <ScalarVariable name="der(state.y[112])" valueReference="7239" description="Model Exchange: time derivative of state.y[112]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="531"/>
+    </ScalarVariable>
+    <!-- 1044 -->
+    <ScalarVariable name="der(state.y[113])" valueReference="7240" description="Model Exchange: time derivative of state.y[113]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="532"/>
+    </ScalarVariable>
+    <!-- 1045 -->
+    <ScalarVariable name="der(state.y[114])" valueReference="7241" description="Model Exchange: time derivative of state.y[114]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="533"/>
+    </ScalarVariable>
+    <!-- 1046 -->
+    <ScalarVariable name="der(state.y[115])" valueReference="7242" description="Model Exchange: time derivative of state.y[115]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="534"/>
+    </ScalarVariable>
+    <!-- 1047 -->
+    <ScalarVariable name="der(state.y[116])" valueReference="7243" description="Model Exchange: time derivative of state.y[116]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="535"/>
+    </ScalarVariable>
+    <!-- 1048 -->
+    <ScalarVariable name="der(state.y[117])" valueReference="7244" description="Model Exchange: time derivative of state.y[117]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="536"/>
+    </ScalarVariable>
+    <!-- 1049 -->
+    <ScalarVariable name="der(state.y[118])" valueReference="7245" description="Model Exchange: time derivative of state.y[118]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="537"/>
+    </ScalarVariable>
+    <!-- 1050 -->
+    <ScalarVariable name="der(state.y[119])" valueReference="7246" description="Model Exchange: time derivative of state.y[119]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="538"/>
+    </ScalarVariable>
+    <!-- 1051 -->
+    <ScalarVariable name="der(state.y[120])" valueReference="7247" description="Model Exchange: time derivative of state.y[120]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="539"/>
+    </ScalarVariable>
+    <!-- 1052 -->
+    <ScalarVariable name="der(state.y[121])" valueReference="7248" description="Model Exchange: time derivative of state.y[121]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="540"/>
+    </ScalarVariable>
+    <!-- 1053 -->
+    <ScalarVariable name="der(state.y[122])" valueReference="7249" description="Model Exchange: time derivative of state.y[122]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="541"/>
+    </ScalarVariable>
+    <!-- 1054 -->
+    <ScalarVariable name="der(state.y[123])" valueReference="7250" description="Model Exchange: time derivative of state.y[123]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="542"/>
+    </ScalarVariable>
+    <!-- 1055 -->
+    <ScalarVariable name="der(state.y[124])" valueReference="7251" description="Model Exchange: time derivative of state.y[124]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="543"/>
+    </ScalarVariable>
+    <!-- 1056 -->
+    <ScalarVariable name="der(state.y[125])" valueReference="7252" description="Model Exchange: time derivative of state.y[125]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="544"/>
+    </ScalarVariable>
+    <!-- 1057 -->
+    <ScalarVariable name="der(state.y[126])" valueReference="7253" description="Model Exchange: time derivative of state.y[126]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="545"/>
+    </ScalarVariable>
+    <!-- 1058 -->
+    <ScalarVariable name="der(state.y[127])" valueReference="7254" description="Model Exchange: time derivative of state.y[127]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="546"/>
+    </ScalarVariable>
+    <!-- 1059 -->
+    <ScalarVariable name="der(state.y[128])" valueReference="7255" description="Model Exchange: time derivative of state.y[128]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="547"/>
+    </ScalarVariable>
+    <!-- 1060 -->
+    <ScalarVariable name="der(state.y[129])" valueReference="7256" description="Model Exchange: time derivative of state.y[129]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="548"/>
+    </ScalarVariable>
+    <!-- 1061 -->
+    <ScalarVariable name="der(state.y[130])" valueReference="7257" description="Model Exchange: time derivative of state.y[130]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="549"/>
+    </ScalarVariable>
+    <!-- 1062 -->
+    <ScalarVariable name="der(state.y[131])" valueReference="7258" description="Model Exchange: time derivative of state.y[131]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="550"/>
+    </ScalarVariable>
+    <!-- 1063 -->
+    <ScalarVariable name="der(state.y[132])" valueReference="7259" description="Model Exchange: time derivative of state.y[132]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="551"/>
+    </ScalarVariable>
+    <!-- 1064 -->
+    <ScalarVariable name="der(state.y[133])" valueReference="7260" description="Model Exchange: time derivative of state.y[133]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="552"/>
+    </ScalarVariable>
+    <!-- 1065 -->
+    <ScalarVariable name="der(state.y[134])" valueReference="7261" description="Model Exchange: time derivative of state.y[134]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="553"/>
+    </ScalarVariable>
+    <!-- 1066 -->
+    <ScalarVariable name="der(state.y[135])" valueReference="7262" description="Model Exchange: time derivative of state.y[135]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="554"/>
+    </ScalarVariable>
+    <!-- 1067 -->
+    <ScalarVariable name="der(state.y[136])" valueReference="7263" description="Model Exchange: time derivative of state.y[136]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="555"/>
+    </ScalarVariable>
+    <!-- 1068 -->
+    <ScalarVariable name="der(state.y[137])" valueReference="7264" description="Model Exchange: time derivative of state.y[137]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="556"/>
+    </ScalarVariable>
+    <!-- 1069 -->
+    <ScalarVariable name="der(state.y[138])" valueReference="7265" description="Model Exchange: time derivative of state.y[138]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="557"/>
+    </ScalarVariable>
+    <!-- 1070 -->
+    <ScalarVariable name="der(state.y[139])" valueReference="7266" description="Model Exchange: time derivative of state.y[139]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="558"/>
+    </ScalarVariable>
+    <!-- 1071 -->
+    <ScalarVariable name="der(state.y[140])" valueReference="7267" description="Model Exchange: time derivative of state.y[140]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="559"/>
+    </ScalarVariable>
+    <!-- 1072 -->
+    <ScalarVariable name="der(state.y[141])" valueReference="7268" description="Model Exchange: time derivative of state.y[141]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="560"/>
+    </ScalarVariable>
+    <!-- 1073 -->
+    <ScalarVariable name="der(state.y[142])" valueReference="7269" description="Model Exchange: time derivative of state.y[142]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="561"/>
+    </ScalarVariable>
+    <!-- 1074 -->
+    <ScalarVariable name="der(state.y[143])" valueReference="7270" description="Model Exchange: time derivative of state.y[143]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="562"/>
+    </ScalarVariable>
+    <!-- 1075 -->
+    <ScalarVariable name="der(state.y[144])" valueReference="7271" description="Model Exchange: time derivative of state.y[144]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="563"/>
+    </ScalarVariable>
+    <!-- 1076 -->
+    <ScalarVariable name="der(state.y[145])" valueReference="7272" description="Model Exchange: time derivative of state.y[145]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="564"/>
+    </ScalarVariable>
+    <!-- 1077 -->
+    <ScalarVariable name="der(state.y[146])" valueReference="7273" description="Model Exchange: time derivative of state.y[146]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="565"/>
+    </ScalarVariable>
+    <!-- 1078 -->
+    <ScalarVariable name="der(state.y[147])" valueReference="7274" description="Model Exchange: time derivative of state.y[147]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="566"/>
+    </ScalarVariable>
+    <!-- 1079 -->
+    <ScalarVariable name="der(state.y[148])" valueReference="7275" description="Model Exchange: time derivative of state.y[148]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="567"/>
+    </ScalarVariable>
+    <!-- 1080 -->
+    <ScalarVariable name="der(state.y[149])" valueReference="7276" description="Model Exchange: time derivative of state.y[149]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="568"/>
+    </ScalarVariable>
+    <!-- 1081 -->
+    <ScalarVariable name="der(state.y[150])" valueReference="7277" description="Model Exchange: time derivative of state.y[150]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="569"/>
+    </ScalarVariable>
+    <!-- 1082 -->
+    <ScalarVariable name="der(state.y[151])" valueReference="7278" description="Model Exchange: time derivative of state.y[151]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="570"/>
+    </ScalarVariable>
+    <!-- 1083 -->
+    <ScalarVariable name="der(state.y[152])" valueReference="7279" description="Model Exchange: time derivative of state.y[152]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="571"/>
+    </ScalarVariable>
+    <!-- 1084 -->
+    <ScalarVariable name="der(state.y[153])" valueReference="7280" description="Model Exchange: time derivative of state.y[153]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="572"/>
+    </ScalarVariable>
+    <!-- 1085 -->
+    <ScalarVariable name="der(state.y[154])" valueReference="7281" description="Model Exchange: time derivative of state.y[154]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="573"/>
+    </ScalarVariable>
+    <!-- 1086 -->
+    <ScalarVariable name="der(state.y[155])" valueReference="7282" description="Model Exchange: time derivative of state.y[155]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="574"/>
+    </ScalarVariable>
+    <!-- 1087 -->
+    <ScalarVariable name="der(state.y[156])" valueReference="7283" description="Model Exchange: time derivative of state.y[156]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="575"/>
+    </ScalarVariable>
+    <!-- 1088 -->
+    <ScalarVariable name="der(state.y[157])" valueReference="7284" description="Model Exchange: time derivative of state.y[157]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="576"/>
+    </ScalarVariable>
+    <!-- 1089 -->
+    <ScalarVariable name="der(state.y[158])" valueReference="7285" description="Model Exchange: time derivative of state.y[158]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="577"/>
+    </ScalarVariable>
+    <!-- 1090 -->
+    <ScalarVariable name="der(state.y[159])" valueReference="7286" description="Model Exchange: time derivative of state.y[159]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="578"/>
+    </ScalarVariable>
+    <!-- 1091 -->
+    <ScalarVariable name="der(state.y[160])" valueReference="7287" description="Model Exchange: time derivative of state.y[160]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="579"/>
+    </ScalarVariable>
+    <!-- 1092 -->
+    <ScalarVariable name="der(state.y[161])" valueReference="7288" description="Model Exchange: time derivative of state.y[161]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="580"/>
+    </ScalarVariable>
+    <!-- 1093 -->
+    <ScalarVariable name="der(state.y[162])" valueReference="7289" description="Model Exchange: time derivative of state.y[162]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="581"/>
+    </ScalarVariable>
+    <!-- 1094 -->
+    <ScalarVariable name="der(state.y[163])" valueReference="7290" description="Model Exchange: time derivative of state.y[163]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="582"/>
+    </ScalarVariable>
+    <!-- 1095 -->
+    <ScalarVariable name="der(state.y[164])" valueReference="7291" description="Model Exchange: time derivative of state.y[164]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="583"/>
+    </ScalarVariable>
+    <!-- 1096 -->
+    <ScalarVariable name="der(state.y[165])" valueReference="7292" description="Model Exchange: time derivative of state.y[165]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="584"/>
+    </ScalarVariable>
+    <!-- 1097 -->
+    <ScalarVariable name="der(state.y[166])" valueReference="7293" description="Model Exchange: time derivative of state.y[166]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="585"/>
+    </ScalarVariable>
+    <!-- 1098 -->
+    <ScalarVariable name="der(state.y[167])" valueReference="7294" description="Model Exchange: time derivative of state.y[167]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="586"/>
+    </ScalarVariable>
+    <!-- 1099 -->
+    <ScalarVariable name="der(state.y[168])" valueReference="7295" description="Model Exchange: time derivative of state.y[168]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="587"/>
+    </ScalarVariable>
+    <!-- 1100 -->
+    <ScalarVariable name="der(state.y[169])" valueReference="7296" description="Model Exchange: time derivative of state.y[169]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="588"/>
+    </ScalarVariable>
+    <!-- 1101 -->
+    <ScalarVariable name="der(state.y[170])" valueReference="7297" description="Model Exchange: time derivative of state.y[170]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="589"/>
+    </ScalarVariable>
+    <!-- 1102 -->
+    <ScalarVariable name="der(state.y[171])" valueReference="7298" description="Model Exchange: time derivative of state.y[171]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="590"/>
+    </ScalarVariable>
+    <!-- 1103 -->
+    <ScalarVariable name="der(state.y[172])" valueReference="7299" description="Model Exchange: time derivative of state.y[172]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="591"/>
+    </ScalarVariable>
+    <!-- 1104 -->
+    <ScalarVariable name="der(state.y[173])" valueReference="7300" description="Model Exchange: time derivative of state.y[173]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="592"/>
+    </ScalarVariable>
+    <!-- 1105 -->
+    <ScalarVariable name="der(state.y[174])" valueReference="7301" description="Model Exchange: time derivative of state.y[174]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="593"/>
+    </ScalarVariable>
+    <!-- 1106 -->
+    <ScalarVariable name="der(state.y[175])" valueReference="7302" description="Model Exchange: time derivative of state.y[175]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="594"/>
+    </ScalarVariable>
+    <!-- 1107 -->
+    <ScalarVariable name="der(state.y[176])" valueReference="7303" description="Model Exchange: time derivative of state.y[176]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="595"/>
+    </ScalarVariable>
+    <!-- 1108 -->
+    <ScalarVariable name="der(state.y[177])" valueReference="7304" description="Model Exchange: time derivative of state.y[177]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="596"/>
+    </ScalarVariable>
+    <!-- 1109 -->
+    <ScalarVariable name="der(state.y[178])" valueReference="7305" description="Model Exchange: time derivative of state.y[178]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="597"/>
+    </ScalarVariable>
+    <!-- 1110 -->
+    <ScalarVariable name="der(state.y[179])" valueReference="7306" description="Model Exchange: time derivative of state.y[179]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="598"/>
+    </ScalarVariable>
+    <!-- 1111 -->
+    <ScalarVariable name="der(state.y[180])" valueReference="7307" description="Model Exchange: time derivative of state.y[180]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="599"/>
+    </ScalarVariable>
+    <!-- 1112 -->
+    <ScalarVariable name="der(state.y[181])" valueReference="7308" description="Model Exchange: time derivative of state.y[181]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="600"/>
+    </ScalarVariable>
+    <!-- 1113 -->
+    <ScalarVariable name="der(state.y[182])" valueReference="7309" description="Model Exchange: time derivative of state.y[182]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="601"/>
+    </ScalarVariable>
+    <!-- 1114 -->
+    <ScalarVariable name="der(state.y[183])" valueReference="7310" description="Model Exchange: time derivative of state.y[183]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="602"/>
+    </ScalarVariable>
+    <!-- 1115 -->
+    <ScalarVariable name="der(state.y[184])" valueReference="7311" description="Model Exchange: time derivative of state.y[184]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="603"/>
+    </ScalarVariable>
+    <!-- 1116 -->
+    <ScalarVariable name="der(state.y[185])" valueReference="7312" description="Model Exchange: time derivative of state.y[185]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="604"/>
+    </ScalarVariable>
+    <!-- 1117 -->
+    <ScalarVariable name="der(state.y[186])" valueReference="7313" description="Model Exchange: time derivative of state.y[186]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="605"/>
+    </ScalarVariable>
+    <!-- 1118 -->
+    <ScalarVariable name="der(state.y[187])" valueReference="7314" description="Model Exchange: time derivative of state.y[187]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="606"/>
+    </ScalarVariable>
+    <!-- 1119 -->
+    <ScalarVariable name="der(state.y[188])" valueReference="7315" description="Model Exchange: time derivative of state.y[188]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="607"/>
+    </ScalarVariable>
+    <!-- 1120 -->
+    <ScalarVariable name="der(state.y[189])" valueReference="7316" description="Model Exchange: time derivative of state.y[189]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="608"/>
+    </ScalarVariable>
+    <!-- 1121 -->
+    <ScalarVariable name="der(state.y[190])" valueReference="7317" description="Model Exchange: time derivative of state.y[190]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="609"/>
+    </ScalarVariable>
+    <!-- 1122 -->
+    <ScalarVariable name="der(state.y[191])" valueReference="7318" description="Model Exchange: time derivative of state.y[191]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="610"/>
+    </ScalarVariable>
+    <!-- 1123 -->
+    <ScalarVariable name="der(state.y[192])" valueReference="7319" description="Model Exchange: time derivative of state.y[192]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="611"/>
+    </ScalarVariable>
+    <!-- 1124 -->
+    <ScalarVariable name="der(state.y_rate[1])" valueReference="7320" description="Model Exchange: time derivative of state.y_rate[1]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="612"/>
+    </ScalarVariable>
+    <!-- 1125 -->
+    <ScalarVariable name="der(state.y_rate[2])" valueReference="7321" description="Model Exchange: time derivative of state.y_rate[2]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="613"/>
+    </ScalarVariable>
+    <!-- 1126 -->
+    <ScalarVariable name="der(state.y_rate[3])" valueReference="7322" description="Model Exchange: time derivative of state.y_rate[3]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="614"/>
+    </ScalarVariable>
+    <!-- 1127 -->
+    <ScalarVariable name="der(state.y_rate[4])" valueReference="7323" description="Model Exchange: time derivative of state.y_rate[4]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="615"/>
+    </ScalarVariable>
+    <!-- 1128 -->
+    <ScalarVariable name="der(state.y_rate[5])" valueReference="7324" description="Model Exchange: time derivative of state.y_rate[5]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="616"/>
+    </ScalarVariable>
+    <!-- 1129 -->
+    <ScalarVariable name="der(state.y_rate[6])" valueReference="7325" description="Model Exchange: time derivative of state.y_rate[6]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="617"/>
+    </ScalarVariable>
+    <!-- 1130 -->
+    <ScalarVariable name="der(state.y_rate[7])" valueReference="7326" description="Model Exchange: time derivative of state.y_rate[7]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="618"/>
+    </ScalarVariable>
+    <!-- 1131 -->
+    <ScalarVariable name="der(state.y_rate[8])" valueReference="7327" description="Model Exchange: time derivative of state.y_rate[8]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="619"/>
+    </ScalarVariable>
+    <!-- 1132 -->
+    <ScalarVariable name="der(state.y_rate[9])" valueReference="7328" description="Model Exchange: time derivative of state.y_rate[9]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="620"/>
+    </ScalarVariable>
+    <!-- 1133 -->
+    <ScalarVariable name="der(state.y_rate[10])" valueReference="7329" description="Model Exchange: time derivative of state.y_rate[10]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="621"/>
+    </ScalarVariable>
+    <!-- 1134 -->
+    <ScalarVariable name="der(state.y_rate[11])" valueReference="7330" description="Model Exchange: time derivative of state.y_rate[11]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="622"/>
+    </ScalarVariable>
+    <!-- 1135 -->
+    <ScalarVariable name="der(state.y_rate[12])" valueReference="7331" description="Model Exchange: time derivative of state.y_rate[12]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="623"/>
+    </ScalarVariable>
+    <!-- 1136 -->
+    <ScalarVariable name="der(state.y_rate[13])" valueReference="7332" description="Model Exchange: time derivative of state.y_rate[13]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="624"/>
+    </ScalarVariable>
+    <!-- 1137 -->
+    <ScalarVariable name="der(state.y_rate[14])" valueReference="7333" description="Model Exchange: time derivative of state.y_rate[14]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="625"/>
+    </ScalarVariable>
+    <!-- 1138 -->
+    <ScalarVariable name="der(state.y_rate[15])" valueReference="7334" description="Model Exchange: time derivative of state.y_rate[15]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="626"/>
+    </ScalarVariable>
+    <!-- 1139 -->
+    <ScalarVariable name="der(state.y_rate[16])" valueReference="7335" description="Model Exchange: time derivative of state.y_rate[16]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="627"/>
+    </ScalarVariable>
+    <!-- 1140 -->
+    <ScalarVariable name="der(state.y_rate[17])" valueReference="7336" description="Model Exchange: time derivative of state.y_rate[17]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="628"/>
+    </ScalarVariable>
+    <!-- 1141 -->
+    <ScalarVariable name="der(state.y_rate[18])" valueReference="7337" description="Model Exchange: time derivative of state.y_rate[18]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="629"/>
+    </ScalarVariable>
+    <!-- 1142 -->
+    <ScalarVariable name="der(state.y_rate[19])" valueReference="7338" description="Model Exchange: time derivative of state.y_rate[19]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="630"/>
+    </ScalarVariable>
+    <!-- 1143 -->
+    <ScalarVariable name="der(state.y_rate[20])" valueReference="7339" description="Model Exchange: time derivative of state.y_rate[20]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="631"/>
+    </ScalarVariable>
+    <!-- 1144 -->
+    <ScalarVariable name="der(state.y_rate[21])" valueReference="7340" description="Model Exchange: time derivative of state.y_rate[21]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="632"/>
+    </ScalarVariable>
+    <!-- 1145 -->
+    <ScalarVariable name="der(state.y_rate[22])" valueReference="7341" description="Model Exchange: time derivative of state.y_rate[22]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="633"/>
+    </ScalarVariable>
+    <!-- 1146 -->
+    <ScalarVariable name="der(state.y_rate[23])" valueReference="7342" description="Model Exchange: time derivative of state.y_rate[23]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="634"/>
+    </ScalarVariable>
+    <!-- 1147 -->
+    <ScalarVariable name="der(state.y_rate[24])" valueReference="7343" description="Model Exchange: time derivative of state.y_rate[24]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="635"/>
+    </ScalarVariable>
+    <!-- 1148 -->
+    <ScalarVariable name="der(state.y_rate[25])" valueReference="7344" description="Model Exchange: time derivative of state.y_rate[25]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="636"/>
+    </ScalarVariable>
+    <!-- 1149 -->
+    <ScalarVariable name="der(state.y_rate[26])" valueReference="7345" description="Model Exchange: time derivative of state.y_rate[26]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="637"/>
+    </ScalarVariable>
+    <!-- 1150 -->
+    <ScalarVariable name="der(state.y_rate[27])" valueReference="7346" description="Model Exchange: time derivative of state.y_rate[27]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="638"/>
+    </ScalarVariable>
+    <!-- 1151 -->
+    <ScalarVariable name="der(state.y_rate[28])" valueReference="7347" description="Model Exchange: time derivative of state.y_rate[28]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="639"/>
+    </ScalarVariable>
+    <!-- 1152 -->
+    <ScalarVariable name="der(state.y_rate[29])" valueReference="7348" description="Model Exchange: time derivative of state.y_rate[29]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="640"/>
+    </ScalarVariable>
+    <!-- 1153 -->
+    <ScalarVariable name="der(state.y_rate[30])" valueReference="7349" description="Model Exchange: time derivative of state.y_rate[30]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="641"/>
+    </ScalarVariable>
+    <!-- 1154 -->
+    <ScalarVariable name="der(state.y_rate[31])" valueReference="7350" description="Model Exchange: time derivative of state.y_rate[31]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="642"/>
+    </ScalarVariable>
+    <!-- 1155 -->
+    <ScalarVariable name="der(state.y_rate[32])" valueReference="7351" description="Model Exchange: time derivative of state.y_rate[32]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="643"/>
+    </ScalarVariable>
+    <!-- 1156 -->
+    <ScalarVariable name="der(state.y_rate[33])" valueReference="7352" description="Model Exchange: time derivative of state.y_rate[33]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="644"/>
+    </ScalarVariable>
+    <!-- 1157 -->
+    <ScalarVariable name="der(state.y_rate[34])" valueReference="7353" description="Model Exchange: time derivative of state.y_rate[34]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="645"/>
+    </ScalarVariable>
+    <!-- 1158 -->
+    <ScalarVariable name="der(state.y_rate[35])" valueReference="7354" description="Model Exchange: time derivative of state.y_rate[35]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="646"/>
+    </ScalarVariable>
+    <!-- 1159 -->
+    <ScalarVariable name="der(state.y_rate[36])" valueReference="7355" description="Model Exchange: time derivative of state.y_rate[36]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="647"/>
+    </ScalarVariable>
+    <!-- 1160 -->
+    <ScalarVariable name="der(state.y_rate[37])" valueReference="7356" description="Model Exchange: time derivative of state.y_rate[37]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="648"/>
+    </ScalarVariable>
+    <!-- 1161 -->
+    <ScalarVariable name="der(state.y_rate[38])" valueReference="7357" description="Model Exchange: time derivative of state.y_rate[38]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="649"/>
+    </ScalarVariable>
+    <!-- 1162 -->
+    <ScalarVariable name="der(state.y_rate[39])" valueReference="7358" description="Model Exchange: time derivative of state.y_rate[39]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="650"/>
+    </ScalarVariable>
+    <!-- 1163 -->
+    <ScalarVariable name="der(state.y_rate[40])" valueReference="7359" description="Model Exchange: time derivative of state.y_rate[40]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="651"/>
+    </ScalarVariable>
+    <!-- 1164 -->
+    <ScalarVariable name="der(state.y_rate[41])" valueReference="7360" description="Model Exchange: time derivative of state.y_rate[41]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="652"/>
+    </ScalarVariable>
+    <!-- 1165 -->
+    <ScalarVariable name="der(state.y_rate[42])" valueReference="7361" description="Model Exchange: time derivative of state.y_rate[42]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="653"/>
+    </ScalarVariable>
+    <!-- 1166 -->
+    <ScalarVariable name="der(state.y_rate[43])" valueReference="7362" description="Model Exchange: time derivative of state.y_rate[43]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="654"/>
+    </ScalarVariable>
+    <!-- 1167 -->
+    <ScalarVariable name="der(state.y_rate[44])" valueReference="7363" description="Model Exchange: time derivative of state.y_rate[44]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="655"/>
+    </ScalarVariable>
+    <!-- 1168 -->
+    <ScalarVariable name="der(state.y_rate[45])" valueReference="7364" description="Model Exchange: time derivative of state.y_rate[45]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="656"/>
+    </ScalarVariable>
+    <!-- 1169 -->
+    <ScalarVariable name="der(state.y_rate[46])" valueReference="7365" description="Model Exchange: time derivative of state.y_rate[46]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="657"/>
+    </ScalarVariable>
+    <!-- 1170 -->
+    <ScalarVariable name="der(state.y_rate[47])" valueReference="7366" description="Model Exchange: time derivative of state.y_rate[47]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="658"/>
+    </ScalarVariable>
+    <!-- 1171 -->
+    <ScalarVariable name="der(state.y_rate[48])" valueReference="7367" description="Model Exchange: time derivative of state.y_rate[48]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="659"/>
+    </ScalarVariable>
+    <!-- 1172 -->
+    <ScalarVariable name="der(state.y_rate[49])" valueReference="7368" description="Model Exchange: time derivative of state.y_rate[49]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="660"/>
+    </ScalarVariable>
+    <!-- 1173 -->
+    <ScalarVariable name="der(state.y_rate[50])" valueReference="7369" description="Model Exchange: time derivative of state.y_rate[50]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="661"/>
+    </ScalarVariable>
+    <!-- 1174 -->
+    <ScalarVariable name="der(state.y_rate[51])" valueReference="7370" description="Model Exchange: time derivative of state.y_rate[51]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="662"/>
+    </ScalarVariable>
+    <!-- 1175 -->
+    <ScalarVariable name="der(state.y_rate[52])" valueReference="7371" description="Model Exchange: time derivative of state.y_rate[52]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="663"/>
+    </ScalarVariable>
+    <!-- 1176 -->
+    <ScalarVariable name="der(state.y_rate[53])" valueReference="7372" description="Model Exchange: time derivative of state.y_rate[53]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="664"/>
+    </ScalarVariable>
+    <!-- 1177 -->
+    <ScalarVariable name="der(state.y_rate[54])" valueReference="7373" description="Model Exchange: time derivative of state.y_rate[54]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="665"/>
+    </ScalarVariable>
+    <!-- 1178 -->
+    <ScalarVariable name="der(state.y_rate[55])" valueReference="7374" description="Model Exchange: time derivative of state.y_rate[55]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="666"/>
+    </ScalarVariable>
+    <!-- 1179 -->
+    <ScalarVariable name="der(state.y_rate[56])" valueReference="7375" description="Model Exchange: time derivative of state.y_rate[56]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="667"/>
+    </ScalarVariable>
+    <!-- 1180 -->
+    <ScalarVariable name="der(state.y_rate[57])" valueReference="7376" description="Model Exchange: time derivative of state.y_rate[57]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="668"/>
+    </ScalarVariable>
+    <!-- 1181 -->
+    <ScalarVariable name="der(state.y_rate[58])" valueReference="7377" description="Model Exchange: time derivative of state.y_rate[58]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="669"/>
+    </ScalarVariable>
+    <!-- 1182 -->
+    <ScalarVariable name="der(state.y_rate[59])" valueReference="7378" description="Model Exchange: time derivative of state.y_rate[59]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="670"/>
+    </ScalarVariable>
+    <!-- 1183 -->
+    <ScalarVariable name="der(state.y_rate[60])" valueReference="7379" description="Model Exchange: time derivative of state.y_rate[60]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="671"/>
+    </ScalarVariable>
+    <!-- 1184 -->
+    <ScalarVariable name="der(state.y_rate[61])" valueReference="7380" description="Model Exchange: time derivative of state.y_rate[61]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="672"/>
+    </ScalarVariable>
+    <!-- 1185 -->
+    <ScalarVariable name="der(state.y_rate[62])" valueReference="7381" description="Model Exchange: time derivative of state.y_rate[62]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="673"/>
+    </ScalarVariable>
+    <!-- 1186 -->
+    <ScalarVariable name="der(state.y_rate[63])" valueReference="7382" description="Model Exchange: time derivative of state.y_rate[63]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="674"/>
+    </ScalarVariable>
+    <!-- 1187 -->
+    <ScalarVariable name="der(state.y_rate[64])" valueReference="7383" description="Model Exchange: time derivative of state.y_rate[64]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="675"/>
+    </ScalarVariable>
+    <!-- 1188 -->
+    <ScalarVariable name="der(state.y_rate[65])" valueReference="7384" description="Model Exchange: time derivative of state.y_rate[65]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="676"/>
+    </ScalarVariable>
+    <!-- 1189 -->
+    <ScalarVariable name="der(state.y_rate[66])" valueReference="7385" description="Model Exchange: time derivative of state.y_rate[66]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="677"/>
+    </ScalarVariable>
+    <!-- 1190 -->
+    <ScalarVariable name="der(state.y_rate[67])" valueReference="7386" description="Model Exchange: time derivative of state.y_rate[67]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="678"/>
+    </ScalarVariable>
+    <!-- 1191 -->
+    <ScalarVariable name="der(state.y_rate[68])" valueReference="7387" description="Model Exchange: time derivative of state.y_rate[68]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="679"/>
+    </ScalarVariable>
+    <!-- 1192 -->
+    <ScalarVariable name="der(state.y_rate[69])" valueReference="7388" description="Model Exchange: time derivative of state.y_rate[69]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="680"/>
+    </ScalarVariable>
+    <!-- 1193 -->
+    <ScalarVariable name="der(state.y_rate[70])" valueReference="7389" description="Model Exchange: time derivative of state.y_rate[70]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="681"/>
+    </ScalarVariable>
+    <!-- 1194 -->
+    <ScalarVariable name="der(state.y_rate[71])" valueReference="7390" description="Model Exchange: time derivative of state.y_rate[71]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="682"/>
+    </ScalarVariable>
+    <!-- 1195 -->
+    <ScalarVariable name="der(state.y_rate[72])" valueReference="7391" description="Model Exchange: time derivative of state.y_rate[72]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="683"/>
+    </ScalarVariable>
+    <!-- 1196 -->
+    <ScalarVariable name="der(state.y_rate[73])" valueReference="7392" description="Model Exchange: time derivative of state.y_rate[73]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="684"/>
+    </ScalarVariable>
+    <!-- 1197 -->
+    <ScalarVariable name="der(state.y_rate[74])" valueReference="7393" description="Model Exchange: time derivative of state.y_rate[74]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="685"/>
+    </ScalarVariable>
+    <!-- 1198 -->
+    <ScalarVariable name="der(state.y_rate[75])" valueReference="7394" description="Model Exchange: time derivative of state.y_rate[75]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="686"/>
+    </ScalarVariable>
+    <!-- 1199 -->
+    <ScalarVariable name="der(state.y_rate[76])" valueReference="7395" description="Model Exchange: time derivative of state.y_rate[76]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="687"/>
+    </ScalarVariable>
+    <!-- 1200 -->
+    <ScalarVariable name="der(state.y_rate[77])" valueReference="7396" description="Model Exchange: time derivative of state.y_rate[77]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="688"/>
+    </ScalarVariable>
+    <!-- 1201 -->
+    <ScalarVariable name="der(state.y_rate[78])" valueReference="7397" description="Model Exchange: time derivative of state.y_rate[78]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="689"/>
+    </ScalarVariable>
+    <!-- 1202 -->
+    <ScalarVariable name="der(state.y_rate[79])" valueReference="7398" description="Model Exchange: time derivative of state.y_rate[79]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="690"/>
+    </ScalarVariable>
+    <!-- 1203 -->
+    <ScalarVariable name="der(state.y_rate[80])" valueReference="7399" description="Model Exchange: time derivative of state.y_rate[80]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="691"/>
+    </ScalarVariable>
+    <!-- 1204 -->
+    <ScalarVariable name="der(state.y_rate[81])" valueReference="7400" description="Model Exchange: time derivative of state.y_rate[81]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="692"/>
+    </ScalarVariable>
+    <!-- 1205 -->
+    <ScalarVariable name="der(state.y_rate[82])" valueReference="7401" description="Model Exchange: time derivative of state.y_rate[82]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="693"/>
+    </ScalarVariable>
+    <!-- 1206 -->
+    <ScalarVariable name="der(state.y_rate[83])" valueReference="7402" description="Model Exchange: time derivative of state.y_rate[83]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="694"/>
+    </ScalarVariable>
+    <!-- 1207 -->
+    <ScalarVariable name="der(state.y_rate[84])" valueReference="7403" description="Model Exchange: time derivative of state.y_rate[84]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="695"/>
+    </ScalarVariable>
+    <!-- 1208 -->
+    <ScalarVariable name="der(state.y_rate[85])" valueReference="7404" description="Model Exchange: time derivative of state.y_rate[85]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="696"/>
+    </ScalarVariable>
+    <!-- 1209 -->
+    <ScalarVariable name="der(state.y_rate[86])" valueReference="7405" description="Model Exchange: time derivative of state.y_rate[86]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="697"/>
+    </ScalarVariable>
+    <!-- 1210 -->
+    <ScalarVariable name="der(state.y_rate[87])" valueReference="7406" description="Model Exchange: time derivative of state.y_rate[87]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="698"/>
+    </ScalarVariable>
+    <!-- 1211 -->
+    <ScalarVariable name="der(state.y_rate[88])" valueReference="7407" description="Model Exchange: time derivative of state.y_rate[88]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="699"/>
+    </ScalarVariable>
+    <!-- 1212 -->
+    <ScalarVariable name="der(state.y_rate[89])" valueReference="7408" description="Model Exchange: time derivative of state.y_rate[89]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="700"/>
+    </ScalarVariable>
+    <!-- 1213 -->
+    <ScalarVariable name="der(state.y_rate[90])" valueReference="7409" description="Model Exchange: time derivative of state.y_rate[90]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="701"/>
+    </ScalarVariable>
+    <!-- 1214 -->
+    <ScalarVariable name="der(state.y_rate[91])" valueReference="7410" description="Model Exchange: time derivative of state.y_rate[91]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="702"/>
+    </ScalarVariable>
+    <!-- 1215 -->
+    <ScalarVariable name="der(state.y_rate[92])" valueReference="7411" description="Model Exchange: time derivative of state.y_rate[92]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="703"/>
+    </ScalarVariable>
+    <!-- 1216 -->
+    <ScalarVariable name="der(state.y_rate[93])" valueReference="7412" description="Model Exchange: time derivative of state.y_rate[93]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="704"/>
+    </ScalarVariable>
+    <!-- 1217 -->
+    <ScalarVariable name="der(state.y_rate[94])" valueReference="7413" description="Model Exchange: time derivative of state.y_rate[94]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="705"/>
+    </ScalarVariable>
+    <!-- 1218 -->
+    <ScalarVariable name="der(state.y_rate[95])" valueReference="7414" description="Model Exchange: time derivative of state.y_rate[95]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="706"/>
+    </ScalarVariable>
+    <!-- 1219 -->
+    <ScalarVariable name="der(state.y_rate[96])" valueReference="7415" description="Model Exchange: time derivative of state.y_rate[96]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="707"/>
+    </ScalarVariable>
+    <!-- 1220 -->
+    <ScalarVariable name="der(state.y_rate[97])" valueReference="7416" description="Model Exchange: time derivative of state.y_rate[97]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="708"/>
+    </ScalarVariable>
+    <!-- 1221 -->
+    <ScalarVariable name="der(state.y_rate[98])" valueReference="7417" description="Model Exchange: time derivative of state.y_rate[98]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="709"/>
+    </ScalarVariable>
+    <!-- 1222 -->
+    <ScalarVariable name="der(state.y_rate[99])" valueReference="7418" description="Model Exchange: time derivative of state.y_rate[99]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="710"/>
+    </ScalarVariable>
+    <!-- 1223 -->
+    <ScalarVariable name="der(state.y_rate[100])" valueReference="7419" description="Model Exchange: time derivative of state.y_rate[100]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="711"/>
+    </ScalarVariable>
+    <!-- 1224 -->
+    <ScalarVariable name="der(state.y_rate[101])" valueReference="7420" description="Model Exchange: time derivative of state.y_rate[101]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="712"/>
+    </ScalarVariable>
+    <!-- 1225 -->
+    <ScalarVariable name="der(state.y_rate[102])" valueReference="7421" description="Model Exchange: time derivative of state.y_rate[102]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="713"/>
+    </ScalarVariable>
+    <!-- 1226 -->
+    <ScalarVariable name="der(state.y_rate[103])" valueReference="7422" description="Model Exchange: time derivative of state.y_rate[103]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="714"/>
+    </ScalarVariable>
+    <!-- 1227 -->
+    <ScalarVariable name="der(state.y_rate[104])" valueReference="7423" description="Model Exchange: time derivative of state.y_rate[104]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="715"/>
+    </ScalarVariable>
+    <!-- 1228 -->
+    <ScalarVariable name="der(state.y_rate[105])" valueReference="7424" description="Model Exchange: time derivative of state.y_rate[105]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="716"/>
+    </ScalarVariable>
+    <!-- 1229 -->
+    <ScalarVariable name="der(state.y_rate[106])" valueReference="7425" description="Model Exchange: time derivative of state.y_rate[106]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="717"/>
+    </ScalarVariable>
+    <!-- 1230 -->
+    <ScalarVariable name="der(state.y_rate[107])" valueReference="7426" description="Model Exchange: time derivative of state.y_rate[107]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="718"/>
+    </ScalarVariable>
+    <!-- 1231 -->
+    <ScalarVariable name="der(state.y_rate[108])" valueReference="7427" description="Model Exchange: time derivative of state.y_rate[108]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="719"/>
+    </ScalarVariable>
+    <!-- 1232 -->
+    <ScalarVariable name="der(state.y_rate[109])" valueReference="7428" description="Model Exchange: time derivative of state.y_rate[109]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="720"/>
+    </ScalarVariable>
+    <!-- 1233 -->
+    <ScalarVariable name="der(state.y_rate[110])" valueReference="7429" description="Model Exchange: time derivative of state.y_rate[110]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="721"/>
+    </ScalarVariable>
+    <!-- 1234 -->
+    <ScalarVariable name="der(state.y_rate[111])" valueReference="7430" description="Model Exchange: time derivative of state.y_rate[111]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="722"/>
+    </ScalarVariable>
+    <!-- 1235 -->
+    <ScalarVariable name="der(state.y_rate[112])" valueReference="7431" description="Model Exchange: time derivative of state.y_rate[112]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="723"/>
+    </ScalarVariable>
+    <!-- 1236 -->
+    <ScalarVariable name="der(state.y_rate[113])" valueReference="7432" description="Model Exchange: time derivative of state.y_rate[113]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="724"/>
+    </ScalarVariable>
+    <!-- 1237 -->
+    <ScalarVariable name="der(state.y_rate[114])" valueReference="7433" description="Model Exchange: time derivative of state.y_rate[114]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="725"/>
+    </ScalarVariable>
+    <!-- 1238 -->
+    <ScalarVariable name="der(state.y_rate[115])" valueReference="7434" description="Model Exchange: time derivative of state.y_rate[115]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="726"/>
+    </ScalarVariable>
+    <!-- 1239 -->
+    <ScalarVariable name="der(state.y_rate[116])" valueReference="7435" description="Model Exchange: time derivative of state.y_rate[116]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="727"/>
+    </ScalarVariable>
+    <!-- 1240 -->
+    <ScalarVariable name="der(state.y_rate[117])" valueReference="7436" description="Model Exchange: time derivative of state.y_rate[117]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="728"/>
+    </ScalarVariable>
+    <!-- 1241 -->
+    <ScalarVariable name="der(state.y_rate[118])" valueReference="7437" description="Model Exchange: time derivative of state.y_rate[118]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="729"/>
+    </ScalarVariable>
+    <!-- 1242 -->
+    <ScalarVariable name="der(state.y_rate[119])" valueReference="7438" description="Model Exchange: time derivative of state.y_rate[119]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="730"/>
+    </ScalarVariable>
+    <!-- 1243 -->
+    <ScalarVariable name="der(state.y_rate[120])" valueReference="7439" description="Model Exchange: time derivative of state.y_rate[120]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="731"/>
+    </ScalarVariable>
+    <!-- 1244 -->
+    <ScalarVariable name="der(state.y_rate[121])" valueReference="7440" description="Model Exchange: time derivative of state.y_rate[121]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="732"/>
+    </ScalarVariable>
+    <!-- 1245 -->
+    <ScalarVariable name="der(state.y_rate[122])" valueReference="7441" description="Model Exchange: time derivative of state.y_rate[122]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="733"/>
+    </ScalarVariable>
+    <!-- 1246 -->
+    <ScalarVariable name="der(state.y_rate[123])" valueReference="7442" description="Model Exchange: time derivative of state.y_rate[123]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="734"/>
+    </ScalarVariable>
+    <!-- 1247 -->
+    <ScalarVariable name="der(state.y_rate[124])" valueReference="7443" description="Model Exchange: time derivative of state.y_rate[124]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="735"/>
+    </ScalarVariable>
+    <!-- 1248 -->
+    <ScalarVariable name="der(state.y_rate[125])" valueReference="7444" description="Model Exchange: time derivative of state.y_rate[125]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="736"/>
+    </ScalarVariable>
+    <!-- 1249 -->
+    <ScalarVariable name="der(state.y_rate[126])" valueReference="7445" description="Model Exchange: time derivative of state.y_rate[126]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="737"/>
+    </ScalarVariable>
+    <!-- 1250 -->
+    <ScalarVariable name="der(state.y_rate[127])" valueReference="7446" description="Model Exchange: time derivative of state.y_rate[127]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="738"/>
+    </ScalarVariable>
+    <!-- 1251 -->
+    <ScalarVariable name="der(state.y_rate[128])" valueReference="7447" description="Model Exchange: time derivative of state.y_rate[128]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="739"/>
+    </ScalarVariable>
+    <!-- 1252 -->
+    <ScalarVariable name="der(state.y_rate[129])" valueReference="7448" description="Model Exchange: time derivative of state.y_rate[129]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="740"/>
+    </ScalarVariable>
+    <!-- 1253 -->
+    <ScalarVariable name="der(state.y_rate[130])" valueReference="7449" description="Model Exchange: time derivative of state.y_rate[130]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="741"/>
+    </ScalarVariable>
+    <!-- 1254 -->
+    <ScalarVariable name="der(state.y_rate[131])" valueReference="7450" description="Model Exchange: time derivative of state.y_rate[131]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="742"/>
+    </ScalarVariable>
+    <!-- 1255 -->
+    <ScalarVariable name="der(state.y_rate[132])" valueReference="7451" description="Model Exchange: time derivative of state.y_rate[132]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="743"/>
+    </ScalarVariable>
+    <!-- 1256 -->
+    <ScalarVariable name="der(state.y_rate[133])" valueReference="7452" description="Model Exchange: time derivative of state.y_rate[133]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="744"/>
+    </ScalarVariable>
+    <!-- 1257 -->
+    <ScalarVariable name="der(state.y_rate[134])" valueReference="7453" description="Model Exchange: time derivative of state.y_rate[134]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="745"/>
+    </ScalarVariable>
+    <!-- 1258 -->
+    <ScalarVariable name="der(state.y_rate[135])" valueReference="7454" description="Model Exchange: time derivative of state.y_rate[135]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="746"/>
+    </ScalarVariable>
+    <!-- 1259 -->
+    <ScalarVariable name="der(state.y_rate[136])" valueReference="7455" description="Model Exchange: time derivative of state.y_rate[136]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="747"/>
+    </ScalarVariable>
+    <!-- 1260 -->
+    <ScalarVariable name="der(state.y_rate[137])" valueReference="7456" description="Model Exchange: time derivative of state.y_rate[137]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="748"/>
+    </ScalarVariable>
+    <!-- 1261 -->
+    <ScalarVariable name="der(state.y_rate[138])" valueReference="7457" description="Model Exchange: time derivative of state.y_rate[138]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="749"/>
+    </ScalarVariable>
+    <!-- 1262 -->
+    <ScalarVariable name="der(state.y_rate[139])" valueReference="7458" description="Model Exchange: time derivative of state.y_rate[139]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="750"/>
+    </ScalarVariable>
+    <!-- 1263 -->
+    <ScalarVariable name="der(state.y_rate[140])" valueReference="7459" description="Model Exchange: time derivative of state.y_rate[140]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="751"/>
+    </ScalarVariable>
+    <!-- 1264 -->
+    <ScalarVariable name="der(state.y_rate[141])" valueReference="7460" description="Model Exchange: time derivative of state.y_rate[141]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="752"/>
+    </ScalarVariable>
+    <!-- 1265 -->
+    <ScalarVariable name="der(state.y_rate[142])" valueReference="7461" description="Model Exchange: time derivative of state.y_rate[142]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="753"/>
+    </ScalarVariable>
+    <!-- 1266 -->
+    <ScalarVariable name="der(state.y_rate[143])" valueReference="7462" description="Model Exchange: time derivative of state.y_rate[143]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="754"/>
+    </ScalarVariable>
+    <!-- 1267 -->
+    <ScalarVariable name="der(state.y_rate[144])" valueReference="7463" description="Model Exchange: time derivative of state.y_rate[144]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="755"/>
+    </ScalarVariable>
+    <!-- 1268 -->
+    <ScalarVariable name="der(state.y_rate[145])" valueReference="7464" description="Model Exchange: time derivative of state.y_rate[145]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="756"/>
+    </ScalarVariable>
+    <!-- 1269 -->
+    <ScalarVariable name="der(state.y_rate[146])" valueReference="7465" description="Model Exchange: time derivative of state.y_rate[146]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="757"/>
+    </ScalarVariable>
+    <!-- 1270 -->
+    <ScalarVariable name="der(state.y_rate[147])" valueReference="7466" description="Model Exchange: time derivative of state.y_rate[147]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="758"/>
+    </ScalarVariable>
+    <!-- 1271 -->
+    <ScalarVariable name="der(state.y_rate[148])" valueReference="7467" description="Model Exchange: time derivative of state.y_rate[148]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="759"/>
+    </ScalarVariable>
+    <!-- 1272 -->
+    <ScalarVariable name="der(state.y_rate[149])" valueReference="7468" description="Model Exchange: time derivative of state.y_rate[149]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="760"/>
+    </ScalarVariable>
+    <!-- 1273 -->
+    <ScalarVariable name="der(state.y_rate[150])" valueReference="7469" description="Model Exchange: time derivative of state.y_rate[150]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="761"/>
+    </ScalarVariable>
+    <!-- 1274 -->
+    <ScalarVariable name="der(state.y_rate[151])" valueReference="7470" description="Model Exchange: time derivative of state.y_rate[151]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="762"/>
+    </ScalarVariable>
+    <!-- 1275 -->
+    <ScalarVariable name="der(state.y_rate[152])" valueReference="7471" description="Model Exchange: time derivative of state.y_rate[152]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="763"/>
+    </ScalarVariable>
+    <!-- 1276 -->
+    <ScalarVariable name="der(state.y_rate[153])" valueReference="7472" description="Model Exchange: time derivative of state.y_rate[153]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="764"/>
+    </ScalarVariable>
+    <!-- 1277 -->
+    <ScalarVariable name="der(state.y_rate[154])" valueReference="7473" description="Model Exchange: time derivative of state.y_rate[154]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="765"/>
+    </ScalarVariable>
+    <!-- 1278 -->
+    <ScalarVariable name="der(state.y_rate[155])" valueReference="7474" description="Model Exchange: time derivative of state.y_rate[155]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="766"/>
+    </ScalarVariable>
+    <!-- 1279 -->
+    <ScalarVariable name="der(state.y_rate[156])" valueReference="7475" description="Model Exchange: time derivative of state.y_rate[156]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="767"/>
+    </ScalarVariable>
+    <!-- 1280 -->
+    <ScalarVariable name="der(state.y_rate[157])" valueReference="7476" description="Model Exchange: time derivative of state.y_rate[157]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="768"/>
+    </ScalarVariable>
+    <!-- 1281 -->
+    <ScalarVariable name="der(state.y_rate[158])" valueReference="7477" description="Model Exchange: time derivative of state.y_rate[158]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="769"/>
+    </ScalarVariable>
+    <!-- 1282 -->
+    <ScalarVariable name="der(state.y_rate[159])" valueReference="7478" description="Model Exchange: time derivative of state.y_rate[159]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="770"/>
+    </ScalarVariable>
+    <!-- 1283 -->
+    <ScalarVariable name="der(state.y_rate[160])" valueReference="7479" description="Model Exchange: time derivative of state.y_rate[160]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="771"/>
+    </ScalarVariable>
+    <!-- 1284 -->
+    <ScalarVariable name="der(state.y_rate[161])" valueReference="7480" description="Model Exchange: time derivative of state.y_rate[161]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="772"/>
+    </ScalarVariable>
+    <!-- 1285 -->
+    <ScalarVariable name="der(state.y_rate[162])" valueReference="7481" description="Model Exchange: time derivative of state.y_rate[162]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="773"/>
+    </ScalarVariable>
+    <!-- 1286 -->
+    <ScalarVariable name="der(state.y_rate[163])" valueReference="7482" description="Model Exchange: time derivative of state.y_rate[163]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="774"/>
+    </ScalarVariable>
+    <!-- 1287 -->
+    <ScalarVariable name="der(state.y_rate[164])" valueReference="7483" description="Model Exchange: time derivative of state.y_rate[164]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="775"/>
+    </ScalarVariable>
+    <!-- 1288 -->
+    <ScalarVariable name="der(state.y_rate[165])" valueReference="7484" description="Model Exchange: time derivative of state.y_rate[165]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="776"/>
+    </ScalarVariable>
+    <!-- 1289 -->
+    <ScalarVariable name="der(state.y_rate[166])" valueReference="7485" description="Model Exchange: time derivative of state.y_rate[166]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="777"/>
+    </ScalarVariable>
+    <!-- 1290 -->
+    <ScalarVariable name="der(state.y_rate[167])" valueReference="7486" description="Model Exchange: time derivative of state.y_rate[167]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="778"/>
+    </ScalarVariable>
+    <!-- 1291 -->
+    <ScalarVariable name="der(state.y_rate[168])" valueReference="7487" description="Model Exchange: time derivative of state.y_rate[168]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="779"/>
+    </ScalarVariable>
+    <!-- 1292 -->
+    <ScalarVariable name="der(state.y_rate[169])" valueReference="7488" description="Model Exchange: time derivative of state.y_rate[169]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="780"/>
+    </ScalarVariable>
+    <!-- 1293 -->
+    <ScalarVariable name="der(state.y_rate[170])" valueReference="7489" description="Model Exchange: time derivative of state.y_rate[170]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="781"/>
+    </ScalarVariable>
+    <!-- 1294 -->
+    <ScalarVariable name="der(state.y_rate[171])" valueReference="7490" description="Model Exchange: time derivative of state.y_rate[171]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="782"/>
+    </ScalarVariable>
+    <!-- 1295 -->
+    <ScalarVariable name="der(state.y_rate[172])" valueReference="7491" description="Model Exchange: time derivative of state.y_rate[172]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="783"/>
+    </ScalarVariable>
+    <!-- 1296 -->
+    <ScalarVariable name="der(state.y_rate[173])" valueReference="7492" description="Model Exchange: time derivative of state.y_rate[173]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="784"/>
+    </ScalarVariable>
+    <!-- 1297 -->
+    <ScalarVariable name="der(state.y_rate[174])" valueReference="7493" description="Model Exchange: time derivative of state.y_rate[174]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="785"/>
+    </ScalarVariable>
+    <!-- 1298 -->
+    <ScalarVariable name="der(state.y_rate[175])" valueReference="7494" description="Model Exchange: time derivative of state.y_rate[175]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="786"/>
+    </ScalarVariable>
+    <!-- 1299 -->
+    <ScalarVariable name="der(state.y_rate[176])" valueReference="7495" description="Model Exchange: time derivative of state.y_rate[176]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="787"/>
+    </ScalarVariable>
+    <!-- 1300 -->
+    <ScalarVariable name="der(state.y_rate[177])" valueReference="7496" description="Model Exchange: time derivative of state.y_rate[177]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="788"/>
+    </ScalarVariable>
+    <!-- 1301 -->
+    <ScalarVariable name="der(state.y_rate[178])" valueReference="7497" description="Model Exchange: time derivative of state.y_rate[178]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="789"/>
+    </ScalarVariable>
+    <!-- 1302 -->
+    <ScalarVariable name="der(state.y_rate[179])" valueReference="7498" description="Model Exchange: time derivative of state.y_rate[179]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="790"/>
+    </ScalarVariable>
+    <!-- 1303 -->
+    <ScalarVariable name="der(state.y_rate[180])" valueReference="7499" description="Model Exchange: time derivative of state.y_rate[180]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="791"/>
+    </ScalarVariable>
+    <!-- 1304 -->
+    <ScalarVariable name="der(state.y_rate[181])" valueReference="7500" description="Model Exchange: time derivative of state.y_rate[181]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="792"/>
+    </ScalarVariable>
+    <!-- 1305 -->
+    <ScalarVariable name="der(state.y_rate[182])" valueReference="7501" description="Model Exchange: time derivative of state.y_rate[182]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="793"/>
+    </ScalarVariable>
+    <!-- 1306 -->
+    <ScalarVariable name="der(state.y_rate[183])" valueReference="7502" description="Model Exchange: time derivative of state.y_rate[183]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="794"/>
+    </ScalarVariable>
+    <!-- 1307 -->
+    <ScalarVariable name="der(state.y_rate[184])" valueReference="7503" description="Model Exchange: time derivative of state.y_rate[184]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="795"/>
+    </ScalarVariable>
+    <!-- 1308 -->
+    <ScalarVariable name="der(state.y_rate[185])" valueReference="7504" description="Model Exchange: time derivative of state.y_rate[185]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="796"/>
+    </ScalarVariable>
+    <!-- 1309 -->
+    <ScalarVariable name="der(state.y_rate[186])" valueReference="7505" description="Model Exchange: time derivative of state.y_rate[186]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="797"/>
+    </ScalarVariable>
+    <!-- 1310 -->
+    <ScalarVariable name="der(state.y_rate[187])" valueReference="7506" description="Model Exchange: time derivative of state.y_rate[187]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="798"/>
+    </ScalarVariable>
+    <!-- 1311 -->
+    <ScalarVariable name="der(state.y_rate[188])" valueReference="7507" description="Model Exchange: time derivative of state.y_rate[188]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="799"/>
+    </ScalarVariable>
+    <!-- 1312 -->
+    <ScalarVariable name="der(state.y_rate[189])" valueReference="7508" description="Model Exchange: time derivative of state.y_rate[189]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="800"/>
+    </ScalarVariable>
+    <!-- 1313 -->
+    <ScalarVariable name="der(state.y_rate[190])" valueReference="7509" description="Model Exchange: time derivative of state.y_rate[190]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="801"/>
+    </ScalarVariable>
+    <!-- 1314 -->
+    <ScalarVariable name="der(state.y_rate[191])" valueReference="7510" description="Model Exchange: time derivative of state.y_rate[191]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="802"/>
+    </ScalarVariable>
+    <!-- 1315 -->
+    <ScalarVariable name="der(state.y_rate[192])" valueReference="7511" description="Model Exchange: time derivative of state.y_rate[192]" causality="local" variability="continuous" initial="calculated">
+      <Real derivative="803"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="15" dependencies=""/>
-      <Unknown index="16" dependencies=""/>
-      <Unknown index="17" dependencies=""/>
-      <Unknown index="18" dependencies=""/>
-      <Unknown index="19" dependencies=""/>
-      <Unknown index="20" dependencies=""/>
-      <Unknown index="21" dependencies=""/>
-      <Unknown index="22" dependencies=""/>
-      <Unknown index="23" dependencies=""/>
-      <Unknown index="24" dependencies=""/>
-      <Unknown index="25" dependencies=""/>
-      <Unknown index="26" dependencies=""/>
-      <Unknown index="27" dependencies=""/>
-      <Unknown index="28" dependencies=""/>
-      <Unknown index="29" dependencies=""/>
-      <Unknown index="30" dependencies=""/>
-      <Unknown index="31" dependencies=""/>
-      <Unknown index="32" dependencies=""/>
-      <Unknown index="33" dependencies=""/>
-      <Unknown index="34" dependencies=""/>
-      <Unknown index="35" dependencies=""/>
-      <Unknown index="36" dependencies=""/>
-      <Unknown index="37" dependencies=""/>
-      <Unknown index="38" dependencies=""/>
-      <Unknown index="39" dependencies=""/>
-      <Unknown index="40" dependencies=""/>
-      <Unknown index="41" dependencies=""/>
-      <Unknown index="42" dependencies=""/>
-      <Unknown index="43" dependencies=""/>
-      <Unknown index="44" dependencies=""/>
-      <Unknown index="45" dependencies=""/>
-      <Unknown index="46" dependencies=""/>
-      <Unknown index="47" dependencies=""/>
-      <Unknown index="48" dependencies=""/>
-      <Unknown index="49" dependencies=""/>
-      <Unknown index="50" dependencies=""/>
-      <Unknown index="51" dependencies=""/>
-      <Unknown index="52" dependencies=""/>
-      <Unknown index="53" dependencies=""/>
-      <Unknown index="54" dependencies=""/>
-      <Unknown index="55" dependencies=""/>
-      <Unknown index="56" dependencies=""/>
-      <Unknown index="57" dependencies=""/>
-      <Unknown index="58" dependencies=""/>
-      <Unknown index="59" dependencies=""/>
-      <Unknown index="60" dependencies=""/>
-      <Unknown index="61" dependencies=""/>
-      <Unknown index="62" dependencies=""/>
-      <Unknown index="63" dependencies=""/>
-      <Unknown index="64" dependencies=""/>
-      <Unknown index="65" dependencies=""/>
-      <Unknown index="66" dependencies=""/>
-      <Unknown index="67" dependencies=""/>
-      <Unknown index="68" dependencies=""/>
-      <Unknown index="69" dependencies=""/>
-      <Unknown index="70" dependencies=""/>
-      <Unknown index="71" dependencies=""/>
-      <Unknown index="72" dependencies=""/>
-      <Unknown index="73" dependencies=""/>
-      <Unknown index="74" dependencies=""/>
-      <Unknown index="75" dependencies=""/>
-      <Unknown index="76" dependencies=""/>
-      <Unknown index="77" dependencies=""/>
-      <Unknown index="78" dependencies=""/>
-      <Unknown index="79" dependencies=""/>
-      <Unknown index="80" dependencies=""/>
-      <Unknown index="81" dependencies=""/>
-      <Unknown index="82" dependencies=""/>
-      <Unknown index="83" dependencies=""/>
+      <Unknown index="15" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="16" dependencies="356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419"/>
+      <Unknown index="17"/>
+      <Unknown index="18" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="19" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="20"/>
+      <Unknown index="21"/>
+      <Unknown index="22"/>
+      <Unknown index="23"/>
+      <Unknown index="24"/>
+      <Unknown index="25"/>
+      <Unknown index="26"/>
+      <Unknown index="27"/>
+      <Unknown index="28"/>
+      <Unknown index="29"/>
+      <Unknown index="30"/>
+      <Unknown index="31"/>
+      <Unknown index="32"/>
+      <Unknown index="33"/>
+      <Unknown index="34"/>
+      <Unknown index="35"/>
+      <Unknown index="36"/>
+      <Unknown index="37"/>
+      <Unknown index="38"/>
+      <Unknown index="39"/>
+      <Unknown index="40"/>
+      <Unknown index="41"/>
+      <Unknown index="42"/>
+      <Unknown index="43"/>
+      <Unknown index="44"/>
+      <Unknown index="45"/>
+      <Unknown index="46"/>
+      <Unknown index="47"/>
+      <Unknown index="48"/>
+      <Unknown index="49"/>
+      <Unknown index="50"/>
+      <Unknown index="51"/>
+      <Unknown index="52"/>
+      <Unknown index="53"/>
+      <Unknown index="54"/>
+      <Unknown index="55"/>
+      <Unknown index="56"/>
+      <Unknown index="57"/>
+      <Unknown index="58"/>
+      <Unknown index="59"/>
+      <Unknown index="60"/>
+      <Unknown index="61"/>
+      <Unknown index="62"/>
+      <Unknown index="63"/>
+      <Unknown index="64"/>
+      <Unknown index="65"/>
+      <Unknown index="66"/>
+      <Unknown index="67"/>
+      <Unknown index="68"/>
+      <Unknown index="69"/>
+      <Unknown index="70"/>
+      <Unknown index="71"/>
+      <Unknown index="72"/>
+      <Unknown index="73"/>
+      <Unknown index="74"/>
+      <Unknown index="75"/>
+      <Unknown index="76"/>
+      <Unknown index="77"/>
+      <Unknown index="78"/>
+      <Unknown index="79"/>
+      <Unknown index="80"/>
+      <Unknown index="81"/>
+      <Unknown index="82"/>
+      <Unknown index="83"/>
       <Unknown index="84" dependencies=""/>
       <Unknown index="85" dependencies=""/>
       <Unknown index="86" dependencies=""/>
@@ -1342,123 +5447,637 @@
       <Unknown index="145" dependencies=""/>
       <Unknown index="146" dependencies=""/>
       <Unknown index="147" dependencies=""/>
-      <Unknown index="148" dependencies=""/>
-      <Unknown index="149" dependencies=""/>
-      <Unknown index="150" dependencies=""/>
-      <Unknown index="151" dependencies=""/>
-      <Unknown index="152" dependencies=""/>
-      <Unknown index="153" dependencies=""/>
-      <Unknown index="154" dependencies=""/>
-      <Unknown index="155" dependencies=""/>
-      <Unknown index="156" dependencies=""/>
-      <Unknown index="157" dependencies=""/>
-      <Unknown index="158" dependencies=""/>
-      <Unknown index="159" dependencies=""/>
-      <Unknown index="160" dependencies=""/>
-      <Unknown index="161" dependencies=""/>
-      <Unknown index="162" dependencies=""/>
-      <Unknown index="163" dependencies=""/>
-      <Unknown index="164" dependencies=""/>
-      <Unknown index="165" dependencies=""/>
-      <Unknown index="166" dependencies=""/>
-      <Unknown index="167" dependencies=""/>
-      <Unknown index="168" dependencies=""/>
-      <Unknown index="169" dependencies=""/>
-      <Unknown index="170" dependencies=""/>
-      <Unknown index="171" dependencies=""/>
-      <Unknown index="172" dependencies=""/>
-      <Unknown index="173" dependencies=""/>
-      <Unknown index="174" dependencies=""/>
-      <Unknown index="175" dependencies=""/>
-      <Unknown index="176" dependencies=""/>
-      <Unknown index="177" dependencies=""/>
-      <Unknown index="178" dependencies=""/>
-      <Unknown index="179" dependencies=""/>
-      <Unknown index="208" dependencies=""/>
-      <Unknown index="209" dependencies=""/>
-      <Unknown index="210" dependencies=""/>
-      <Unknown index="211" dependencies=""/>
-      <Unknown index="212" dependencies=""/>
-      <Unknown index="213" dependencies=""/>
-      <Unknown index="214" dependencies=""/>
-      <Unknown index="215" dependencies=""/>
-      <Unknown index="216" dependencies=""/>
-      <Unknown index="217" dependencies=""/>
-      <Unknown index="218" dependencies=""/>
-      <Unknown index="219" dependencies=""/>
-      <Unknown index="220" dependencies=""/>
-      <Unknown index="221" dependencies=""/>
-      <Unknown index="222" dependencies=""/>
-      <Unknown index="223" dependencies=""/>
-      <Unknown index="224" dependencies=""/>
-      <Unknown index="225" dependencies=""/>
-      <Unknown index="226" dependencies=""/>
-      <Unknown index="227" dependencies=""/>
-      <Unknown index="228" dependencies=""/>
-      <Unknown index="229" dependencies=""/>
-      <Unknown index="230" dependencies=""/>
-      <Unknown index="231" dependencies=""/>
-      <Unknown index="232" dependencies=""/>
-      <Unknown index="233" dependencies=""/>
-      <Unknown index="234" dependencies=""/>
-      <Unknown index="235" dependencies=""/>
-      <Unknown index="236" dependencies=""/>
-      <Unknown index="237" dependencies=""/>
-      <Unknown index="238" dependencies=""/>
-      <Unknown index="239" dependencies=""/>
-      <Unknown index="240" dependencies=""/>
-      <Unknown index="241" dependencies=""/>
-      <Unknown index="242" dependencies=""/>
-      <Unknown index="243" dependencies=""/>
-      <Unknown index="244" dependencies=""/>
-      <Unknown index="245" dependencies=""/>
-      <Unknown index="246" dependencies=""/>
-      <Unknown index="247" dependencies=""/>
-      <Unknown index="248" dependencies=""/>
-      <Unknown index="249" dependencies=""/>
-      <Unknown index="250" dependencies=""/>
-      <Unknown index="251" dependencies=""/>
-      <Unknown index="252" dependencies=""/>
-      <Unknown index="253" dependencies=""/>
-      <Unknown index="254" dependencies=""/>
-      <Unknown index="255" dependencies=""/>
-      <Unknown index="256" dependencies=""/>
-      <Unknown index="257" dependencies=""/>
-      <Unknown index="258" dependencies=""/>
-      <Unknown index="259" dependencies=""/>
-      <Unknown index="260" dependencies=""/>
-      <Unknown index="261" dependencies=""/>
-      <Unknown index="262" dependencies=""/>
-      <Unknown index="263" dependencies=""/>
-      <Unknown index="264" dependencies=""/>
-      <Unknown index="265" dependencies=""/>
-      <Unknown index="266" dependencies=""/>
-      <Unknown index="267" dependencies=""/>
-      <Unknown index="268" dependencies=""/>
-      <Unknown index="269" dependencies=""/>
-      <Unknown index="270" dependencies=""/>
-      <Unknown index="271" dependencies=""/>
-      <Unknown index="272" dependencies=""/>
-      <Unknown index="273" dependencies=""/>
-      <Unknown index="274" dependencies=""/>
-      <Unknown index="275" dependencies=""/>
-      <Unknown index="276" dependencies=""/>
-      <Unknown index="277" dependencies=""/>
-      <Unknown index="278" dependencies=""/>
-      <Unknown index="279" dependencies=""/>
-      <Unknown index="280" dependencies=""/>
-      <Unknown index="281" dependencies=""/>
-      <Unknown index="282" dependencies=""/>
-      <Unknown index="283" dependencies=""/>
-      <Unknown index="284" dependencies=""/>
-      <Unknown index="285" dependencies=""/>
-      <Unknown index="286" dependencies=""/>
-      <Unknown index="287" dependencies=""/>
-      <Unknown index="288" dependencies=""/>
-      <Unknown index="289" dependencies=""/>
-      <Unknown index="290" dependencies=""/>
-      <Unknown index="291" dependencies=""/>
+      <Unknown index="148"/>
+      <Unknown index="149"/>
+      <Unknown index="150"/>
+      <Unknown index="151"/>
+      <Unknown index="152"/>
+      <Unknown index="153"/>
+      <Unknown index="154"/>
+      <Unknown index="155"/>
+      <Unknown index="156"/>
+      <Unknown index="157"/>
+      <Unknown index="158"/>
+      <Unknown index="159"/>
+      <Unknown index="160"/>
+      <Unknown index="161"/>
+      <Unknown index="162"/>
+      <Unknown index="163"/>
+      <Unknown index="164"/>
+      <Unknown index="165"/>
+      <Unknown index="166"/>
+      <Unknown index="167"/>
+      <Unknown index="168"/>
+      <Unknown index="169"/>
+      <Unknown index="170"/>
+      <Unknown index="171"/>
+      <Unknown index="172"/>
+      <Unknown index="173"/>
+      <Unknown index="174"/>
+      <Unknown index="175"/>
+      <Unknown index="176"/>
+      <Unknown index="177"/>
+      <Unknown index="178"/>
+      <Unknown index="179"/>
+      <Unknown index="208" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="209" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="210" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="211" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="212" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="213" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="214" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="215" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="216" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="217" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="218" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="219" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="220" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="221" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="222" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="223" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="224" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="225" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="226" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="227" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="228" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355"/>
+      <Unknown index="229"/>
+      <Unknown index="230"/>
+      <Unknown index="231"/>
+      <Unknown index="232"/>
+      <Unknown index="233"/>
+      <Unknown index="234"/>
+      <Unknown index="235"/>
+      <Unknown index="236"/>
+      <Unknown index="237"/>
+      <Unknown index="238"/>
+      <Unknown index="239"/>
+      <Unknown index="240"/>
+      <Unknown index="241"/>
+      <Unknown index="242"/>
+      <Unknown index="243"/>
+      <Unknown index="244"/>
+      <Unknown index="245"/>
+      <Unknown index="246"/>
+      <Unknown index="247"/>
+      <Unknown index="248"/>
+      <Unknown index="249"/>
+      <Unknown index="250"/>
+      <Unknown index="251"/>
+      <Unknown index="252"/>
+      <Unknown index="253"/>
+      <Unknown index="254"/>
+      <Unknown index="255"/>
+      <Unknown index="256"/>
+      <Unknown index="257"/>
+      <Unknown index="258"/>
+      <Unknown index="259"/>
+      <Unknown index="260"/>
+      <Unknown index="261"/>
+      <Unknown index="262"/>
+      <Unknown index="263"/>
+      <Unknown index="264"/>
+      <Unknown index="265"/>
+      <Unknown index="266"/>
+      <Unknown index="267"/>
+      <Unknown index="268"/>
+      <Unknown index="269"/>
+      <Unknown index="270"/>
+      <Unknown index="271"/>
+      <Unknown index="272"/>
+      <Unknown index="273"/>
+      <Unknown index="274"/>
+      <Unknown index="275"/>
+      <Unknown index="276"/>
+      <Unknown index="277"/>
+      <Unknown index="278"/>
+      <Unknown index="279"/>
+      <Unknown index="280"/>
+      <Unknown index="281"/>
+      <Unknown index="282"/>
+      <Unknown index="283"/>
+      <Unknown index="284"/>
+      <Unknown index="285"/>
+      <Unknown index="286"/>
+      <Unknown index="287"/>
+      <Unknown index="288"/>
+      <Unknown index="289"/>
+      <Unknown index="290"/>
+      <Unknown index="291"/>
     </Outputs>
+    <Derivatives>
+      <Unknown index="804" dependencies="356"/>
+      <Unknown index="805" dependencies="357"/>
+      <Unknown index="806" dependencies="358"/>
+      <Unknown index="807" dependencies="359"/>
+      <Unknown index="808" dependencies="360"/>
+      <Unknown index="809" dependencies="361"/>
+      <Unknown index="810" dependencies="362"/>
+      <Unknown index="811" dependencies="363"/>
+      <Unknown index="812" dependencies="364"/>
+      <Unknown index="813" dependencies="365"/>
+      <Unknown index="814" dependencies="366"/>
+      <Unknown index="815" dependencies="367"/>
+      <Unknown index="816" dependencies="368"/>
+      <Unknown index="817" dependencies="369"/>
+      <Unknown index="818" dependencies="370"/>
+      <Unknown index="819" dependencies="371"/>
+      <Unknown index="820" dependencies="372"/>
+      <Unknown index="821" dependencies="373"/>
+      <Unknown index="822" dependencies="374"/>
+      <Unknown index="823" dependencies="375"/>
+      <Unknown index="824" dependencies="376"/>
+      <Unknown index="825" dependencies="377"/>
+      <Unknown index="826" dependencies="378"/>
+      <Unknown index="827" dependencies="379"/>
+      <Unknown index="828" dependencies="380"/>
+      <Unknown index="829" dependencies="381"/>
+      <Unknown index="830" dependencies="382"/>
+      <Unknown index="831" dependencies="383"/>
+      <Unknown index="832" dependencies="384"/>
+      <Unknown index="833" dependencies="385"/>
+      <Unknown index="834" dependencies="386"/>
+      <Unknown index="835" dependencies="387"/>
+      <Unknown index="836" dependencies="388"/>
+      <Unknown index="837" dependencies="389"/>
+      <Unknown index="838" dependencies="390"/>
+      <Unknown index="839" dependencies="391"/>
+      <Unknown index="840" dependencies="392"/>
+      <Unknown index="841" dependencies="393"/>
+      <Unknown index="842" dependencies="394"/>
+      <Unknown index="843" dependencies="395"/>
+      <Unknown index="844" dependencies="396"/>
+      <Unknown index="845" dependencies="397"/>
+      <Unknown index="846" dependencies="398"/>
+      <Unknown index="847" dependencies="399"/>
+      <Unknown index="848" dependencies="400"/>
+      <Unknown index="849" dependencies="401"/>
+      <Unknown index="850" dependencies="402"/>
+      <Unknown index="851" dependencies="403"/>
+      <Unknown index="852" dependencies="404"/>
+      <Unknown index="853" dependencies="405"/>
+      <Unknown index="854" dependencies="406"/>
+      <Unknown index="855" dependencies="407"/>
+      <Unknown index="856" dependencies="408"/>
+      <Unknown index="857" dependencies="409"/>
+      <Unknown index="858" dependencies="410"/>
+      <Unknown index="859" dependencies="411"/>
+      <Unknown index="860" dependencies="412"/>
+      <Unknown index="861" dependencies="413"/>
+      <Unknown index="862" dependencies="414"/>
+      <Unknown index="863" dependencies="415"/>
+      <Unknown index="864" dependencies="416"/>
+      <Unknown index="865" dependencies="417"/>
+      <Unknown index="866" dependencies="418"/>
+      <Unknown index="867" dependencies="419"/>
+      <Unknown index="868"/>
+      <Unknown index="869"/>
+      <Unknown index="870"/>
+      <Unknown index="871"/>
+      <Unknown index="872"/>
+      <Unknown index="873"/>
+      <Unknown index="874"/>
+      <Unknown index="875"/>
+      <Unknown index="876"/>
+      <Unknown index="877"/>
+      <Unknown index="878"/>
+      <Unknown index="879"/>
+      <Unknown index="880"/>
+      <Unknown index="881"/>
+      <Unknown index="882"/>
+      <Unknown index="883"/>
+      <Unknown index="884"/>
+      <Unknown index="885"/>
+      <Unknown index="886"/>
+      <Unknown index="887"/>
+      <Unknown index="888"/>
+      <Unknown index="889"/>
+      <Unknown index="890"/>
+      <Unknown index="891"/>
+      <Unknown index="892"/>
+      <Unknown index="893"/>
+      <Unknown index="894"/>
+      <Unknown index="895"/>
+      <Unknown index="896"/>
+      <Unknown index="897"/>
+      <Unknown index="898"/>
+      <Unknown index="899"/>
+      <Unknown index="900"/>
+      <Unknown index="901"/>
+      <Unknown index="902"/>
+      <Unknown index="903"/>
+      <Unknown index="904"/>
+      <Unknown index="905"/>
+      <Unknown index="906"/>
+      <Unknown index="907"/>
+      <Unknown index="908"/>
+      <Unknown index="909"/>
+      <Unknown index="910"/>
+      <Unknown index="911"/>
+      <Unknown index="912"/>
+      <Unknown index="913"/>
+      <Unknown index="914"/>
+      <Unknown index="915"/>
+      <Unknown index="916"/>
+      <Unknown index="917"/>
+      <Unknown index="918"/>
+      <Unknown index="919"/>
+      <Unknown index="920"/>
+      <Unknown index="921"/>
+      <Unknown index="922"/>
+      <Unknown index="923"/>
+      <Unknown index="924"/>
+      <Unknown index="925"/>
+      <Unknown index="926"/>
+      <Unknown index="927"/>
+      <Unknown index="928"/>
+      <Unknown index="929"/>
+      <Unknown index="930"/>
+      <Unknown index="931"/>
+      <Unknown index="932" dependencies="612"/>
+      <Unknown index="933" dependencies="613"/>
+      <Unknown index="934" dependencies="614"/>
+      <Unknown index="935" dependencies="615"/>
+      <Unknown index="936" dependencies="616"/>
+      <Unknown index="937" dependencies="617"/>
+      <Unknown index="938" dependencies="618"/>
+      <Unknown index="939" dependencies="619"/>
+      <Unknown index="940" dependencies="620"/>
+      <Unknown index="941" dependencies="621"/>
+      <Unknown index="942" dependencies="622"/>
+      <Unknown index="943" dependencies="623"/>
+      <Unknown index="944" dependencies="624"/>
+      <Unknown index="945" dependencies="625"/>
+      <Unknown index="946" dependencies="626"/>
+      <Unknown index="947" dependencies="627"/>
+      <Unknown index="948" dependencies="628"/>
+      <Unknown index="949" dependencies="629"/>
+      <Unknown index="950" dependencies="630"/>
+      <Unknown index="951" dependencies="631"/>
+      <Unknown index="952" dependencies="632"/>
+      <Unknown index="953" dependencies="633"/>
+      <Unknown index="954" dependencies="634"/>
+      <Unknown index="955" dependencies="635"/>
+      <Unknown index="956" dependencies="636"/>
+      <Unknown index="957" dependencies="637"/>
+      <Unknown index="958" dependencies="638"/>
+      <Unknown index="959" dependencies="639"/>
+      <Unknown index="960" dependencies="640"/>
+      <Unknown index="961" dependencies="641"/>
+      <Unknown index="962" dependencies="642"/>
+      <Unknown index="963" dependencies="643"/>
+      <Unknown index="964" dependencies="644"/>
+      <Unknown index="965" dependencies="645"/>
+      <Unknown index="966" dependencies="646"/>
+      <Unknown index="967" dependencies="647"/>
+      <Unknown index="968" dependencies="648"/>
+      <Unknown index="969" dependencies="649"/>
+      <Unknown index="970" dependencies="650"/>
+      <Unknown index="971" dependencies="651"/>
+      <Unknown index="972" dependencies="652"/>
+      <Unknown index="973" dependencies="653"/>
+      <Unknown index="974" dependencies="654"/>
+      <Unknown index="975" dependencies="655"/>
+      <Unknown index="976" dependencies="656"/>
+      <Unknown index="977" dependencies="657"/>
+      <Unknown index="978" dependencies="658"/>
+      <Unknown index="979" dependencies="659"/>
+      <Unknown index="980" dependencies="660"/>
+      <Unknown index="981" dependencies="661"/>
+      <Unknown index="982" dependencies="662"/>
+      <Unknown index="983" dependencies="663"/>
+      <Unknown index="984" dependencies="664"/>
+      <Unknown index="985" dependencies="665"/>
+      <Unknown index="986" dependencies="666"/>
+      <Unknown index="987" dependencies="667"/>
+      <Unknown index="988" dependencies="668"/>
+      <Unknown index="989" dependencies="669"/>
+      <Unknown index="990" dependencies="670"/>
+      <Unknown index="991" dependencies="671"/>
+      <Unknown index="992" dependencies="672"/>
+      <Unknown index="993" dependencies="673"/>
+      <Unknown index="994" dependencies="674"/>
+      <Unknown index="995" dependencies="675"/>
+      <Unknown index="996" dependencies="676"/>
+      <Unknown index="997" dependencies="677"/>
+      <Unknown index="998" dependencies="678"/>
+      <Unknown index="999" dependencies="679"/>
+      <Unknown index="1000" dependencies="680"/>
+      <Unknown index="1001" dependencies="681"/>
+      <Unknown index="1002" dependencies="682"/>
+      <Unknown index="1003" dependencies="683"/>
+      <Unknown index="1004" dependencies="684"/>
+      <Unknown index="1005" dependencies="685"/>
+      <Unknown index="1006" dependencies="686"/>
+      <Unknown index="1007" dependencies="687"/>
+      <Unknown index="1008" dependencies="688"/>
+      <Unknown index="1009" dependencies="689"/>
+      <Unknown index="1010" dependencies="690"/>
+      <Unknown index="1011" dependencies="691"/>
+      <Unknown index="1012" dependencies="692"/>
+      <Unknown index="1013" dependencies="693"/>
+      <Unknown index="1014" dependencies="694"/>
+      <Unknown index="1015" dependencies="695"/>
+      <Unknown index="1016" dependencies="696"/>
+      <Unknown index="1017" dependencies="697"/>
+      <Unknown index="1018" dependencies="698"/>
+      <Unknown index="1019" dependencies="699"/>
+      <Unknown index="1020" dependencies="700"/>
+      <Unknown index="1021" dependencies="701"/>
+      <Unknown index="1022" dependencies="702"/>
+      <Unknown index="1023" dependencies="703"/>
+      <Unknown index="1024" dependencies="704"/>
+      <Unknown index="1025" dependencies="705"/>
+      <Unknown index="1026" dependencies="706"/>
+      <Unknown index="1027" dependencies="707"/>
+      <Unknown index="1028" dependencies="708"/>
+      <Unknown index="1029" dependencies="709"/>
+      <Unknown index="1030" dependencies="710"/>
+      <Unknown index="1031" dependencies="711"/>
+      <Unknown index="1032" dependencies="712"/>
+      <Unknown index="1033" dependencies="713"/>
+      <Unknown index="1034" dependencies="714"/>
+      <Unknown index="1035" dependencies="715"/>
+      <Unknown index="1036" dependencies="716"/>
+      <Unknown index="1037" dependencies="717"/>
+      <Unknown index="1038" dependencies="718"/>
+      <Unknown index="1039" dependencies="719"/>
+      <Unknown index="1040" dependencies="720"/>
+      <Unknown index="1041" dependencies="721"/>
+      <Unknown index="1042" dependencies="722"/>
+      <Unknown index="1043" dependencies="723"/>
+      <Unknown index="1044" dependencies="724"/>
+      <Unknown index="1045" dependencies="725"/>
+      <Unknown index="1046" dependencies="726"/>
+      <Unknown index="1047" dependencies="727"/>
+      <Unknown index="1048" dependencies="728"/>
+      <Unknown index="1049" dependencies="729"/>
+      <Unknown index="1050" dependencies="730"/>
+      <Unknown index="1051" dependencies="731"/>
+      <Unknown index="1052" dependencies="732"/>
+      <Unknown index="1053" dependencies="733"/>
+      <Unknown index="1054" dependencies="734"/>
+      <Unknown index="1055" dependencies="735"/>
+      <Unknown index="1056" dependencies="736"/>
+      <Unknown index="1057" dependencies="737"/>
+      <Unknown index="1058" dependencies="738"/>
+      <Unknown index="1059" dependencies="739"/>
+      <Unknown index="1060" dependencies="740"/>
+      <Unknown index="1061" dependencies="741"/>
+      <Unknown index="1062" dependencies="742"/>
+      <Unknown index="1063" dependencies="743"/>
+      <Unknown index="1064" dependencies="744"/>
+      <Unknown index="1065" dependencies="745"/>
+      <Unknown index="1066" dependencies="746"/>
+      <Unknown index="1067" dependencies="747"/>
+      <Unknown index="1068" dependencies="748"/>
+      <Unknown index="1069" dependencies="749"/>
+      <Unknown index="1070" dependencies="750"/>
+      <Unknown index="1071" dependencies="751"/>
+      <Unknown index="1072" dependencies="752"/>
+      <Unknown index="1073" dependencies="753"/>
+      <Unknown index="1074" dependencies="754"/>
+      <Unknown index="1075" dependencies="755"/>
+      <Unknown index="1076" dependencies="756"/>
+      <Unknown index="1077" dependencies="757"/>
+      <Unknown index="1078" dependencies="758"/>
+      <Unknown index="1079" dependencies="759"/>
+      <Unknown index="1080" dependencies="760"/>
+      <Unknown index="1081" dependencies="761"/>
+      <Unknown index="1082" dependencies="762"/>
+      <Unknown index="1083" dependencies="763"/>
+      <Unknown index="1084" dependencies="764"/>
+      <Unknown index="1085" dependencies="765"/>
+      <Unknown index="1086" dependencies="766"/>
+      <Unknown index="1087" dependencies="767"/>
+      <Unknown index="1088" dependencies="768"/>
+      <Unknown index="1089" dependencies="769"/>
+      <Unknown index="1090" dependencies="770"/>
+      <Unknown index="1091" dependencies="771"/>
+      <Unknown index="1092" dependencies="772"/>
+      <Unknown index="1093" dependencies="773"/>
+      <Unknown index="1094" dependencies="774"/>
+      <Unknown index="1095" dependencies="775"/>
+      <Unknown index="1096" dependencies="776"/>
+      <Unknown index="1097" dependencies="777"/>
+      <Unknown index="1098" dependencies="778"/>
+      <Unknown index="1099" dependencies="779"/>
+      <Unknown index="1100" dependencies="780"/>
+      <Unknown index="1101" dependencies="781"/>
+      <Unknown index="1102" dependencies="782"/>
+      <Unknown index="1103" dependencies="783"/>
+      <Unknown index="1104" dependencies="784"/>
+      <Unknown index="1105" dependencies="785"/>
+      <Unknown index="1106" dependencies="786"/>
+      <Unknown index="1107" dependencies="787"/>
+      <Unknown index="1108" dependencies="788"/>
+      <Unknown index="1109" dependencies="789"/>
+      <Unknown index="1110" dependencies="790"/>
+      <Unknown index="1111" dependencies="791"/>
+      <Unknown index="1112" dependencies="792"/>
+      <Unknown index="1113" dependencies="793"/>
+      <Unknown index="1114" dependencies="794"/>
+      <Unknown index="1115" dependencies="795"/>
+      <Unknown index="1116" dependencies="796"/>
+      <Unknown index="1117" dependencies="797"/>
+      <Unknown index="1118" dependencies="798"/>
+      <Unknown index="1119" dependencies="799"/>
+      <Unknown index="1120" dependencies="800"/>
+      <Unknown index="1121" dependencies="801"/>
+      <Unknown index="1122" dependencies="802"/>
+      <Unknown index="1123" dependencies="803"/>
+      <Unknown index="1124" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 420 421 422 423 424 425 612 613 614 615 616 617"/>
+      <Unknown index="1125" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 420 421 422 423 424 425 426 612 613 614 615 616 617 618"/>
+      <Unknown index="1126" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 420 421 422 423 424 425 426 427 612 613 614 615 616 617 618 619"/>
+      <Unknown index="1127" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 420 421 422 423 424 425 426 427 428 612 613 614 615 616 617 618 619 620"/>
+      <Unknown index="1128" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 420 421 422 423 424 425 426 427 428 429 612 613 614 615 616 617 618 619 620 621"/>
+      <Unknown index="1129" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 420 421 422 423 424 425 426 427 428 429 430 612 613 614 615 616 617 618 619 620 621 622"/>
+      <Unknown index="1130" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 421 422 423 424 425 426 427 428 429 430 431 613 614 615 616 617 618 619 620 621 622 623"/>
+      <Unknown index="1131" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 422 423 424 425 426 427 428 429 430 431 432 614 615 616 617 618 619 620 621 622 623 624"/>
+      <Unknown index="1132" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 423 424 425 426 427 428 429 430 431 432 433 615 616 617 618 619 620 621 622 623 624 625"/>
+      <Unknown index="1133" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 424 425 426 427 428 429 430 431 432 433 434 616 617 618 619 620 621 622 623 624 625 626"/>
+      <Unknown index="1134" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 425 426 427 428 429 430 431 432 433 434 435 617 618 619 620 621 622 623 624 625 626 627"/>
+      <Unknown index="1135" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 426 427 428 429 430 431 432 433 434 435 436 618 619 620 621 622 623 624 625 626 627 628"/>
+      <Unknown index="1136" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 427 428 429 430 431 432 433 434 435 436 437 619 620 621 622 623 624 625 626 627 628 629"/>
+      <Unknown index="1137" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 428 429 430 431 432 433 434 435 436 437 438 620 621 622 623 624 625 626 627 628 629 630"/>
+      <Unknown index="1138" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 429 430 431 432 433 434 435 436 437 438 439 621 622 623 624 625 626 627 628 629 630 631"/>
+      <Unknown index="1139" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 430 431 432 433 434 435 436 437 438 439 440 622 623 624 625 626 627 628 629 630 631 632"/>
+      <Unknown index="1140" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 431 432 433 434 435 436 437 438 439 440 441 623 624 625 626 627 628 629 630 631 632 633"/>
+      <Unknown index="1141" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 432 433 434 435 436 437 438 439 440 441 442 624 625 626 627 628 629 630 631 632 633 634"/>
+      <Unknown index="1142" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 433 434 435 436 437 438 439 440 441 442 443 625 626 627 628 629 630 631 632 633 634 635"/>
+      <Unknown index="1143" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 434 435 436 437 438 439 440 441 442 443 444 626 627 628 629 630 631 632 633 634 635 636"/>
+      <Unknown index="1144" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 435 436 437 438 439 440 441 442 443 444 445 627 628 629 630 631 632 633 634 635 636 637"/>
+      <Unknown index="1145" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 436 437 438 439 440 441 442 443 444 445 446 628 629 630 631 632 633 634 635 636 637 638"/>
+      <Unknown index="1146" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 437 438 439 440 441 442 443 444 445 446 447 629 630 631 632 633 634 635 636 637 638 639"/>
+      <Unknown index="1147" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 438 439 440 441 442 443 444 445 446 447 448 630 631 632 633 634 635 636 637 638 639 640"/>
+      <Unknown index="1148" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 439 440 441 442 443 444 445 446 447 448 449 631 632 633 634 635 636 637 638 639 640 641"/>
+      <Unknown index="1149" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 440 441 442 443 444 445 446 447 448 449 450 632 633 634 635 636 637 638 639 640 641 642"/>
+      <Unknown index="1150" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 441 442 443 444 445 446 447 448 449 450 451 633 634 635 636 637 638 639 640 641 642 643"/>
+      <Unknown index="1151" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 442 443 444 445 446 447 448 449 450 451 452 634 635 636 637 638 639 640 641 642 643 644"/>
+      <Unknown index="1152" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 443 444 445 446 447 448 449 450 451 452 453 635 636 637 638 639 640 641 642 643 644 645"/>
+      <Unknown index="1153" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 444 445 446 447 448 449 450 451 452 453 454 636 637 638 639 640 641 642 643 644 645 646"/>
+      <Unknown index="1154" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 445 446 447 448 449 450 451 452 453 454 455 637 638 639 640 641 642 643 644 645 646 647"/>
+      <Unknown index="1155" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 446 447 448 449 450 451 452 453 454 455 456 638 639 640 641 642 643 644 645 646 647 648"/>
+      <Unknown index="1156" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 447 448 449 450 451 452 453 454 455 456 457 639 640 641 642 643 644 645 646 647 648 649"/>
+      <Unknown index="1157" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 448 449 450 451 452 453 454 455 456 457 458 640 641 642 643 644 645 646 647 648 649 650"/>
+      <Unknown index="1158" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 449 450 451 452 453 454 455 456 457 458 459 641 642 643 644 645 646 647 648 649 650 651"/>
+      <Unknown index="1159" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 450 451 452 453 454 455 456 457 458 459 460 642 643 644 645 646 647 648 649 650 651 652"/>
+      <Unknown index="1160" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 451 452 453 454 455 456 457 458 459 460 461 643 644 645 646 647 648 649 650 651 652 653"/>
+      <Unknown index="1161" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 452 453 454 455 456 457 458 459 460 461 462 644 645 646 647 648 649 650 651 652 653 654"/>
+      <Unknown index="1162" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 453 454 455 456 457 458 459 460 461 462 463 645 646 647 648 649 650 651 652 653 654 655"/>
+      <Unknown index="1163" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 454 455 456 457 458 459 460 461 462 463 464 646 647 648 649 650 651 652 653 654 655 656"/>
+      <Unknown index="1164" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 455 456 457 458 459 460 461 462 463 464 465 647 648 649 650 651 652 653 654 655 656 657"/>
+      <Unknown index="1165" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 456 457 458 459 460 461 462 463 464 465 466 648 649 650 651 652 653 654 655 656 657 658"/>
+      <Unknown index="1166" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 457 458 459 460 461 462 463 464 465 466 467 649 650 651 652 653 654 655 656 657 658 659"/>
+      <Unknown index="1167" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 458 459 460 461 462 463 464 465 466 467 468 650 651 652 653 654 655 656 657 658 659 660"/>
+      <Unknown index="1168" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 459 460 461 462 463 464 465 466 467 468 469 651 652 653 654 655 656 657 658 659 660 661"/>
+      <Unknown index="1169" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 460 461 462 463 464 465 466 467 468 469 470 652 653 654 655 656 657 658 659 660 661 662"/>
+      <Unknown index="1170" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 461 462 463 464 465 466 467 468 469 470 471 653 654 655 656 657 658 659 660 661 662 663"/>
+      <Unknown index="1171" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 462 463 464 465 466 467 468 469 470 471 472 654 655 656 657 658 659 660 661 662 663 664"/>
+      <Unknown index="1172" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 463 464 465 466 467 468 469 470 471 472 473 655 656 657 658 659 660 661 662 663 664 665"/>
+      <Unknown index="1173" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 464 465 466 467 468 469 470 471 472 473 474 656 657 658 659 660 661 662 663 664 665 666"/>
+      <Unknown index="1174" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 465 466 467 468 469 470 471 472 473 474 475 657 658 659 660 661 662 663 664 665 666 667"/>
+      <Unknown index="1175" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 466 467 468 469 470 471 472 473 474 475 476 658 659 660 661 662 663 664 665 666 667 668"/>
+      <Unknown index="1176" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 467 468 469 470 471 472 473 474 475 476 477 659 660 661 662 663 664 665 666 667 668 669"/>
+      <Unknown index="1177" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 468 469 470 471 472 473 474 475 476 477 478 660 661 662 663 664 665 666 667 668 669 670"/>
+      <Unknown index="1178" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 469 470 471 472 473 474 475 476 477 478 479 661 662 663 664 665 666 667 668 669 670 671"/>
+      <Unknown index="1179" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 470 471 472 473 474 475 476 477 478 479 480 662 663 664 665 666 667 668 669 670 671 672"/>
+      <Unknown index="1180" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 471 472 473 474 475 476 477 478 479 480 481 663 664 665 666 667 668 669 670 671 672 673"/>
+      <Unknown index="1181" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 472 473 474 475 476 477 478 479 480 481 482 664 665 666 667 668 669 670 671 672 673 674"/>
+      <Unknown index="1182" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 473 474 475 476 477 478 479 480 481 482 483 665 666 667 668 669 670 671 672 673 674 675"/>
+      <Unknown index="1183" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 474 475 476 477 478 479 480 481 482 483 484 666 667 668 669 670 671 672 673 674 675 676"/>
+      <Unknown index="1184" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 475 476 477 478 479 480 481 482 483 484 485 667 668 669 670 671 672 673 674 675 676 677"/>
+      <Unknown index="1185" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 476 477 478 479 480 481 482 483 484 485 486 668 669 670 671 672 673 674 675 676 677 678"/>
+      <Unknown index="1186" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 477 478 479 480 481 482 483 484 485 486 487 669 670 671 672 673 674 675 676 677 678 679"/>
+      <Unknown index="1187" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 478 479 480 481 482 483 484 485 486 487 488 670 671 672 673 674 675 676 677 678 679 680"/>
+      <Unknown index="1188" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 479 480 481 482 483 484 485 486 487 488 489 671 672 673 674 675 676 677 678 679 680 681"/>
+      <Unknown index="1189" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 480 481 482 483 484 485 486 487 488 489 490 672 673 674 675 676 677 678 679 680 681 682"/>
+      <Unknown index="1190" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 481 482 483 484 485 486 487 488 489 490 491 673 674 675 676 677 678 679 680 681 682 683"/>
+      <Unknown index="1191" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 482 483 484 485 486 487 488 489 490 491 492 674 675 676 677 678 679 680 681 682 683 684"/>
+      <Unknown index="1192" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 483 484 485 486 487 488 489 490 491 492 493 675 676 677 678 679 680 681 682 683 684 685"/>
+      <Unknown index="1193" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 484 485 486 487 488 489 490 491 492 493 494 676 677 678 679 680 681 682 683 684 685 686"/>
+      <Unknown index="1194" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 485 486 487 488 489 490 491 492 493 494 495 677 678 679 680 681 682 683 684 685 686 687"/>
+      <Unknown index="1195" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 486 487 488 489 490 491 492 493 494 495 496 678 679 680 681 682 683 684 685 686 687 688"/>
+      <Unknown index="1196" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 487 488 489 490 491 492 493 494 495 496 497 679 680 681 682 683 684 685 686 687 688 689"/>
+      <Unknown index="1197" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 488 489 490 491 492 493 494 495 496 497 498 680 681 682 683 684 685 686 687 688 689 690"/>
+      <Unknown index="1198" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 489 490 491 492 493 494 495 496 497 498 499 681 682 683 684 685 686 687 688 689 690 691"/>
+      <Unknown index="1199" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 490 491 492 493 494 495 496 497 498 499 500 682 683 684 685 686 687 688 689 690 691 692"/>
+      <Unknown index="1200" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 491 492 493 494 495 496 497 498 499 500 501 683 684 685 686 687 688 689 690 691 692 693"/>
+      <Unknown index="1201" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 492 493 494 495 496 497 498 499 500 501 502 684 685 686 687 688 689 690 691 692 693 694"/>
+      <Unknown index="1202" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 493 494 495 496 497 498 499 500 501 502 503 685 686 687 688 689 690 691 692 693 694 695"/>
+      <Unknown index="1203" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 494 495 496 497 498 499 500 501 502 503 504 686 687 688 689 690 691 692 693 694 695 696"/>
+      <Unknown index="1204" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 495 496 497 498 499 500 501 502 503 504 505 687 688 689 690 691 692 693 694 695 696 697"/>
+      <Unknown index="1205" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 496 497 498 499 500 501 502 503 504 505 506 688 689 690 691 692 693 694 695 696 697 698"/>
+      <Unknown index="1206" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 497 498 499 500 501 502 503 504 505 506 507 689 690 691 692 693 694 695 696 697 698 699"/>
+      <Unknown index="1207" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 498 499 500 501 502 503 504 505 506 507 508 690 691 692 693 694 695 696 697 698 699 700"/>
+      <Unknown index="1208" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 499 500 501 502 503 504 505 506 507 508 509 691 692 693 694 695 696 697 698 699 700 701"/>
+      <Unknown index="1209" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 500 501 502 503 504 505 506 507 508 509 510 692 693 694 695 696 697 698 699 700 701 702"/>
+      <Unknown index="1210" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 501 502 503 504 505 506 507 508 509 510 511 693 694 695 696 697 698 699 700 701 702 703"/>
+      <Unknown index="1211" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 502 503 504 505 506 507 508 509 510 511 512 694 695 696 697 698 699 700 701 702 703 704"/>
+      <Unknown index="1212" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 503 504 505 506 507 508 509 510 511 512 513 695 696 697 698 699 700 701 702 703 704 705"/>
+      <Unknown index="1213" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 504 505 506 507 508 509 510 511 512 513 514 696 697 698 699 700 701 702 703 704 705 706"/>
+      <Unknown index="1214" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 505 506 507 508 509 510 511 512 513 514 515 697 698 699 700 701 702 703 704 705 706 707"/>
+      <Unknown index="1215" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 506 507 508 509 510 511 512 513 514 515 516 698 699 700 701 702 703 704 705 706 707 708"/>
+      <Unknown index="1216" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 507 508 509 510 511 512 513 514 515 516 517 699 700 701 702 703 704 705 706 707 708 709"/>
+      <Unknown index="1217" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 508 509 510 511 512 513 514 515 516 517 518 700 701 702 703 704 705 706 707 708 709 710"/>
+      <Unknown index="1218" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 509 510 511 512 513 514 515 516 517 518 519 701 702 703 704 705 706 707 708 709 710 711"/>
+      <Unknown index="1219" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 510 511 512 513 514 515 516 517 518 519 520 702 703 704 705 706 707 708 709 710 711 712"/>
+      <Unknown index="1220" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 511 512 513 514 515 516 517 518 519 520 521 703 704 705 706 707 708 709 710 711 712 713"/>
+      <Unknown index="1221" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 512 513 514 515 516 517 518 519 520 521 522 704 705 706 707 708 709 710 711 712 713 714"/>
+      <Unknown index="1222" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 513 514 515 516 517 518 519 520 521 522 523 705 706 707 708 709 710 711 712 713 714 715"/>
+      <Unknown index="1223" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 514 515 516 517 518 519 520 521 522 523 524 706 707 708 709 710 711 712 713 714 715 716"/>
+      <Unknown index="1224" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 515 516 517 518 519 520 521 522 523 524 525 707 708 709 710 711 712 713 714 715 716 717"/>
+      <Unknown index="1225" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 516 517 518 519 520 521 522 523 524 525 526 708 709 710 711 712 713 714 715 716 717 718"/>
+      <Unknown index="1226" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 517 518 519 520 521 522 523 524 525 526 527 709 710 711 712 713 714 715 716 717 718 719"/>
+      <Unknown index="1227" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 518 519 520 521 522 523 524 525 526 527 528 710 711 712 713 714 715 716 717 718 719 720"/>
+      <Unknown index="1228" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 519 520 521 522 523 524 525 526 527 528 529 711 712 713 714 715 716 717 718 719 720 721"/>
+      <Unknown index="1229" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 520 521 522 523 524 525 526 527 528 529 530 712 713 714 715 716 717 718 719 720 721 722"/>
+      <Unknown index="1230" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 521 522 523 524 525 526 527 528 529 530 531 713 714 715 716 717 718 719 720 721 722 723"/>
+      <Unknown index="1231" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 522 523 524 525 526 527 528 529 530 531 532 714 715 716 717 718 719 720 721 722 723 724"/>
+      <Unknown index="1232" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 523 524 525 526 527 528 529 530 531 532 533 715 716 717 718 719 720 721 722 723 724 725"/>
+      <Unknown index="1233" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 524 525 526 527 528 529 530 531 532 533 534 716 717 718 719 720 721 722 723 724 725 726"/>
+      <Unknown index="1234" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 525 526 527 528 529 530 531 532 533 534 535 717 718 719 720 721 722 723 724 725 726 727"/>
+      <Unknown index="1235" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 526 527 528 529 530 531 532 533 534 535 536 718 719 720 721 722 723 724 725 726 727 728"/>
+      <Unknown index="1236" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 527 528 529 530 531 532 533 534 535 536 537 719 720 721 722 723 724 725 726 727 728 729"/>
+      <Unknown index="1237" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 528 529 530 531 532 533 534 535 536 537 538 720 721 722 723 724 725 726 727 728 729 730"/>
+      <Unknown index="1238" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 529 530 531 532 533 534 535 536 537 538 539 721 722 723 724 725 726 727 728 729 730 731"/>
+      <Unknown index="1239" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 530 531 532 533 534 535 536 537 538 539 540 722 723 724 725 726 727 728 729 730 731 732"/>
+      <Unknown index="1240" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 531 532 533 534 535 536 537 538 539 540 541 723 724 725 726 727 728 729 730 731 732 733"/>
+      <Unknown index="1241" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 532 533 534 535 536 537 538 539 540 541 542 724 725 726 727 728 729 730 731 732 733 734"/>
+      <Unknown index="1242" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 533 534 535 536 537 538 539 540 541 542 543 725 726 727 728 729 730 731 732 733 734 735"/>
+      <Unknown index="1243" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 534 535 536 537 538 539 540 541 542 543 544 726 727 728 729 730 731 732 733 734 735 736"/>
+      <Unknown index="1244" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 535 536 537 538 539 540 541 542 543 544 545 727 728 729 730 731 732 733 734 735 736 737"/>
+      <Unknown index="1245" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 536 537 538 539 540 541 542 543 544 545 546 728 729 730 731 732 733 734 735 736 737 738"/>
+      <Unknown index="1246" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 537 538 539 540 541 542 543 544 545 546 547 729 730 731 732 733 734 735 736 737 738 739"/>
+      <Unknown index="1247" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 538 539 540 541 542 543 544 545 546 547 548 730 731 732 733 734 735 736 737 738 739 740"/>
+      <Unknown index="1248" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 539 540 541 542 543 544 545 546 547 548 549 731 732 733 734 735 736 737 738 739 740 741"/>
+      <Unknown index="1249" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 540 541 542 543 544 545 546 547 548 549 550 732 733 734 735 736 737 738 739 740 741 742"/>
+      <Unknown index="1250" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 541 542 543 544 545 546 547 548 549 550 551 733 734 735 736 737 738 739 740 741 742 743"/>
+      <Unknown index="1251" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 542 543 544 545 546 547 548 549 550 551 552 734 735 736 737 738 739 740 741 742 743 744"/>
+      <Unknown index="1252" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 543 544 545 546 547 548 549 550 551 552 553 735 736 737 738 739 740 741 742 743 744 745"/>
+      <Unknown index="1253" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 544 545 546 547 548 549 550 551 552 553 554 736 737 738 739 740 741 742 743 744 745 746"/>
+      <Unknown index="1254" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 545 546 547 548 549 550 551 552 553 554 555 737 738 739 740 741 742 743 744 745 746 747"/>
+      <Unknown index="1255" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 546 547 548 549 550 551 552 553 554 555 556 738 739 740 741 742 743 744 745 746 747 748"/>
+      <Unknown index="1256" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 547 548 549 550 551 552 553 554 555 556 557 739 740 741 742 743 744 745 746 747 748 749"/>
+      <Unknown index="1257" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 548 549 550 551 552 553 554 555 556 557 558 740 741 742 743 744 745 746 747 748 749 750"/>
+      <Unknown index="1258" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 549 550 551 552 553 554 555 556 557 558 559 741 742 743 744 745 746 747 748 749 750 751"/>
+      <Unknown index="1259" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 550 551 552 553 554 555 556 557 558 559 560 742 743 744 745 746 747 748 749 750 751 752"/>
+      <Unknown index="1260" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 551 552 553 554 555 556 557 558 559 560 561 743 744 745 746 747 748 749 750 751 752 753"/>
+      <Unknown index="1261" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 552 553 554 555 556 557 558 559 560 561 562 744 745 746 747 748 749 750 751 752 753 754"/>
+      <Unknown index="1262" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 553 554 555 556 557 558 559 560 561 562 563 745 746 747 748 749 750 751 752 753 754 755"/>
+      <Unknown index="1263" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 554 555 556 557 558 559 560 561 562 563 564 746 747 748 749 750 751 752 753 754 755 756"/>
+      <Unknown index="1264" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 555 556 557 558 559 560 561 562 563 564 565 747 748 749 750 751 752 753 754 755 756 757"/>
+      <Unknown index="1265" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 556 557 558 559 560 561 562 563 564 565 566 748 749 750 751 752 753 754 755 756 757 758"/>
+      <Unknown index="1266" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 557 558 559 560 561 562 563 564 565 566 567 749 750 751 752 753 754 755 756 757 758 759"/>
+      <Unknown index="1267" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 558 559 560 561 562 563 564 565 566 567 568 750 751 752 753 754 755 756 757 758 759 760"/>
+      <Unknown index="1268" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 559 560 561 562 563 564 565 566 567 568 569 751 752 753 754 755 756 757 758 759 760 761"/>
+      <Unknown index="1269" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 560 561 562 563 564 565 566 567 568 569 570 752 753 754 755 756 757 758 759 760 761 762"/>
+      <Unknown index="1270" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 561 562 563 564 565 566 567 568 569 570 571 753 754 755 756 757 758 759 760 761 762 763"/>
+      <Unknown index="1271" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 562 563 564 565 566 567 568 569 570 571 572 754 755 756 757 758 759 760 761 762 763 764"/>
+      <Unknown index="1272" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 563 564 565 566 567 568 569 570 571 572 573 755 756 757 758 759 760 761 762 763 764 765"/>
+      <Unknown index="1273" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 564 565 566 567 568 569 570 571 572 573 574 756 757 758 759 760 761 762 763 764 765 766"/>
+      <Unknown index="1274" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 565 566 567 568 569 570 571 572 573 574 575 757 758 759 760 761 762 763 764 765 766 767"/>
+      <Unknown index="1275" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 566 567 568 569 570 571 572 573 574 575 576 758 759 760 761 762 763 764 765 766 767 768"/>
+      <Unknown index="1276" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 567 568 569 570 571 572 573 574 575 576 577 759 760 761 762 763 764 765 766 767 768 769"/>
+      <Unknown index="1277" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 568 569 570 571 572 573 574 575 576 577 578 760 761 762 763 764 765 766 767 768 769 770"/>
+      <Unknown index="1278" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 569 570 571 572 573 574 575 576 577 578 579 761 762 763 764 765 766 767 768 769 770 771"/>
+      <Unknown index="1279" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 570 571 572 573 574 575 576 577 578 579 580 762 763 764 765 766 767 768 769 770 771 772"/>
+      <Unknown index="1280" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 571 572 573 574 575 576 577 578 579 580 581 763 764 765 766 767 768 769 770 771 772 773"/>
+      <Unknown index="1281" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 572 573 574 575 576 577 578 579 580 581 582 764 765 766 767 768 769 770 771 772 773 774"/>
+      <Unknown index="1282" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 573 574 575 576 577 578 579 580 581 582 583 765 766 767 768 769 770 771 772 773 774 775"/>
+      <Unknown index="1283" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 574 575 576 577 578 579 580 581 582 583 584 766 767 768 769 770 771 772 773 774 775 776"/>
+      <Unknown index="1284" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 575 576 577 578 579 580 581 582 583 584 585 767 768 769 770 771 772 773 774 775 776 777"/>
+      <Unknown index="1285" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 576 577 578 579 580 581 582 583 584 585 586 768 769 770 771 772 773 774 775 776 777 778"/>
+      <Unknown index="1286" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 577 578 579 580 581 582 583 584 585 586 587 769 770 771 772 773 774 775 776 777 778 779"/>
+      <Unknown index="1287" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 578 579 580 581 582 583 584 585 586 587 588 770 771 772 773 774 775 776 777 778 779 780"/>
+      <Unknown index="1288" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 579 580 581 582 583 584 585 586 587 588 589 771 772 773 774 775 776 777 778 779 780 781"/>
+      <Unknown index="1289" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 580 581 582 583 584 585 586 587 588 589 590 772 773 774 775 776 777 778 779 780 781 782"/>
+      <Unknown index="1290" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 581 582 583 584 585 586 587 588 589 590 591 773 774 775 776 777 778 779 780 781 782 783"/>
+      <Unknown index="1291" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 582 583 584 585 586 587 588 589 590 591 592 774 775 776 777 778 779 780 781 782 783 784"/>
+      <Unknown index="1292" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 583 584 585 586 587 588 589 590 591 592 593 775 776 777 778 779 780 781 782 783 784 785"/>
+      <Unknown index="1293" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 584 585 586 587 588 589 590 591 592 593 594 776 777 778 779 780 781 782 783 784 785 786"/>
+      <Unknown index="1294" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 585 586 587 588 589 590 591 592 593 594 595 777 778 779 780 781 782 783 784 785 786 787"/>
+      <Unknown index="1295" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 586 587 588 589 590 591 592 593 594 595 596 778 779 780 781 782 783 784 785 786 787 788"/>
+      <Unknown index="1296" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 587 588 589 590 591 592 593 594 595 596 597 779 780 781 782 783 784 785 786 787 788 789"/>
+      <Unknown index="1297" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 588 589 590 591 592 593 594 595 596 597 598 780 781 782 783 784 785 786 787 788 789 790"/>
+      <Unknown index="1298" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 589 590 591 592 593 594 595 596 597 598 599 781 782 783 784 785 786 787 788 789 790 791"/>
+      <Unknown index="1299" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 590 591 592 593 594 595 596 597 598 599 600 782 783 784 785 786 787 788 789 790 791 792"/>
+      <Unknown index="1300" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 591 592 593 594 595 596 597 598 599 600 601 783 784 785 786 787 788 789 790 791 792 793"/>
+      <Unknown index="1301" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 592 593 594 595 596 597 598 599 600 601 602 784 785 786 787 788 789 790 791 792 793 794"/>
+      <Unknown index="1302" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 593 594 595 596 597 598 599 600 601 602 603 785 786 787 788 789 790 791 792 793 794 795"/>
+      <Unknown index="1303" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 594 595 596 597 598 599 600 601 602 603 604 786 787 788 789 790 791 792 793 794 795 796"/>
+      <Unknown index="1304" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 595 596 597 598 599 600 601 602 603 604 605 787 788 789 790 791 792 793 794 795 796 797"/>
+      <Unknown index="1305" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 596 597 598 599 600 601 602 603 604 605 606 788 789 790 791 792 793 794 795 796 797 798"/>
+      <Unknown index="1306" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 597 598 599 600 601 602 603 604 605 606 607 789 790 791 792 793 794 795 796 797 798 799"/>
+      <Unknown index="1307" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 598 599 600 601 602 603 604 605 606 607 608 790 791 792 793 794 795 796 797 798 799 800"/>
+      <Unknown index="1308" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 599 600 601 602 603 604 605 606 607 608 609 791 792 793 794 795 796 797 798 799 800 801"/>
+      <Unknown index="1309" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 600 601 602 603 604 605 606 607 608 609 610 792 793 794 795 796 797 798 799 800 801 802"/>
+      <Unknown index="1310" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 601 602 603 604 605 606 607 608 609 610 611 793 794 795 796 797 798 799 800 801 802 803"/>
+      <Unknown index="1311" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 602 603 604 605 606 607 608 609 610 611 794 795 796 797 798 799 800 801 802 803"/>
+      <Unknown index="1312" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 603 604 605 606 607 608 609 610 611 795 796 797 798 799 800 801 802 803"/>
+      <Unknown index="1313" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 604 605 606 607 608 609 610 611 796 797 798 799 800 801 802 803"/>
+      <Unknown index="1314" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 605 606 607 608 609 610 611 797 798 799 800 801 802 803"/>
+      <Unknown index="1315" dependencies="292 293 294 295 296 297 298 299 300 301 302 303 304 305 306 307 308 309 310 311 312 313 314 315 316 317 318 319 320 321 322 323 324 325 326 327 328 329 330 331 332 333 334 335 336 337 338 339 340 341 342 343 344 345 346 347 348 349 350 351 352 353 354 355 356 357 358 359 360 361 362 363 364 365 366 367 368 369 370 371 372 373 374 375 376 377 378 379 380 381 382 383 384 385 386 387 388 389 390 391 392 393 394 395 396 397 398 399 400 401 402 403 404 405 406 407 408 409 410 411 412 413 414 415 416 417 418 419 606 607 608 609 610 611 798 799 800 801 802 803"/>
+    </Derivatives>
     <InitialUnknowns>
       <Unknown index="13"/>
       <Unknown index="14"/>
@@ -1739,6 +6358,1030 @@
       <Unknown index="289"/>
       <Unknown index="290"/>
       <Unknown index="291"/>
+      <Unknown index="292"/>
+      <Unknown index="293"/>
+      <Unknown index="294"/>
+      <Unknown index="295"/>
+      <Unknown index="296"/>
+      <Unknown index="297"/>
+      <Unknown index="298"/>
+      <Unknown index="299"/>
+      <Unknown index="300"/>
+      <Unknown index="301"/>
+      <Unknown index="302"/>
+      <Unknown index="303"/>
+      <Unknown index="304"/>
+      <Unknown index="305"/>
+      <Unknown index="306"/>
+      <Unknown index="307"/>
+      <Unknown index="308"/>
+      <Unknown index="309"/>
+      <Unknown index="310"/>
+      <Unknown index="311"/>
+      <Unknown index="312"/>
+      <Unknown index="313"/>
+      <Unknown index="314"/>
+      <Unknown index="315"/>
+      <Unknown index="316"/>
+      <Unknown index="317"/>
+      <Unknown index="318"/>
+      <Unknown index="319"/>
+      <Unknown index="320"/>
+      <Unknown index="321"/>
+      <Unknown index="322"/>
+      <Unknown index="323"/>
+      <Unknown index="324"/>
+      <Unknown index="325"/>
+      <Unknown index="326"/>
+      <Unknown index="327"/>
+      <Unknown index="328"/>
+      <Unknown index="329"/>
+      <Unknown index="330"/>
+      <Unknown index="331"/>
+      <Unknown index="332"/>
+      <Unknown index="333"/>
+      <Unknown index="334"/>
+      <Unknown index="335"/>
+      <Unknown index="336"/>
+      <Unknown index="337"/>
+      <Unknown index="338"/>
+      <Unknown index="339"/>
+      <Unknown index="340"/>
+      <Unknown index="341"/>
+      <Unknown index="342"/>
+      <Unknown index="343"/>
+      <Unknown index="344"/>
+      <Unknown index="345"/>
+      <Unknown index="346"/>
+      <Unknown index="347"/>
+      <Unknown index="348"/>
+      <Unknown index="349"/>
+      <Unknown index="350"/>
+      <Unknown index="351"/>
+      <Unknown index="352"/>
+      <Unknown index="353"/>
+      <Unknown index="354"/>
+      <Unknown index="355"/>
+      <Unknown index="356"/>
+      <Unknown index="357"/>
+      <Unknown index="358"/>
+      <Unknown index="359"/>
+      <Unknown index="360"/>
+      <Unknown index="361"/>
+      <Unknown index="362"/>
+      <Unknown index="363"/>
+      <Unknown index="364"/>
+      <Unknown index="365"/>
+      <Unknown index="366"/>
+      <Unknown index="367"/>
+      <Unknown index="368"/>
+      <Unknown index="369"/>
+      <Unknown index="370"/>
+      <Unknown index="371"/>
+      <Unknown index="372"/>
+      <Unknown index="373"/>
+      <Unknown index="374"/>
+      <Unknown index="375"/>
+      <Unknown index="376"/>
+      <Unknown index="377"/>
+      <Unknown index="378"/>
+      <Unknown index="379"/>
+      <Unknown index="380"/>
+      <Unknown index="381"/>
+      <Unknown index="382"/>
+      <Unknown index="383"/>
+      <Unknown index="384"/>
+      <Unknown index="385"/>
+      <Unknown index="386"/>
+      <Unknown index="387"/>
+      <Unknown index="388"/>
+      <Unknown index="389"/>
+      <Unknown index="390"/>
+      <Unknown index="391"/>
+      <Unknown index="392"/>
+      <Unknown index="393"/>
+      <Unknown index="394"/>
+      <Unknown index="395"/>
+      <Unknown index="396"/>
+      <Unknown index="397"/>
+      <Unknown index="398"/>
+      <Unknown index="399"/>
+      <Unknown index="400"/>
+      <Unknown index="401"/>
+      <Unknown index="402"/>
+      <Unknown index="403"/>
+      <Unknown index="404"/>
+      <Unknown index="405"/>
+      <Unknown index="406"/>
+      <Unknown index="407"/>
+      <Unknown index="408"/>
+      <Unknown index="409"/>
+      <Unknown index="410"/>
+      <Unknown index="411"/>
+      <Unknown index="412"/>
+      <Unknown index="413"/>
+      <Unknown index="414"/>
+      <Unknown index="415"/>
+      <Unknown index="416"/>
+      <Unknown index="417"/>
+      <Unknown index="418"/>
+      <Unknown index="419"/>
+      <Unknown index="420"/>
+      <Unknown index="421"/>
+      <Unknown index="422"/>
+      <Unknown index="423"/>
+      <Unknown index="424"/>
+      <Unknown index="425"/>
+      <Unknown index="426"/>
+      <Unknown index="427"/>
+      <Unknown index="428"/>
+      <Unknown index="429"/>
+      <Unknown index="430"/>
+      <Unknown index="431"/>
+      <Unknown index="432"/>
+      <Unknown index="433"/>
+      <Unknown index="434"/>
+      <Unknown index="435"/>
+      <Unknown index="436"/>
+      <Unknown index="437"/>
+      <Unknown index="438"/>
+      <Unknown index="439"/>
+      <Unknown index="440"/>
+      <Unknown index="441"/>
+      <Unknown index="442"/>
+      <Unknown index="443"/>
+      <Unknown index="444"/>
+      <Unknown index="445"/>
+      <Unknown index="446"/>
+      <Unknown index="447"/>
+      <Unknown index="448"/>
+      <Unknown index="449"/>
+      <Unknown index="450"/>
+      <Unknown index="451"/>
+      <Unknown index="452"/>
+      <Unknown index="453"/>
+      <Unknown index="454"/>
+      <Unknown index="455"/>
+      <Unknown index="456"/>
+      <Unknown index="457"/>
+      <Unknown index="458"/>
+      <Unknown index="459"/>
+      <Unknown index="460"/>
+      <Unknown index="461"/>
+      <Unknown index="462"/>
+      <Unknown index="463"/>
+      <Unknown index="464"/>
+      <Unknown index="465"/>
+      <Unknown index="466"/>
+      <Unknown index="467"/>
+      <Unknown index="468"/>
+      <Unknown index="469"/>
+      <Unknown index="470"/>
+      <Unknown index="471"/>
+      <Unknown index="472"/>
+      <Unknown index="473"/>
+      <Unknown index="474"/>
+      <Unknown index="475"/>
+      <Unknown index="476"/>
+      <Unknown index="477"/>
+      <Unknown index="478"/>
+      <Unknown index="479"/>
+      <Unknown index="480"/>
+      <Unknown index="481"/>
+      <Unknown index="482"/>
+      <Unknown index="483"/>
+      <Unknown index="484"/>
+      <Unknown index="485"/>
+      <Unknown index="486"/>
+      <Unknown index="487"/>
+      <Unknown index="488"/>
+      <Unknown index="489"/>
+      <Unknown index="490"/>
+      <Unknown index="491"/>
+      <Unknown index="492"/>
+      <Unknown index="493"/>
+      <Unknown index="494"/>
+      <Unknown index="495"/>
+      <Unknown index="496"/>
+      <Unknown index="497"/>
+      <Unknown index="498"/>
+      <Unknown index="499"/>
+      <Unknown index="500"/>
+      <Unknown index="501"/>
+      <Unknown index="502"/>
+      <Unknown index="503"/>
+      <Unknown index="504"/>
+      <Unknown index="505"/>
+      <Unknown index="506"/>
+      <Unknown index="507"/>
+      <Unknown index="508"/>
+      <Unknown index="509"/>
+      <Unknown index="510"/>
+      <Unknown index="511"/>
+      <Unknown index="512"/>
+      <Unknown index="513"/>
+      <Unknown index="514"/>
+      <Unknown index="515"/>
+      <Unknown index="516"/>
+      <Unknown index="517"/>
+      <Unknown index="518"/>
+      <Unknown index="519"/>
+      <Unknown index="520"/>
+      <Unknown index="521"/>
+      <Unknown index="522"/>
+      <Unknown index="523"/>
+      <Unknown index="524"/>
+      <Unknown index="525"/>
+      <Unknown index="526"/>
+      <Unknown index="527"/>
+      <Unknown index="528"/>
+      <Unknown index="529"/>
+      <Unknown index="530"/>
+      <Unknown index="531"/>
+      <Unknown index="532"/>
+      <Unknown index="533"/>
+      <Unknown index="534"/>
+      <Unknown index="535"/>
+      <Unknown index="536"/>
+      <Unknown index="537"/>
+      <Unknown index="538"/>
+      <Unknown index="539"/>
+      <Unknown index="540"/>
+      <Unknown index="541"/>
+      <Unknown index="542"/>
+      <Unknown index="543"/>
+      <Unknown index="544"/>
+      <Unknown index="545"/>
+      <Unknown index="546"/>
+      <Unknown index="547"/>
+      <Unknown index="548"/>
+      <Unknown index="549"/>
+      <Unknown index="550"/>
+      <Unknown index="551"/>
+      <Unknown index="552"/>
+      <Unknown index="553"/>
+      <Unknown index="554"/>
+      <Unknown index="555"/>
+      <Unknown index="556"/>
+      <Unknown index="557"/>
+      <Unknown index="558"/>
+      <Unknown index="559"/>
+      <Unknown index="560"/>
+      <Unknown index="561"/>
+      <Unknown index="562"/>
+      <Unknown index="563"/>
+      <Unknown index="564"/>
+      <Unknown index="565"/>
+      <Unknown index="566"/>
+      <Unknown index="567"/>
+      <Unknown index="568"/>
+      <Unknown index="569"/>
+      <Unknown index="570"/>
+      <Unknown index="571"/>
+      <Unknown index="572"/>
+      <Unknown index="573"/>
+      <Unknown index="574"/>
+      <Unknown index="575"/>
+      <Unknown index="576"/>
+      <Unknown index="577"/>
+      <Unknown index="578"/>
+      <Unknown index="579"/>
+      <Unknown index="580"/>
+      <Unknown index="581"/>
+      <Unknown index="582"/>
+      <Unknown index="583"/>
+      <Unknown index="584"/>
+      <Unknown index="585"/>
+      <Unknown index="586"/>
+      <Unknown index="587"/>
+      <Unknown index="588"/>
+      <Unknown index="589"/>
+      <Unknown index="590"/>
+      <Unknown index="591"/>
+      <Unknown index="592"/>
+      <Unknown index="593"/>
+      <Unknown index="594"/>
+      <Unknown index="595"/>
+      <Unknown index="596"/>
+      <Unknown index="597"/>
+      <Unknown index="598"/>
+      <Unknown index="599"/>
+      <Unknown index="600"/>
+      <Unknown index="601"/>
+      <Unknown index="602"/>
+      <Unknown index="603"/>
+      <Unknown index="604"/>
+      <Unknown index="605"/>
+      <Unknown index="606"/>
+      <Unknown index="607"/>
+      <Unknown index="608"/>
+      <Unknown index="609"/>
+      <Unknown index="610"/>
+      <Unknown index="611"/>
+      <Unknown index="612"/>
+      <Unknown index="613"/>
+      <Unknown index="614"/>
+      <Unknown index="615"/>
+      <Unknown index="616"/>
+      <Unknown index="617"/>
+      <Unknown index="618"/>
+      <Unknown index="619"/>
+      <Unknown index="620"/>
+      <Unknown index="621"/>
+      <Unknown index="622"/>
+      <Unknown index="623"/>
+      <Unknown index="624"/>
+      <Unknown index="625"/>
+      <Unknown index="626"/>
+      <Unknown index="627"/>
+      <Unknown index="628"/>
+      <Unknown index="629"/>
+      <Unknown index="630"/>
+      <Unknown index="631"/>
+      <Unknown index="632"/>
+      <Unknown index="633"/>
+      <Unknown index="634"/>
+      <Unknown index="635"/>
+      <Unknown index="636"/>
+      <Unknown index="637"/>
+      <Unknown index="638"/>
+      <Unknown index="639"/>
+      <Unknown index="640"/>
+      <Unknown index="641"/>
+      <Unknown index="642"/>
+      <Unknown index="643"/>
+      <Unknown index="644"/>
+      <Unknown index="645"/>
+      <Unknown index="646"/>
+      <Unknown index="647"/>
+      <Unknown index="648"/>
+      <Unknown index="649"/>
+      <Unknown index="650"/>
+      <Unknown index="651"/>
+      <Unknown index="652"/>
+      <Unknown index="653"/>
+      <Unknown index="654"/>
+      <Unknown index="655"/>
+      <Unknown index="656"/>
+      <Unknown index="657"/>
+      <Unknown index="658"/>
+      <Unknown index="659"/>
+      <Unknown index="660"/>
+      <Unknown index="661"/>
+      <Unknown index="662"/>
+      <Unknown index="663"/>
+      <Unknown index="664"/>
+      <Unknown index="665"/>
+      <Unknown index="666"/>
+      <Unknown index="667"/>
+      <Unknown index="668"/>
+      <Unknown index="669"/>
+      <Unknown index="670"/>
+      <Unknown index="671"/>
+      <Unknown index="672"/>
+      <Unknown index="673"/>
+      <Unknown index="674"/>
+      <Unknown index="675"/>
+      <Unknown index="676"/>
+      <Unknown index="677"/>
+      <Unknown index="678"/>
+      <Unknown index="679"/>
+      <Unknown index="680"/>
+      <Unknown index="681"/>
+      <Unknown index="682"/>
+      <Unknown index="683"/>
+      <Unknown index="684"/>
+      <Unknown index="685"/>
+      <Unknown index="686"/>
+      <Unknown index="687"/>
+      <Unknown index="688"/>
+      <Unknown index="689"/>
+      <Unknown index="690"/>
+      <Unknown index="691"/>
+      <Unknown index="692"/>
+      <Unknown index="693"/>
+      <Unknown index="694"/>
+      <Unknown index="695"/>
+      <Unknown index="696"/>
+      <Unknown index="697"/>
+      <Unknown index="698"/>
+      <Unknown index="699"/>
+      <Unknown index="700"/>
+      <Unknown index="701"/>
+      <Unknown index="702"/>
+      <Unknown index="703"/>
+      <Unknown index="704"/>
+      <Unknown index="705"/>
+      <Unknown index="706"/>
+      <Unknown index="707"/>
+      <Unknown index="708"/>
+      <Unknown index="709"/>
+      <Unknown index="710"/>
+      <Unknown index="711"/>
+      <Unknown index="712"/>
+      <Unknown index="713"/>
+      <Unknown index="714"/>
+      <Unknown index="715"/>
+      <Unknown index="716"/>
+      <Unknown index="717"/>
+      <Unknown index="718"/>
+      <Unknown index="719"/>
+      <Unknown index="720"/>
+      <Unknown index="721"/>
+      <Unknown index="722"/>
+      <Unknown index="723"/>
+      <Unknown index="724"/>
+      <Unknown index="725"/>
+      <Unknown index="726"/>
+      <Unknown index="727"/>
+      <Unknown index="728"/>
+      <Unknown index="729"/>
+      <Unknown index="730"/>
+      <Unknown index="731"/>
+      <Unknown index="732"/>
+      <Unknown index="733"/>
+      <Unknown index="734"/>
+      <Unknown index="735"/>
+      <Unknown index="736"/>
+      <Unknown index="737"/>
+      <Unknown index="738"/>
+      <Unknown index="739"/>
+      <Unknown index="740"/>
+      <Unknown index="741"/>
+      <Unknown index="742"/>
+      <Unknown index="743"/>
+      <Unknown index="744"/>
+      <Unknown index="745"/>
+      <Unknown index="746"/>
+      <Unknown index="747"/>
+      <Unknown index="748"/>
+      <Unknown index="749"/>
+      <Unknown index="750"/>
+      <Unknown index="751"/>
+      <Unknown index="752"/>
+      <Unknown index="753"/>
+      <Unknown index="754"/>
+      <Unknown index="755"/>
+      <Unknown index="756"/>
+      <Unknown index="757"/>
+      <Unknown index="758"/>
+      <Unknown index="759"/>
+      <Unknown index="760"/>
+      <Unknown index="761"/>
+      <Unknown index="762"/>
+      <Unknown index="763"/>
+      <Unknown index="764"/>
+      <Unknown index="765"/>
+      <Unknown index="766"/>
+      <Unknown index="767"/>
+      <Unknown index="768"/>
+      <Unknown index="769"/>
+      <Unknown index="770"/>
+      <Unknown index="771"/>
+      <Unknown index="772"/>
+      <Unknown index="773"/>
+      <Unknown index="774"/>
+      <Unknown index="775"/>
+      <Unknown index="776"/>
+      <Unknown index="777"/>
+      <Unknown index="778"/>
+      <Unknown index="779"/>
+      <Unknown index="780"/>
+      <Unknown index="781"/>
+      <Unknown index="782"/>
+      <Unknown index="783"/>
+      <Unknown index="784"/>
+      <Unknown index="785"/>
+      <Unknown index="786"/>
+      <Unknown index="787"/>
+      <Unknown index="788"/>
+      <Unknown index="789"/>
+      <Unknown index="790"/>
+      <Unknown index="791"/>
+      <Unknown index="792"/>
+      <Unknown index="793"/>
+      <Unknown index="794"/>
+      <Unknown index="795"/>
+      <Unknown index="796"/>
+      <Unknown index="797"/>
+      <Unknown index="798"/>
+      <Unknown index="799"/>
+      <Unknown index="800"/>
+      <Unknown index="801"/>
+      <Unknown index="802"/>
+      <Unknown index="803"/>
+      <Unknown index="804"/>
+      <Unknown index="805"/>
+      <Unknown index="806"/>
+      <Unknown index="807"/>
+      <Unknown index="808"/>
+      <Unknown index="809"/>
+      <Unknown index="810"/>
+      <Unknown index="811"/>
+      <Unknown index="812"/>
+      <Unknown index="813"/>
+      <Unknown index="814"/>
+      <Unknown index="815"/>
+      <Unknown index="816"/>
+      <Unknown index="817"/>
+      <Unknown index="818"/>
+      <Unknown index="819"/>
+      <Unknown index="820"/>
+      <Unknown index="821"/>
+      <Unknown index="822"/>
+      <Unknown index="823"/>
+      <Unknown index="824"/>
+      <Unknown index="825"/>
+      <Unknown index="826"/>
+      <Unknown index="827"/>
+      <Unknown index="828"/>
+      <Unknown index="829"/>
+      <Unknown index="830"/>
+      <Unknown index="831"/>
+      <Unknown index="832"/>
+      <Unknown index="833"/>
+      <Unknown index="834"/>
+      <Unknown index="835"/>
+      <Unknown index="836"/>
+      <Unknown index="837"/>
+      <Unknown index="838"/>
+      <Unknown index="839"/>
+      <Unknown index="840"/>
+      <Unknown index="841"/>
+      <Unknown index="842"/>
+      <Unknown index="843"/>
+      <Unknown index="844"/>
+      <Unknown index="845"/>
+      <Unknown index="846"/>
+      <Unknown index="847"/>
+      <Unknown index="848"/>
+      <Unknown index="849"/>
+      <Unknown index="850"/>
+      <Unknown index="851"/>
+      <Unknown index="852"/>
+      <Unknown index="853"/>
+      <Unknown index="854"/>
+      <Unknown index="855"/>
+      <Unknown index="856"/>
+      <Unknown index="857"/>
+      <Unknown index="858"/>
+      <Unknown index="859"/>
+      <Unknown index="860"/>
+      <Unknown index="861"/>
+      <Unknown index="862"/>
+      <Unknown index="863"/>
+      <Unknown index="864"/>
+      <Unknown index="865"/>
+      <Unknown index="866"/>
+      <Unknown index="867"/>
+      <Unknown index="868"/>
+      <Unknown index="869"/>
+      <Unknown index="870"/>
+      <Unknown index="871"/>
+      <Unknown index="872"/>
+      <Unknown index="873"/>
+      <Unknown index="874"/>
+      <Unknown index="875"/>
+      <Unknown index="876"/>
+      <Unknown index="877"/>
+      <Unknown index="878"/>
+      <Unknown index="879"/>
+      <Unknown index="880"/>
+      <Unknown index="881"/>
+      <Unknown index="882"/>
+      <Unknown index="883"/>
+      <Unknown index="884"/>
+      <Unknown index="885"/>
+      <Unknown index="886"/>
+      <Unknown index="887"/>
+      <Unknown index="888"/>
+      <Unknown index="889"/>
+      <Unknown index="890"/>
+      <Unknown index="891"/>
+      <Unknown index="892"/>
+      <Unknown index="893"/>
+      <Unknown index="894"/>
+      <Unknown index="895"/>
+      <Unknown index="896"/>
+      <Unknown index="897"/>
+      <Unknown index="898"/>
+      <Unknown index="899"/>
+      <Unknown index="900"/>
+      <Unknown index="901"/>
+      <Unknown index="902"/>
+      <Unknown index="903"/>
+      <Unknown index="904"/>
+      <Unknown index="905"/>
+      <Unknown index="906"/>
+      <Unknown index="907"/>
+      <Unknown index="908"/>
+      <Unknown index="909"/>
+      <Unknown index="910"/>
+      <Unknown index="911"/>
+      <Unknown index="912"/>
+      <Unknown index="913"/>
+      <Unknown index="914"/>
+      <Unknown index="915"/>
+      <Unknown index="916"/>
+      <Unknown index="917"/>
+      <Unknown index="918"/>
+      <Unknown index="919"/>
+      <Unknown index="920"/>
+      <Unknown index="921"/>
+      <Unknown index="922"/>
+      <Unknown index="923"/>
+      <Unknown index="924"/>
+      <Unknown index="925"/>
+      <Unknown index="926"/>
+      <Unknown index="927"/>
+      <Unknown index="928"/>
+      <Unknown index="929"/>
+      <Unknown index="930"/>
+      <Unknown index="931"/>
+      <Unknown index="932"/>
+      <Unknown index="933"/>
+      <Unknown index="934"/>
+      <Unknown index="935"/>
+      <Unknown index="936"/>
+      <Unknown index="937"/>
+      <Unknown index="938"/>
+      <Unknown index="939"/>
+      <Unknown index="940"/>
+      <Unknown index="941"/>
+      <Unknown index="942"/>
+      <Unknown index="943"/>
+      <Unknown index="944"/>
+      <Unknown index="945"/>
+      <Unknown index="946"/>
+      <Unknown index="947"/>
+      <Unknown index="948"/>
+      <Unknown index="949"/>
+      <Unknown index="950"/>
+      <Unknown index="951"/>
+      <Unknown index="952"/>
+      <Unknown index="953"/>
+      <Unknown index="954"/>
+      <Unknown index="955"/>
+      <Unknown index="956"/>
+      <Unknown index="957"/>
+      <Unknown index="958"/>
+      <Unknown index="959"/>
+      <Unknown index="960"/>
+      <Unknown index="961"/>
+      <Unknown index="962"/>
+      <Unknown index="963"/>
+      <Unknown index="964"/>
+      <Unknown index="965"/>
+      <Unknown index="966"/>
+      <Unknown index="967"/>
+      <Unknown index="968"/>
+      <Unknown index="969"/>
+      <Unknown index="970"/>
+      <Unknown index="971"/>
+      <Unknown index="972"/>
+      <Unknown index="973"/>
+      <Unknown index="974"/>
+      <Unknown index="975"/>
+      <Unknown index="976"/>
+      <Unknown index="977"/>
+      <Unknown index="978"/>
+      <Unknown index="979"/>
+      <Unknown index="980"/>
+      <Unknown index="981"/>
+      <Unknown index="982"/>
+      <Unknown index="983"/>
+      <Unknown index="984"/>
+      <Unknown index="985"/>
+      <Unknown index="986"/>
+      <Unknown index="987"/>
+      <Unknown index="988"/>
+      <Unknown index="989"/>
+      <Unknown index="990"/>
+      <Unknown index="991"/>
+      <Unknown index="992"/>
+      <Unknown index="993"/>
+      <Unknown index="994"/>
+      <Unknown index="995"/>
+      <Unknown index="996"/>
+      <Unknown index="997"/>
+      <Unknown index="998"/>
+      <Unknown index="999"/>
+      <Unknown index="1000"/>
+      <Unknown index="1001"/>
+      <Unknown index="1002"/>
+      <Unknown index="1003"/>
+      <Unknown index="1004"/>
+      <Unknown index="1005"/>
+      <Unknown index="1006"/>
+      <Unknown index="1007"/>
+      <Unknown index="1008"/>
+      <Unknown index="1009"/>
+      <Unknown index="1010"/>
+      <Unknown index="1011"/>
+      <Unknown index="1012"/>
+      <Unknown index="1013"/>
+      <Unknown index="1014"/>
+      <Unknown index="1015"/>
+      <Unknown index="1016"/>
+      <Unknown index="1017"/>
+      <Unknown index="1018"/>
+      <Unknown index="1019"/>
+      <Unknown index="1020"/>
+      <Unknown index="1021"/>
+      <Unknown index="1022"/>
+      <Unknown index="1023"/>
+      <Unknown index="1024"/>
+      <Unknown index="1025"/>
+      <Unknown index="1026"/>
+      <Unknown index="1027"/>
+      <Unknown index="1028"/>
+      <Unknown index="1029"/>
+      <Unknown index="1030"/>
+      <Unknown index="1031"/>
+      <Unknown index="1032"/>
+      <Unknown index="1033"/>
+      <Unknown index="1034"/>
+      <Unknown index="1035"/>
+      <Unknown index="1036"/>
+      <Unknown index="1037"/>
+      <Unknown index="1038"/>
+      <Unknown index="1039"/>
+      <Unknown index="1040"/>
+      <Unknown index="1041"/>
+      <Unknown index="1042"/>
+      <Unknown index="1043"/>
+      <Unknown index="1044"/>
+      <Unknown index="1045"/>
+      <Unknown index="1046"/>
+      <Unknown index="1047"/>
+      <Unknown index="1048"/>
+      <Unknown index="1049"/>
+      <Unknown index="1050"/>
+      <Unknown index="1051"/>
+      <Unknown index="1052"/>
+      <Unknown index="1053"/>
+      <Unknown index="1054"/>
+      <Unknown index="1055"/>
+      <Unknown index="1056"/>
+      <Unknown index="1057"/>
+      <Unknown index="1058"/>
+      <Unknown index="1059"/>
+      <Unknown index="1060"/>
+      <Unknown index="1061"/>
+      <Unknown index="1062"/>
+      <Unknown index="1063"/>
+      <Unknown index="1064"/>
+      <Unknown index="1065"/>
+      <Unknown index="1066"/>
+      <Unknown index="1067"/>
+      <Unknown index="1068"/>
+      <Unknown index="1069"/>
+      <Unknown index="1070"/>
+      <Unknown index="1071"/>
+      <Unknown index="1072"/>
+      <Unknown index="1073"/>
+      <Unknown index="1074"/>
+      <Unknown index="1075"/>
+      <Unknown index="1076"/>
+      <Unknown index="1077"/>
+      <Unknown index="1078"/>
+      <Unknown index="1079"/>
+      <Unknown index="1080"/>
+      <Unknown index="1081"/>
+      <Unknown index="1082"/>
+      <Unknown index="1083"/>
+      <Unknown index="1084"/>
+      <Unknown index="1085"/>
+      <Unknown index="1086"/>
+      <Unknown index="1087"/>
+      <Unknown index="1088"/>
+      <Unknown index="1089"/>
+      <Unknown index="1090"/>
+      <Unknown index="1091"/>
+      <Unknown index="1092"/>
+      <Unknown index="1093"/>
+      <Unknown index="1094"/>
+      <Unknown index="1095"/>
+      <Unknown index="1096"/>
+      <Unknown index="1097"/>
+      <Unknown index="1098"/>
+      <Unknown index="1099"/>
+      <Unknown index="1100"/>
+      <Unknown index="1101"/>
+      <Unknown index="1102"/>
+      <Unknown index="1103"/>
+      <Unknown index="1104"/>
+      <Unknown index="1105"/>
+      <Unknown index="1106"/>
+      <Unknown index="1107"/>
+      <Unknown index="1108"/>
+      <Unknown index="1109"/>
+      <Unknown index="1110"/>
+      <Unknown index="1111"/>
+      <Unknown index="1112"/>
+      <Unknown index="1113"/>
+      <Unknown index="1114"/>
+      <Unknown index="1115"/>
+      <Unknown index="1116"/>
+      <Unknown index="1117"/>
+      <Unknown index="1118"/>
+      <Unknown index="1119"/>
+      <Unknown index="1120"/>
+      <Unknown index="1121"/>
+      <Unknown index="1122"/>
+      <Unknown index="1123"/>
+      <Unknown index="1124"/>
+      <Unknown index="1125"/>
+      <Unknown index="1126"/>
+      <Unknown index="1127"/>
+      <Unknown index="1128"/>
+      <Unknown index="1129"/>
+      <Unknown index="1130"/>
+      <Unknown index="1131"/>
+      <Unknown index="1132"/>
+      <Unknown index="1133"/>
+      <Unknown index="1134"/>
+      <Unknown index="1135"/>
+      <Unknown index="1136"/>
+      <Unknown index="1137"/>
+      <Unknown index="1138"/>
+      <Unknown index="1139"/>
+      <Unknown index="1140"/>
+      <Unknown index="1141"/>
+      <Unknown index="1142"/>
+      <Unknown index="1143"/>
+      <Unknown index="1144"/>
+      <Unknown index="1145"/>
+      <Unknown index="1146"/>
+      <Unknown index="1147"/>
+      <Unknown index="1148"/>
+      <Unknown index="1149"/>
+      <Unknown index="1150"/>
+      <Unknown index="1151"/>
+      <Unknown index="1152"/>
+      <Unknown index="1153"/>
+      <Unknown index="1154"/>
+      <Unknown index="1155"/>
+      <Unknown index="1156"/>
+      <Unknown index="1157"/>
+      <Unknown index="1158"/>
+      <Unknown index="1159"/>
+      <Unknown index="1160"/>
+      <Unknown index="1161"/>
+      <Unknown index="1162"/>
+      <Unknown index="1163"/>
+      <Unknown index="1164"/>
+      <Unknown index="1165"/>
+      <Unknown index="1166"/>
+      <Unknown index="1167"/>
+      <Unknown index="1168"/>
+      <Unknown index="1169"/>
+      <Unknown index="1170"/>
+      <Unknown index="1171"/>
+      <Unknown index="1172"/>
+      <Unknown index="1173"/>
+      <Unknown index="1174"/>
+      <Unknown index="1175"/>
+      <Unknown index="1176"/>
+      <Unknown index="1177"/>
+      <Unknown index="1178"/>
+      <Unknown index="1179"/>
+      <Unknown index="1180"/>
+      <Unknown index="1181"/>
+      <Unknown index="1182"/>
+      <Unknown index="1183"/>
+      <Unknown index="1184"/>
+      <Unknown index="1185"/>
+      <Unknown index="1186"/>
+      <Unknown index="1187"/>
+      <Unknown index="1188"/>
+      <Unknown index="1189"/>
+      <Unknown index="1190"/>
+      <Unknown index="1191"/>
+      <Unknown index="1192"/>
+      <Unknown index="1193"/>
+      <Unknown index="1194"/>
+      <Unknown index="1195"/>
+      <Unknown index="1196"/>
+      <Unknown index="1197"/>
+      <Unknown index="1198"/>
+      <Unknown index="1199"/>
+      <Unknown index="1200"/>
+      <Unknown index="1201"/>
+      <Unknown index="1202"/>
+      <Unknown index="1203"/>
+      <Unknown index="1204"/>
+      <Unknown index="1205"/>
+      <Unknown index="1206"/>
+      <Unknown index="1207"/>
+      <Unknown index="1208"/>
+      <Unknown index="1209"/>
+      <Unknown index="1210"/>
+      <Unknown index="1211"/>
+      <Unknown index="1212"/>
+      <Unknown index="1213"/>
+      <Unknown index="1214"/>
+      <Unknown index="1215"/>
+      <Unknown index="1216"/>
+      <Unknown index="1217"/>
+      <Unknown index="1218"/>
+      <Unknown index="1219"/>
+      <Unknown index="1220"/>
+      <Unknown index="1221"/>
+      <Unknown index="1222"/>
+      <Unknown index="1223"/>
+      <Unknown index="1224"/>
+      <Unknown index="1225"/>
+      <Unknown index="1226"/>
+      <Unknown index="1227"/>
+      <Unknown index="1228"/>
+      <Unknown index="1229"/>
+      <Unknown index="1230"/>
+      <Unknown index="1231"/>
+      <Unknown index="1232"/>
+      <Unknown index="1233"/>
+      <Unknown index="1234"/>
+      <Unknown index="1235"/>
+      <Unknown index="1236"/>
+      <Unknown index="1237"/>
+      <Unknown index="1238"/>
+      <Unknown index="1239"/>
+      <Unknown index="1240"/>
+      <Unknown index="1241"/>
+      <Unknown index="1242"/>
+      <Unknown index="1243"/>
+      <Unknown index="1244"/>
+      <Unknown index="1245"/>
+      <Unknown index="1246"/>
+      <Unknown index="1247"/>
+      <Unknown index="1248"/>
+      <Unknown index="1249"/>
+      <Unknown index="1250"/>
+      <Unknown index="1251"/>
+      <Unknown index="1252"/>
+      <Unknown index="1253"/>
+      <Unknown index="1254"/>
+      <Unknown index="1255"/>
+      <Unknown index="1256"/>
+      <Unknown index="1257"/>
+      <Unknown index="1258"/>
+      <Unknown index="1259"/>
+      <Unknown index="1260"/>
+      <Unknown index="1261"/>
+      <Unknown index="1262"/>
+      <Unknown index="1263"/>
+      <Unknown index="1264"/>
+      <Unknown index="1265"/>
+      <Unknown index="1266"/>
+      <Unknown index="1267"/>
+      <Unknown index="1268"/>
+      <Unknown index="1269"/>
+      <Unknown index="1270"/>
+      <Unknown index="1271"/>
+      <Unknown index="1272"/>
+      <Unknown index="1273"/>
+      <Unknown index="1274"/>
+      <Unknown index="1275"/>
+      <Unknown index="1276"/>
+      <Unknown index="1277"/>
+      <Unknown index="1278"/>
+      <Unknown index="1279"/>
+      <Unknown index="1280"/>
+      <Unknown index="1281"/>
+      <Unknown index="1282"/>
+      <Unknown index="1283"/>
+      <Unknown index="1284"/>
+      <Unknown index="1285"/>
+      <Unknown index="1286"/>
+      <Unknown index="1287"/>
+      <Unknown index="1288"/>
+      <Unknown index="1289"/>
+      <Unknown index="1290"/>
+      <Unknown index="1291"/>
+      <Unknown index="1292"/>
+      <Unknown index="1293"/>
+      <Unknown index="1294"/>
+      <Unknown index="1295"/>
+      <Unknown index="1296"/>
+      <Unknown index="1297"/>
+      <Unknown index="1298"/>
+      <Unknown index="1299"/>
+      <Unknown index="1300"/>
+      <Unknown index="1301"/>
+      <Unknown index="1302"/>
+      <Unknown index="1303"/>
+      <Unknown index="1304"/>
+      <Unknown index="1305"/>
+      <Unknown index="1306"/>
+      <Unknown index="1307"/>
+      <Unknown index="1308"/>
+      <Unknown index="1309"/>
+      <Unknown index="1310"/>
+      <Unknown index="1311"/>
+      <Unknown index="1312"/>
+      <Unknown index="1313"/>
+      <Unknown index="1314"/>
+      <Unknown index="1315"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

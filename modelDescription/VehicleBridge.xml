@@ -3,12 +3,21 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="VehicleBridge"
-  guid="{881738c3-b1ce-fb96-6021-0001936c4ec1}"
+  guid="{80a2e5f9-5026-aa8a-bf47-9661b5742503}"
   description="A two-degree-of-freedom vehicle (mass, pitch inertia, two spring-dashpot axles) crossing a simply supported Euler-Bernoulli beam at constant speed; modal beam, generalized-alpha time stepping"
   version="0.1.0"
   generationTool="vbi fmu-build"
   variableNamingConvention="structured"
   numberOfEventIndicators="0">
+  <ModelExchange
+    modelIdentifier="VehicleBridge"
+    needsExecutionTool="false"
+    completedIntegratorStepNotNeeded="true"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="false"
+    canSerializeFMUstate="false"
+    providesDirectionalDerivative="true"/>
   <CoSimulation
     modelIdentifier="VehicleBridge"
     needsExecutionTool="false"
@@ -38,6 +47,7 @@
     <Unit name="rad"><BaseUnit rad="1"/></Unit>
     <Unit name="N.m"><BaseUnit kg="1" m="2" s="-2"/></Unit>
     <Unit name="rad/s"><BaseUnit s="-1" rad="1"/></Unit>
+    <Unit name="rad/s2"><BaseUnit s="-2" rad="1"/></Unit>
   </UnitDefinitions>
   <LogCategories>
     <Category name="logStatusError" description="Calls that return fmi2Discard, fmi2Error or fmi2Fatal, with the reason (always logged)"/>
@@ -163,23 +173,1213 @@
     <ScalarVariable name="V_mid" valueReference="1012" description="Shear force at mid-span V(L/2, t) = -EI d3w/dx3" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
+    <!-- 30 -->
+    <ScalarVariable name="state.q[1]" valueReference="2000" description="Model Exchange state: modal coordinate q_1 of the mode sin(1*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 31 -->
+    <ScalarVariable name="state.q[2]" valueReference="2001" description="Model Exchange state: modal coordinate q_2 of the mode sin(2*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 32 -->
+    <ScalarVariable name="state.q[3]" valueReference="2002" description="Model Exchange state: modal coordinate q_3 of the mode sin(3*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 33 -->
+    <ScalarVariable name="state.q[4]" valueReference="2003" description="Model Exchange state: modal coordinate q_4 of the mode sin(4*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 34 -->
+    <ScalarVariable name="state.q[5]" valueReference="2004" description="Model Exchange state: modal coordinate q_5 of the mode sin(5*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 35 -->
+    <ScalarVariable name="state.q[6]" valueReference="2005" description="Model Exchange state: modal coordinate q_6 of the mode sin(6*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 36 -->
+    <ScalarVariable name="state.q[7]" valueReference="2006" description="Model Exchange state: modal coordinate q_7 of the mode sin(7*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 37 -->
+    <ScalarVariable name="state.q[8]" valueReference="2007" description="Model Exchange state: modal coordinate q_8 of the mode sin(8*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 38 -->
+    <ScalarVariable name="state.q[9]" valueReference="2008" description="Model Exchange state: modal coordinate q_9 of the mode sin(9*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 39 -->
+    <ScalarVariable name="state.q[10]" valueReference="2009" description="Model Exchange state: modal coordinate q_10 of the mode sin(10*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 40 -->
+    <ScalarVariable name="state.q[11]" valueReference="2010" description="Model Exchange state: modal coordinate q_11 of the mode sin(11*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 41 -->
+    <ScalarVariable name="state.q[12]" valueReference="2011" description="Model Exchange state: modal coordinate q_12 of the mode sin(12*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 42 -->
+    <ScalarVariable name="state.q[13]" valueReference="2012" description="Model Exchange state: modal coordinate q_13 of the mode sin(13*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 43 -->
+    <ScalarVariable name="state.q[14]" valueReference="2013" description="Model Exchange state: modal coordinate q_14 of the mode sin(14*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 44 -->
+    <ScalarVariable name="state.q[15]" valueReference="2014" description="Model Exchange state: modal coordinate q_15 of the mode sin(15*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 45 -->
+    <ScalarVariable name="state.q[16]" valueReference="2015" description="Model Exchange state: modal coordinate q_16 of the mode sin(16*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 46 -->
+    <ScalarVariable name="state.q[17]" valueReference="2016" description="Model Exchange state: modal coordinate q_17 of the mode sin(17*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 47 -->
+    <ScalarVariable name="state.q[18]" valueReference="2017" description="Model Exchange state: modal coordinate q_18 of the mode sin(18*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 48 -->
+    <ScalarVariable name="state.q[19]" valueReference="2018" description="Model Exchange state: modal coordinate q_19 of the mode sin(19*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 49 -->
+    <ScalarVariable name="state.q[20]" valueReference="2019" description="Model Exchange state: modal coordinate q_20 of the mode sin(20*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 50 -->
+    <ScalarVariable name="state.q[21]" valueReference="2020" description="Model Exchange state: modal coordinate q_21 of the mode sin(21*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 51 -->
+    <ScalarVariable name="state.q[22]" valueReference="2021" description="Model Exchange state: modal coordinate q_22 of the mode sin(22*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 52 -->
+    <ScalarVariable name="state.q[23]" valueReference="2022" description="Model Exchange state: modal coordinate q_23 of the mode sin(23*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 53 -->
+    <ScalarVariable name="state.q[24]" valueReference="2023" description="Model Exchange state: modal coordinate q_24 of the mode sin(24*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 54 -->
+    <ScalarVariable name="state.q[25]" valueReference="2024" description="Model Exchange state: modal coordinate q_25 of the mode sin(25*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 55 -->
+    <ScalarVariable name="state.q[26]" valueReference="2025" description="Model Exchange state: modal coordinate q_26 of the mode sin(26*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 56 -->
+    <ScalarVariable name="state.q[27]" valueReference="2026" description="Model Exchange state: modal coordinate q_27 of the mode sin(27*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 57 -->
+    <ScalarVariable name="state.q[28]" valueReference="2027" description="Model Exchange state: modal coordinate q_28 of the mode sin(28*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 58 -->
+    <ScalarVariable name="state.q[29]" valueReference="2028" description="Model Exchange state: modal coordinate q_29 of the mode sin(29*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 59 -->
+    <ScalarVariable name="state.q[30]" valueReference="2029" description="Model Exchange state: modal coordinate q_30 of the mode sin(30*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 60 -->
+    <ScalarVariable name="state.q[31]" valueReference="2030" description="Model Exchange state: modal coordinate q_31 of the mode sin(31*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 61 -->
+    <ScalarVariable name="state.q[32]" valueReference="2031" description="Model Exchange state: modal coordinate q_32 of the mode sin(32*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 62 -->
+    <ScalarVariable name="state.q[33]" valueReference="2032" description="Model Exchange state: modal coordinate q_33 of the mode sin(33*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 63 -->
+    <ScalarVariable name="state.q[34]" valueReference="2033" description="Model Exchange state: modal coordinate q_34 of the mode sin(34*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 64 -->
+    <ScalarVariable name="state.q[35]" valueReference="2034" description="Model Exchange state: modal coordinate q_35 of the mode sin(35*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 65 -->
+    <ScalarVariable name="state.q[36]" valueReference="2035" description="Model Exchange state: modal coordinate q_36 of the mode sin(36*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 66 -->
+    <ScalarVariable name="state.q[37]" valueReference="2036" description="Model Exchange state: modal coordinate q_37 of the mode sin(37*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 67 -->
+    <ScalarVariable name="state.q[38]" valueReference="2037" description="Model Exchange state: modal coordinate q_38 of the mode sin(38*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 68 -->
+    <ScalarVariable name="state.q[39]" valueReference="2038" description="Model Exchange state: modal coordinate q_39 of the mode sin(39*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 69 -->
+    <ScalarVariable name="state.q[40]" valueReference="2039" description="Model Exchange state: modal coordinate q_40 of the mode sin(40*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 70 -->
+    <ScalarVariable name="state.q[41]" valueReference="2040" description="Model Exchange state: modal coordinate q_41 of the mode sin(41*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 71 -->
+    <ScalarVariable name="state.q[42]" valueReference="2041" description="Model Exchange state: modal coordinate q_42 of the mode sin(42*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 72 -->
+    <ScalarVariable name="state.q[43]" valueReference="2042" description="Model Exchange state: modal coordinate q_43 of the mode sin(43*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 73 -->
+    <ScalarVariable name="state.q[44]" valueReference="2043" description="Model Exchange state: modal coordinate q_44 of the mode sin(44*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 74 -->
+    <ScalarVariable name="state.q[45]" valueReference="2044" description="Model Exchange state: modal coordinate q_45 of the mode sin(45*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 75 -->
+    <ScalarVariable name="state.q[46]" valueReference="2045" description="Model Exchange state: modal coordinate q_46 of the mode sin(46*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 76 -->
+    <ScalarVariable name="state.q[47]" valueReference="2046" description="Model Exchange state: modal coordinate q_47 of the mode sin(47*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 77 -->
+    <ScalarVariable name="state.q[48]" valueReference="2047" description="Model Exchange state: modal coordinate q_48 of the mode sin(48*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 78 -->
+    <ScalarVariable name="state.q[49]" valueReference="2048" description="Model Exchange state: modal coordinate q_49 of the mode sin(49*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 79 -->
+    <ScalarVariable name="state.q[50]" valueReference="2049" description="Model Exchange state: modal coordinate q_50 of the mode sin(50*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 80 -->
+    <ScalarVariable name="state.q[51]" valueReference="2050" description="Model Exchange state: modal coordinate q_51 of the mode sin(51*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 81 -->
+    <ScalarVariable name="state.q[52]" valueReference="2051" description="Model Exchange state: modal coordinate q_52 of the mode sin(52*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 82 -->
+    <ScalarVariable name="state.q[53]" valueReference="2052" description="Model Exchange state: modal coordinate q_53 of the mode sin(53*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 83 -->
+    <ScalarVariable name="state.q[54]" valueReference="2053" description="Model Exchange state: modal coordinate q_54 of the mode sin(54*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 84 -->
+    <ScalarVariable name="state.q[55]" valueReference="2054" description="Model Exchange state: modal coordinate q_55 of the mode sin(55*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 85 -->
+    <ScalarVariable name="state.q[56]" valueReference="2055" description="Model Exchange state: modal coordinate q_56 of the mode sin(56*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 86 -->
+    <ScalarVariable name="state.q[57]" valueReference="2056" description="Model Exchange state: modal coordinate q_57 of the mode sin(57*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 87 -->
+    <ScalarVariable name="state.q[58]" valueReference="2057" description="Model Exchange state: modal coordinate q_58 of the mode sin(58*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 88 -->
+    <ScalarVariable name="state.q[59]" valueReference="2058" description="Model Exchange state: modal coordinate q_59 of the mode sin(59*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 89 -->
+    <ScalarVariable name="state.q[60]" valueReference="2059" description="Model Exchange state: modal coordinate q_60 of the mode sin(60*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 90 -->
+    <ScalarVariable name="state.q[61]" valueReference="2060" description="Model Exchange state: modal coordinate q_61 of the mode sin(61*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 91 -->
+    <ScalarVariable name="state.q[62]" valueReference="2061" description="Model Exchange state: modal coordinate q_62 of the mode sin(62*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 92 -->
+    <ScalarVariable name="state.q[63]" valueReference="2062" description="Model Exchange state: modal coordinate q_63 of the mode sin(63*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 93 -->
+    <ScalarVariable name="state.q[64]" valueReference="2063" description="Model Exchange state: modal coordinate q_64 of the mode sin(64*pi*x/L); 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 94 -->
+    <ScalarVariable name="state.q_rate[1]" valueReference="2064" description="Model Exchange state: modal rate dq_1/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 95 -->
+    <ScalarVariable name="state.q_rate[2]" valueReference="2065" description="Model Exchange state: modal rate dq_2/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 96 -->
+    <ScalarVariable name="state.q_rate[3]" valueReference="2066" description="Model Exchange state: modal rate dq_3/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 97 -->
+    <ScalarVariable name="state.q_rate[4]" valueReference="2067" description="Model Exchange state: modal rate dq_4/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 98 -->
+    <ScalarVariable name="state.q_rate[5]" valueReference="2068" description="Model Exchange state: modal rate dq_5/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 99 -->
+    <ScalarVariable name="state.q_rate[6]" valueReference="2069" description="Model Exchange state: modal rate dq_6/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 100 -->
+    <ScalarVariable name="state.q_rate[7]" valueReference="2070" description="Model Exchange state: modal rate dq_7/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 101 -->
+    <ScalarVariable name="state.q_rate[8]" valueReference="2071" description="Model Exchange state: modal rate dq_8/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 102 -->
+    <ScalarVariable name="state.q_rate[9]" valueReference="2072" description="Model Exchange state: modal rate dq_9/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 103 -->
+    <ScalarVariable name="state.q_rate[10]" valueReference="2073" description="Model Exchange state: modal rate dq_10/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 104 -->
+    <ScalarVariable name="state.q_rate[11]" valueReference="2074" description="Model Exchange state: modal rate dq_11/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 105 -->
+    <ScalarVariable name="state.q_rate[12]" valueReference="2075" description="Model Exchange state: modal rate dq_12/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 106 -->
+    <ScalarVariable name="state.q_rate[13]" valueReference="2076" description="Model Exchange state: modal rate dq_13/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 107 -->
+    <ScalarVariable name="state.q_rate[14]" valueReference="2077" description="Model Exchange state: modal rate dq_14/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 108 -->
+    <ScalarVariable name="state.q_rate[15]" valueReference="2078" description="Model Exchange state: modal rate dq_15/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 109 -->
+    <ScalarVariable name="state.q_rate[16]" valueReference="2079" description="Model Exchange state: modal rate dq_16/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 110 -->
+    <ScalarVariable name="state.q_rate[17]" valueReference="2080" description="Model Exchange state: modal rate dq_17/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 111 -->
+    <ScalarVariable name="state.q_rate[18]" valueReference="2081" description="Model Exchange state: modal rate dq_18/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 112 -->
+    <ScalarVariable name="state.q_rate[19]" valueReference="2082" description="Model Exchange state: modal rate dq_19/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 113 -->
+    <ScalarVariable name="state.q_rate[20]" valueReference="2083" description="Model Exchange state: modal rate dq_20/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 114 -->
+    <ScalarVariable name="state.q_rate[21]" valueReference="2084" description="Model Exchange state: modal rate dq_21/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 115 -->
+    <ScalarVariable name="state.q_rate[22]" valueReference="2085" description="Model Exchange state: modal rate dq_22/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 116 -->
+    <ScalarVariable name="state.q_rate[23]" valueReference="2086" description="Model Exchange state: modal rate dq_23/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 117 -->
+    <ScalarVariable name="state.q_rate[24]" valueReference="2087" description="Model Exchange state: modal rate dq_24/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 118 -->
+    <ScalarVariable name="state.q_rate[25]" valueReference="2088" description="Model Exchange state: modal rate dq_25/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 119 -->
+    <ScalarVariable name="state.q_rate[26]" valueReference="2089" description="Model Exchange state: modal rate dq_26/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 120 -->
+    <ScalarVariable name="state.q_rate[27]" valueReference="2090" description="Model Exchange state: modal rate dq_27/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 121 -->
+    <ScalarVariable name="state.q_rate[28]" valueReference="2091" description="Model Exchange state: modal rate dq_28/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 122 -->
+    <ScalarVariable name="state.q_rate[29]" valueReference="2092" description="Model Exchange state: modal rate dq_29/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 123 -->
+    <ScalarVariable name="state.q_rate[30]" valueReference="2093" description="Model Exchange state: modal rate dq_30/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 124 -->
+    <ScalarVariable name="state.q_rate[31]" valueReference="2094" description="Model Exchange state: modal rate dq_31/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 125 -->
+    <ScalarVariable name="state.q_rate[32]" valueReference="2095" description="Model Exchange state: modal rate dq_32/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 126 -->
+    <ScalarVariable name="state.q_rate[33]" valueReference="2096" description="Model Exchange state: modal rate dq_33/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 127 -->
+    <ScalarVariable name="state.q_rate[34]" valueReference="2097" description="Model Exchange state: modal rate dq_34/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 128 -->
+    <ScalarVariable name="state.q_rate[35]" valueReference="2098" description="Model Exchange state: modal rate dq_35/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 129 -->
+    <ScalarVariable name="state.q_rate[36]" valueReference="2099" description="Model Exchange state: modal rate dq_36/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 130 -->
+    <ScalarVariable name="state.q_rate[37]" valueReference="2100" description="Model Exchange state: modal rate dq_37/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 131 -->
+    <ScalarVariable name="state.q_rate[38]" valueReference="2101" description="Model Exchange state: modal rate dq_38/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 132 -->
+    <ScalarVariable name="state.q_rate[39]" valueReference="2102" description="Model Exchange state: modal rate dq_39/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 133 -->
+    <ScalarVariable name="state.q_rate[40]" valueReference="2103" description="Model Exchange state: modal rate dq_40/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 134 -->
+    <ScalarVariable name="state.q_rate[41]" valueReference="2104" description="Model Exchange state: modal rate dq_41/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 135 -->
+    <ScalarVariable name="state.q_rate[42]" valueReference="2105" description="Model Exchange state: modal rate dq_42/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 136 -->
+    <ScalarVariable name="state.q_rate[43]" valueReference="2106" description="Model Exchange state: modal rate dq_43/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 137 -->
+    <ScalarVariable name="state.q_rate[44]" valueReference="2107" description="Model Exchange state: modal rate dq_44/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 138 -->
+    <ScalarVariable name="state.q_rate[45]" valueReference="2108" description="Model Exchange state: modal rate dq_45/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 139 -->
+    <ScalarVariable name="state.q_rate[46]" valueReference="2109" description="Model Exchange state: modal rate dq_46/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 140 -->
+    <ScalarVariable name="state.q_rate[47]" valueReference="2110" description="Model Exchange state: modal rate dq_47/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 141 -->
+    <ScalarVariable name="state.q_rate[48]" valueReference="2111" description="Model Exchange state: modal rate dq_48/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 142 -->
+    <ScalarVariable name="state.q_rate[49]" valueReference="2112" description="Model Exchange state: modal rate dq_49/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 143 -->
+    <ScalarVariable name="state.q_rate[50]" valueReference="2113" description="Model Exchange state: modal rate dq_50/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 144 -->
+    <ScalarVariable name="state.q_rate[51]" valueReference="2114" description="Model Exchange state: modal rate dq_51/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 145 -->
+    <ScalarVariable name="state.q_rate[52]" valueReference="2115" description="Model Exchange state: modal rate dq_52/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 146 -->
+    <ScalarVariable name="state.q_rate[53]" valueReference="2116" description="Model Exchange state: modal rate dq_53/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 147 -->
+    <ScalarVariable name="state.q_rate[54]" valueReference="2117" description="Model Exchange state: modal rate dq_54/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 148 -->
+    <ScalarVariable name="state.q_rate[55]" valueReference="2118" description="Model Exchange state: modal rate dq_55/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 149 -->
+    <ScalarVariable name="state.q_rate[56]" valueReference="2119" description="Model Exchange state: modal rate dq_56/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 150 -->
+    <ScalarVariable name="state.q_rate[57]" valueReference="2120" description="Model Exchange state: modal rate dq_57/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 151 -->
+    <ScalarVariable name="state.q_rate[58]" valueReference="2121" description="Model Exchange state: modal rate dq_58/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 152 -->
+    <ScalarVariable name="state.q_rate[59]" valueReference="2122" description="Model Exchange state: modal rate dq_59/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 153 -->
+    <ScalarVariable name="state.q_rate[60]" valueReference="2123" description="Model Exchange state: modal rate dq_60/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 154 -->
+    <ScalarVariable name="state.q_rate[61]" valueReference="2124" description="Model Exchange state: modal rate dq_61/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 155 -->
+    <ScalarVariable name="state.q_rate[62]" valueReference="2125" description="Model Exchange state: modal rate dq_62/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 156 -->
+    <ScalarVariable name="state.q_rate[63]" valueReference="2126" description="Model Exchange state: modal rate dq_63/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 157 -->
+    <ScalarVariable name="state.q_rate[64]" valueReference="2127" description="Model Exchange state: modal rate dq_64/dt; 0 for n &gt; beam.modes (the state vector has room for 64 modes)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 158 -->
+    <ScalarVariable name="state.u" valueReference="2128" description="Model Exchange state: vertical displacement u of the vehicle&apos;s centre of gravity" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 159 -->
+    <ScalarVariable name="state.theta" valueReference="2129" description="Model Exchange state: pitch rotation theta of the vehicle body" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad"/>
+    </ScalarVariable>
+    <!-- 160 -->
+    <ScalarVariable name="state.u_rate" valueReference="2130" description="Model Exchange state: du/dt" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- 161 -->
+    <ScalarVariable name="state.theta_rate" valueReference="2131" description="Model Exchange state: dtheta/dt" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <!-- 162 -->
+    <ScalarVariable name="der(state.q[1])" valueReference="3000" description="Model Exchange: time derivative of state.q[1]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="30"/>
+    </ScalarVariable>
+    <!-- 163 -->
+    <ScalarVariable name="der(state.q[2])" valueReference="3001" description="Model Exchange: time derivative of state.q[2]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="31"/>
+    </ScalarVariable>
+    <!-- 164 -->
+    <ScalarVariable name="der(state.q[3])" valueReference="3002" description="Model Exchange: time derivative of state.q[3]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="32"/>
+    </ScalarVariable>
+    <!-- 165 -->
+    <ScalarVariable name="der(state.q[4])" valueReference="3003" description="Model Exchange: time derivative of state.q[4]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="33"/>
+    </ScalarVariable>
+    <!-- 166 -->
+    <ScalarVariable name="der(state.q[5])" valueReference="3004" description="Model Exchange: time derivative of state.q[5]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="34"/>
+    </ScalarVariable>
+    <!-- 167 -->
+    <ScalarVariable name="der(state.q[6])" valueReference="3005" description="Model Exchange: time derivative of state.q[6]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="35"/>
+    </ScalarVariable>
+    <!-- 168 -->
+    <ScalarVariable name="der(state.q[7])" valueReference="3006" description="Model Exchange: time derivative of state.q[7]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="36"/>
+    </ScalarVariable>
+    <!-- 169 -->
+    <ScalarVariable name="der(state.q[8])" valueReference="3007" description="Model Exchange: time derivative of state.q[8]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="37"/>
+    </ScalarVariable>
+    <!-- 170 -->
+    <ScalarVariable name="der(state.q[9])" valueReference="3008" description="Model Exchange: time derivative of state.q[9]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="38"/>
+    </ScalarVariable>
+    <!-- 171 -->
+    <ScalarVariable name="der(state.q[10])" valueReference="3009" description="Model Exchange: time derivative of state.q[10]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="39"/>
+    </ScalarVariable>
+    <!-- 172 -->
+    <ScalarVariable name="der(state.q[11])" valueReference="3010" description="Model Exchange: time derivative of state.q[11]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="40"/>
+    </ScalarVariable>
+    <!-- 173 -->
+    <ScalarVariable name="der(state.q[12])" valueReference="3011" description="Model Exchange: time derivative of state.q[12]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="41"/>
+    </ScalarVariable>
+    <!-- 174 -->
+    <ScalarVariable name="der(state.q[13])" valueReference="3012" description="Model Exchange: time derivative of state.q[13]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="42"/>
+    </ScalarVariable>
+    <!-- 175 -->
+    <ScalarVariable name="der(state.q[14])" valueReference="3013" description="Model Exchange: time derivative of state.q[14]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="43"/>
+    </ScalarVariable>
+    <!-- 176 -->
+    <ScalarVariable name="der(state.q[15])" valueReference="3014" description="Model Exchange: time derivative of state.q[15]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="44"/>
+    </ScalarVariable>
+    <!-- 177 -->
+    <ScalarVariable name="der(state.q[16])" valueReference="3015" description="Model Exchange: time derivative of state.q[16]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="45"/>
+    </ScalarVariable>
+    <!-- 178 -->
+    <ScalarVariable name="der(state.q[17])" valueReference="3016" description="Model Exchange: time derivative of state.q[17]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="46"/>
+    </ScalarVariable>
+    <!-- 179 -->
+    <ScalarVariable name="der(state.q[18])" valueReference="3017" description="Model Exchange: time derivative of state.q[18]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="47"/>
+    </ScalarVariable>
+    <!-- 180 -->
+    <ScalarVariable name="der(state.q[19])" valueReference="3018" description="Model Exchange: time derivative of state.q[19]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="48"/>
+    </ScalarVariable>
+    <!-- 181 -->
+    <ScalarVariable name="der(state.q[20])" valueReference="3019" description="Model Exchange: time derivative of state.q[20]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="49"/>
+    </ScalarVariable>
+    <!-- 182 -->
+    <ScalarVariable name="der(state.q[21])" valueReference="3020" description="Model Exchange: time derivative of state.q[21]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="50"/>
+    </ScalarVariable>
+    <!-- 183 -->
+    <ScalarVariable name="der(state.q[22])" valueReference="3021" description="Model Exchange: time derivative of state.q[22]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="51"/>
+    </ScalarVariable>
+    <!-- 184 -->
+    <ScalarVariable name="der(state.q[23])" valueReference="3022" description="Model Exchange: time derivative of state.q[23]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="52"/>
+    </ScalarVariable>
+    <!-- 185 -->
+    <ScalarVariable name="der(state.q[24])" valueReference="3023" description="Model Exchange: time derivative of state.q[24]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="53"/>
+    </ScalarVariable>
+    <!-- 186 -->
+    <ScalarVariable name="der(state.q[25])" valueReference="3024" description="Model Exchange: time derivative of state.q[25]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="54"/>
+    </ScalarVariable>
+    <!-- 187 -->
+    <ScalarVariable name="der(state.q[26])" valueReference="3025" description="Model Exchange: time derivative of state.q[26]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="55"/>
+    </ScalarVariable>
+    <!-- 188 -->
+    <ScalarVariable name="der(state.q[27])" valueReference="3026" description="Model Exchange: time derivative of state.q[27]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="56"/>
+    </ScalarVariable>
+    <!-- 189 -->
+    <ScalarVariable name="der(state.q[28])" valueReference="3027" description="Model Exchange: time derivative of state.q[28]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="57"/>
+    </ScalarVariable>
+    <!-- 190 -->
+    <ScalarVariable name="der(state.q[29])" valueReference="3028" description="Model Exchange: time derivative of state.q[29]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="58"/>
+    </ScalarVariable>
+    <!-- 191 -->
+    <ScalarVariable name="der(state.q[30])" valueReference="3029" description="Model Exchange: time derivative of state.q[30]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="59"/>
+    </ScalarVariable>
+    <!-- 192 -->
+    <ScalarVariable name="der(state.q[31])" valueReference="3030" description="Model Exchange: time derivative of state.q[31]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="60"/>
+    </ScalarVariable>
+    <!-- 193 -->
+    <ScalarVariable name="der(state.q[32])" valueReference="3031" description="Model Exchange: time derivative of state.q[32]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="61"/>
+    </ScalarVariable>
+    <!-- 194 -->
+    <ScalarVariable name="der(state.q[33])" valueReference="3032" description="Model Exchange: time derivative of state.q[33]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="62"/>
+    </ScalarVariable>
+    <!-- 195 -->
+    <ScalarVariable name="der(state.q[34])" valueReference="3033" description="Model Exchange: time derivative of state.q[34]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="63"/>
+    </ScalarVariable>
+    <!-- 196 -->
+    <ScalarVariable name="der(state.q[35])" valueReference="3034" description="Model Exchange: time derivative of state.q[35]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="64"/>
+    </ScalarVariable>
+    <!-- 197 -->
+    <ScalarVariable name="der(state.q[36])" valueReference="3035" description="Model Exchange: time derivative of state.q[36]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="65"/>
+    </ScalarVariable>
+    <!-- 198 -->
+    <ScalarVariable name="der(state.q[37])" valueReference="3036" description="Model Exchange: time derivative of state.q[37]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="66"/>
+    </ScalarVariable>
+    <!-- 199 -->
+    <ScalarVariable name="der(state.q[38])" valueReference="3037" description="Model Exchange: time derivative of state.q[38]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="67"/>
+    </ScalarVariable>
+    <!-- 200 -->
+    <ScalarVariable name="der(state.q[39])" valueReference="3038" description="Model Exchange: time derivative of state.q[39]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="68"/>
+    </ScalarVariable>
+    <!-- 201 -->
+    <ScalarVariable name="der(state.q[40])" valueReference="3039" description="Model Exchange: time derivative of state.q[40]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="69"/>
+    </ScalarVariable>
+    <!-- 202 -->
+    <ScalarVariable name="der(state.q[41])" valueReference="3040" description="Model Exchange: time derivative of state.q[41]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="70"/>
+    </ScalarVariable>
+    <!-- 203 -->
+    <ScalarVariable name="der(state.q[42])" valueReference="3041" description="Model Exchange: time derivative of state.q[42]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="71"/>
+    </ScalarVariable>
+    <!-- 204 -->
+    <ScalarVariable name="der(state.q[43])" valueReference="3042" description="Model Exchange: time derivative of state.q[43]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="72"/>
+    </ScalarVariable>
+    <!-- 205 -->
+    <ScalarVariable name="der(state.q[44])" valueReference="3043" description="Model Exchange: time derivative of state.q[44]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="73"/>
+    </ScalarVariable>
+    <!-- 206 -->
+    <ScalarVariable name="der(state.q[45])" valueReference="3044" description="Model Exchange: time derivative of state.q[45]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="74"/>
+    </ScalarVariable>
+    <!-- 207 -->
+    <ScalarVariable name="der(state.q[46])" valueReference="3045" description="Model Exchange: time derivative of state.q[46]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="75"/>
+    </ScalarVariable>
+    <!-- 208 -->
+    <ScalarVariable name="der(state.q[47])" valueReference="3046" description="Model Exchange: time derivative of state.q[47]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="76"/>
+    </ScalarVariable>
+    <!-- 209 -->
+    <ScalarVariable name="der(state.q[48])" valueReference="3047" description="Model Exchange: time derivative of state.q[48]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="77"/>
+    </ScalarVariable>
+    <!-- 210 -->
+    <ScalarVariable name="der(state.q[49])" valueReference="3048" description="Model Exchange: time derivative of state.q[49]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="78"/>
+    </ScalarVariable>
+    <!-- 211 -->
+    <ScalarVariable name="der(state.q[50])" valueReference="3049" description="Model Exchange: time derivative of state.q[50]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="79"/>
+    </ScalarVariable>
+    <!-- 212 -->
+    <ScalarVariable name="der(state.q[51])" valueReference="3050" description="Model Exchange: time derivative of state.q[51]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="80"/>
+    </ScalarVariable>
+    <!-- 213 -->
+    <ScalarVariable name="der(state.q[52])" valueReference="3051" description="Model Exchange: time derivative of state.q[52]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="81"/>
+    </ScalarVariable>
+    <!-- 214 -->
+    <ScalarVariable name="der(state.q[53])" valueReference="3052" description="Model Exchange: time derivative of state.q[53]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="82"/>
+    </ScalarVariable>
+    <!-- 215 -->
+    <ScalarVariable name="der(state.q[54])" valueReference="3053" description="Model Exchange: time derivative of state.q[54]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="83"/>
+    </ScalarVariable>
+    <!-- 216 -->
+    <ScalarVariable name="der(state.q[55])" valueReference="3054" description="Model Exchange: time derivative of state.q[55]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="84"/>
+    </ScalarVariable>
+    <!-- 217 -->
+    <ScalarVariable name="der(state.q[56])" valueReference="3055" description="Model Exchange: time derivative of state.q[56]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="85"/>
+    </ScalarVariable>
+    <!-- 218 -->
+    <ScalarVariable name="der(state.q[57])" valueReference="3056" description="Model Exchange: time derivative of state.q[57]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="86"/>
+    </ScalarVariable>
+    <!-- 219 -->
+    <ScalarVariable name="der(state.q[58])" valueReference="3057" description="Model Exchange: time derivative of state.q[58]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="87"/>
+    </ScalarVariable>
+    <!-- 220 -->
+    <ScalarVariable name="der(state.q[59])" valueReference="3058" description="Model Exchange: time derivative of state.q[59]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="88"/>
+    </ScalarVariable>
+    <!-- 221 -->
+    <ScalarVariable name="der(state.q[60])" valueReference="3059" description="Model Exchange: time derivative of state.q[60]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="89"/>
+    </ScalarVariable>
+    <!-- 222 -->
+    <ScalarVariable name="der(state.q[61])" valueReference="3060" description="Model Exchange: time derivative of state.q[61]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="90"/>
+    </ScalarVariable>
+    <!-- 223 -->
+    <ScalarVariable name="der(state.q[62])" valueReference="3061" description="Model Exchange: time derivative of state.q[62]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="91"/>
+    </ScalarVariable>
+    <!-- 224 -->
+    <ScalarVariable name="der(state.q[63])" valueReference="3062" description="Model Exchange: time derivative of state.q[63]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="92"/>
+    </ScalarVariable>
+    <!-- 225 -->
+    <ScalarVariable name="der(state.q[64])" valueReference="3063" description="Model Exchange: time derivative of state.q[64]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="93"/>
+    </ScalarVariable>
+    <!-- 226 -->
+    <ScalarVariable name="der(state.q_rate[1])" valueReference="3064" description="Model Exchange: time derivative of state.q_rate[1]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="94"/>
+    </ScalarVariable>
+    <!-- 227 -->
+    <ScalarVariable name="der(state.q_rate[2])" valueReference="3065" description="Model Exchange: time derivative of state.q_rate[2]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="95"/>
+    </ScalarVariable>
+    <!-- 228 -->
+    <ScalarVariable name="der(state.q_rate[3])" valueReference="3066" description="Model Exchange: time derivative of state.q_rate[3]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="96"/>
+    </ScalarVariable>
+    <!-- 229 -->
+    <ScalarVariable name="der(state.q_rate[4])" valueReference="3067" description="Model Exchange: time derivative of state.q_rate[4]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="97"/>
+    </ScalarVariable>
+    <!-- 230 -->
+    <ScalarVariable name="der(state.q_rate[5])" valueReference="3068" description="Model Exchange: time derivative of state.q_rate[5]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="98"/>
+    </ScalarVariable>
+    <!-- 231 -->
+    <ScalarVariable name="der(state.q_rate[6])" valueReference="3069" description="Model Exchange: time derivative of state.q_rate[6]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="99"/>
+    </ScalarVariable>
+    <!-- 232 -->
+    <ScalarVariable name="der(state.q_rate[7])" valueReference="3070" description="Model Exchange: time derivative of state.q_rate[7]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="100"/>
+    </ScalarVariable>
+    <!-- 233 -->
+    <ScalarVariable name="der(state.q_rate[8])" valueReference="3071" description="Model Exchange: time derivative of state.q_rate[8]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="101"/>
+    </ScalarVariable>
+    <!-- 234 -->
+    <ScalarVariable name="der(state.q_rate[9])" valueReference="3072" description="Model Exchange: time derivative of state.q_rate[9]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="102"/>
+    </ScalarVariable>
+    <!-- 235 -->
+    <ScalarVariable name="der(state.q_rate[10])" valueReference="3073" description="Model Exchange: time derivative of state.q_rate[10]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="103"/>
+    </ScalarVariable>
+    <!-- 236 -->
+    <ScalarVariable name="der(state.q_rate[11])" valueReference="3074" description="Model Exchange: time derivative of state.q_rate[11]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="104"/>
+    </ScalarVariable>
+    <!-- 237 -->
+    <ScalarVariable name="der(state.q_rate[12])" valueReference="3075" description="Model Exchange: time derivative of state.q_rate[12]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="105"/>
+    </ScalarVariable>
+    <!-- 238 -->
+    <ScalarVariable name="der(state.q_rate[13])" valueReference="3076" description="Model Exchange: time derivative of state.q_rate[13]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="106"/>
+    </ScalarVariable>
+    <!-- 239 -->
+    <ScalarVariable name="der(state.q_rate[14])" valueReference="3077" description="Model Exchange: time derivative of state.q_rate[14]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="107"/>
+    </ScalarVariable>
+    <!-- 240 -->
+    <ScalarVariable name="der(state.q_rate[15])" valueReference="3078" description="Model Exchange: time derivative of state.q_rate[15]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="108"/>
+    </ScalarVariable>
+    <!-- 241 -->
+    <ScalarVariable name="der(state.q_rate[16])" valueReference="3079" description="Model Exchange: time derivative of state.q_rate[16]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="109"/>
+    </ScalarVariable>
+    <!-- 242 -->
+    <ScalarVariable name="der(state.q_rate[17])" valueReference="3080" description="Model Exchange: time derivative of state.q_rate[17]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="110"/>
+    </ScalarVariable>
+    <!-- 243 -->
+    <ScalarVariable name="der(state.q_rate[18])" valueReference="3081" description="Model Exchange: time derivative of state.q_rate[18]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="111"/>
+    </ScalarVariable>
+    <!-- 244 -->
+    <ScalarVariable name="der(state.q_rate[19])" valueReference="3082" description="Model Exchange: time derivative of state.q_rate[19]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="112"/>
+    </ScalarVariable>
+    <!-- 245 -->
+    <ScalarVariable name="der(state.q_rate[20])" valueReference="3083" description="Model Exchange: time derivative of state.q_rate[20]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="113"/>
+    </ScalarVariable>
+    <!-- 246 -->
+    <ScalarVariable name="der(state.q_rate[21])" valueReference="3084" description="Model Exchange: time derivative of state.q_rate[21]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="114"/>
+    </ScalarVariable>
+    <!-- 247 -->
+    <ScalarVariable name="der(state.q_rate[22])" valueReference="3085" description="Model Exchange: time derivative of state.q_rate[22]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="115"/>
+    </ScalarVariable>
+    <!-- 248 -->
+    <ScalarVariable name="der(state.q_rate[23])" valueReference="3086" description="Model Exchange: time derivative of state.q_rate[23]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="116"/>
+    </ScalarVariable>
+    <!-- 249 -->
+    <ScalarVariable name="der(state.q_rate[24])" valueReference="3087" description="Model Exchange: time derivative of state.q_rate[24]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="117"/>
+    </ScalarVariable>
+    <!-- 250 -->
+    <ScalarVariable name="der(state.q_rate[25])" valueReference="3088" description="Model Exchange: time derivative of state.q_rate[25]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="118"/>
+    </ScalarVariable>
+    <!-- 251 -->
+    <ScalarVariable name="der(state.q_rate[26])" valueReference="3089" description="Model Exchange: time derivative of state.q_rate[26]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="119"/>
+    </ScalarVariable>
+    <!-- 252 -->
+    <ScalarVariable name="der(state.q_rate[27])" valueReference="3090" description="Model Exchange: time derivative of state.q_rate[27]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="120"/>
+    </ScalarVariable>
+    <!-- 253 -->
+    <ScalarVariable name="der(state.q_rate[28])" valueReference="3091" description="Model Exchange: time derivative of state.q_rate[28]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="121"/>
+    </ScalarVariable>
+    <!-- 254 -->
+    <ScalarVariable name="der(state.q_rate[29])" valueReference="3092" description="Model Exchange: time derivative of state.q_rate[29]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="122"/>
+    </ScalarVariable>
+    <!-- 255 -->
+    <ScalarVariable name="der(state.q_rate[30])" valueReference="3093" description="Model Exchange: time derivative of state.q_rate[30]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="123"/>
+    </ScalarVariable>
+    <!-- 256 -->
+    <ScalarVariable name="der(state.q_rate[31])" valueReference="3094" description="Model Exchange: time derivative of state.q_rate[31]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="124"/>
+    </ScalarVariable>
+    <!-- 257 -->
+    <ScalarVariable name="der(state.q_rate[32])" valueReference="3095" description="Model Exchange: time derivative of state.q_rate[32]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="125"/>
+    </ScalarVariable>
+    <!-- 258 -->
+    <ScalarVariable name="der(state.q_rate[33])" valueReference="3096" description="Model Exchange: time derivative of state.q_rate[33]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="126"/>
+    </ScalarVariable>
+    <!-- 259 -->
+    <ScalarVariable name="der(state.q_rate[34])" valueReference="3097" description="Model Exchange: time derivative of state.q_rate[34]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="127"/>
+    </ScalarVariable>
+    <!-- 260 -->
+    <ScalarVariable name="der(state.q_rate[35])" valueReference="3098" description="Model Exchange: time derivative of state.q_rate[35]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="128"/>
+    </ScalarVariable>
+    <!-- 261 -->
+    <ScalarVariable name="der(state.q_rate[36])" valueReference="3099" description="Model Exchange: time derivative of state.q_rate[36]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="129"/>
+    </ScalarVariable>
+    <!-- 262 -->
+    <ScalarVariable name="der(state.q_rate[37])" valueReference="3100" description="Model Exchange: time derivative of state.q_rate[37]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="130"/>
+    </ScalarVariable>
+    <!-- 263 -->
+    <ScalarVariable name="der(state.q_rate[38])" valueReference="3101" description="Model Exchange: time derivative of state.q_rate[38]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="131"/>
+    </ScalarVariable>
+    <!-- 264 -->
+    <ScalarVariable name="der(state.q_rate[39])" valueReference="3102" description="Model Exchange: time derivative of state.q_rate[39]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="132"/>
+    </ScalarVariable>
+    <!-- 265 -->
+    <ScalarVariable name="der(state.q_rate[40])" valueReference="3103" description="Model Exchange: time derivative of state.q_rate[40]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="133"/>
+    </ScalarVariable>
+    <!-- 266 -->
+    <ScalarVariable name="der(state.q_rate[41])" valueReference="3104" description="Model Exchange: time derivative of state.q_rate[41]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="134"/>
+    </ScalarVariable>
+    <!-- 267 -->
+    <ScalarVariable name="der(state.q_rate[42])" valueReference="3105" description="Model Exchange: time derivative of state.q_rate[42]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="135"/>
+    </ScalarVariable>
+    <!-- 268 -->
+    <ScalarVariable name="der(state.q_rate[43])" valueReference="3106" description="Model Exchange: time derivative of state.q_rate[43]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="136"/>
+    </ScalarVariable>
+    <!-- 269 -->
+    <ScalarVariable name="der(state.q_rate[44])" valueReference="3107" description="Model Exchange: time derivative of state.q_rate[44]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="137"/>
+    </ScalarVariable>
+    <!-- 270 -->
+    <ScalarVariable name="der(state.q_rate[45])" valueReference="3108" description="Model Exchange: time derivative of state.q_rate[45]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="138"/>
+    </ScalarVariable>
+    <!-- 271 -->
+    <ScalarVariable name="der(state.q_rate[46])" valueReference="3109" description="Model Exchange: time derivative of state.q_rate[46]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="139"/>
+    </ScalarVariable>
+    <!-- 272 -->
+    <ScalarVariable name="der(state.q_rate[47])" valueReference="3110" description="Model Exchange: time derivative of state.q_rate[47]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="140"/>
+    </ScalarVariable>
+    <!-- 273 -->
+    <ScalarVariable name="der(state.q_rate[48])" valueReference="3111" description="Model Exchange: time derivative of state.q_rate[48]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="141"/>
+    </ScalarVariable>
+    <!-- 274 -->
+    <ScalarVariable name="der(state.q_rate[49])" valueReference="3112" description="Model Exchange: time derivative of state.q_rate[49]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="142"/>
+    </ScalarVariable>
+    <!-- 275 -->
+    <ScalarVariable name="der(state.q_rate[50])" valueReference="3113" description="Model Exchange: time derivative of state.q_rate[50]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="143"/>
+    </ScalarVariable>
+    <!-- 276 -->
+    <ScalarVariable name="der(state.q_rate[51])" valueReference="3114" description="Model Exchange: time derivative of state.q_rate[51]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="144"/>
+    </ScalarVariable>
+    <!-- 277 -->
+    <ScalarVariable name="der(state.q_rate[52])" valueReference="3115" description="Model Exchange: time derivative of state.q_rate[52]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="145"/>
+    </ScalarVariable>
+    <!-- 278 -->
+    <ScalarVariable name="der(state.q_rate[53])" valueReference="3116" description="Model Exchange: time derivative of state.q_rate[53]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="146"/>
+    </ScalarVariable>
+    <!-- 279 -->
+    <ScalarVariable name="der(state.q_rate[54])" valueReference="3117" description="Model Exchange: time derivative of state.q_rate[54]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="147"/>
+    </ScalarVariable>
+    <!-- 280 -->
+    <ScalarVariable name="der(state.q_rate[55])" valueReference="3118" description="Model Exchange: time derivative of state.q_rate[55]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="148"/>
+    </ScalarVariable>
+    <!-- 281 -->
+    <ScalarVariable name="der(state.q_rate[56])" valueReference="3119" description="Model Exchange: time derivative of state.q_rate[56]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="149"/>
+    </ScalarVariable>
+    <!-- 282 -->
+    <ScalarVariable name="der(state.q_rate[57])" valueReference="3120" description="Model Exchange: time derivative of state.q_rate[57]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="150"/>
+    </ScalarVariable>
+    <!-- 283 -->
+    <ScalarVariable name="der(state.q_rate[58])" valueReference="3121" description="Model Exchange: time derivative of state.q_rate[58]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="151"/>
+    </ScalarVariable>
+    <!-- 284 -->
+    <ScalarVariable name="der(state.q_rate[59])" valueReference="3122" description="Model Exchange: time derivative of state.q_rate[59]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="152"/>
+    </ScalarVariable>
+    <!-- 285 -->
+    <ScalarVariable name="der(state.q_rate[60])" valueReference="3123" description="Model Exchange: time derivative of state.q_rate[60]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="153"/>
+    </ScalarVariable>
+    <!-- 286 -->
+    <ScalarVariable name="der(state.q_rate[61])" valueReference="3124" description="Model Exchange: time derivative of state.q_rate[61]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="154"/>
+    </ScalarVariable>
+    <!-- 287 -->
+    <ScalarVariable name="der(state.q_rate[62])" valueReference="3125" description="Model Exchange: time derivative of state.q_rate[62]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="155"/>
+    </ScalarVariable>
+    <!-- 288 -->
+    <ScalarVariable name="der(state.q_rate[63])" valueReference="3126" description="Model Exchange: time derivative of state.q_rate[63]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="156"/>
+    </ScalarVariable>
+    <!-- 289 -->
+    <ScalarVariable name="der(state.q_rate[64])" valueReference="3127" description="Model Exchange: time derivative of state.q_rate[64]" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="157"/>
+    </ScalarVariable>
+    <!-- 290 -->
+    <ScalarVariable name="der(state.u)" valueReference="3128" description="Model Exchange: time derivative of state.u" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="158"/>
+    </ScalarVariable>
+    <!-- 291 -->
+    <ScalarVariable name="der(state.theta)" valueReference="3129" description="Model Exchange: time derivative of state.theta" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s" derivative="159"/>
+    </ScalarVariable>
+    <!-- 292 -->
+    <ScalarVariable name="der(state.u_rate)" valueReference="3130" description="Model Exchange: time derivative of state.u_rate" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="160"/>
+    </ScalarVariable>
+    <!-- 293 -->
+    <ScalarVariable name="der(state.theta_rate)" valueReference="3131" description="Model Exchange: time derivative of state.theta_rate" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s2" derivative="161"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="17" dependencies=""/>
-      <Unknown index="18" dependencies=""/>
-      <Unknown index="19" dependencies=""/>
-      <Unknown index="20" dependencies=""/>
-      <Unknown index="21" dependencies=""/>
-      <Unknown index="22" dependencies=""/>
-      <Unknown index="23" dependencies=""/>
+      <Unknown index="17"/>
+      <Unknown index="18"/>
+      <Unknown index="19" dependencies="30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76 77 78 79 80 81 82 83 84 85 86 87 88 89 90 91 92 93"/>
+      <Unknown index="20" dependencies="158"/>
+      <Unknown index="21" dependencies="159"/>
+      <Unknown index="22"/>
+      <Unknown index="23" dependencies="30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76 77 78 79 80 81 82 83 84 85 86 87 88 89 90 91 92 93"/>
       <Unknown index="24" dependencies=""/>
       <Unknown index="25" dependencies=""/>
-      <Unknown index="26" dependencies=""/>
-      <Unknown index="27" dependencies=""/>
-      <Unknown index="28" dependencies=""/>
-      <Unknown index="29" dependencies=""/>
+      <Unknown index="26" dependencies="94 95 96 97 98 99 100 101 102 103 104 105 106 107 108 109 110 111 112 113 114 115 116 117 118 119 120 121 122 123 124 125 126 127 128 129 130 131 132 133 134 135 136 137 138 139 140 141 142 143 144 145 146 147 148 149 150 151 152 153 154 155 156 157"/>
+      <Unknown index="27" dependencies="160"/>
+      <Unknown index="28" dependencies="161"/>
+      <Unknown index="29" dependencies="30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76 77 78 79 80 81 82 83 84 85 86 87 88 89 90 91 92 93"/>
     </Outputs>
+    <Derivatives>
+      <Unknown index="162" dependencies="94"/>
+      <Unknown index="163" dependencies="95"/>
+      <Unknown index="164" dependencies="96"/>
+      <Unknown index="165" dependencies="97"/>
+      <Unknown index="166" dependencies="98"/>
+      <Unknown index="167" dependencies="99"/>
+      <Unknown index="168" dependencies="100"/>
+      <Unknown index="169" dependencies="101"/>
+      <Unknown index="170" dependencies="102"/>
+      <Unknown index="171" dependencies="103"/>
+      <Unknown index="172" dependencies="104"/>
+      <Unknown index="173" dependencies="105"/>
+      <Unknown index="174" dependencies="106"/>
+      <Unknown index="175" dependencies="107"/>
+      <Unknown index="176" dependencies="108"/>
+      <Unknown index="177" dependencies="109"/>
+      <Unknown index="178" dependencies="110"/>
+      <Unknown index="179" dependencies="111"/>
+      <Unknown index="180" dependencies="112"/>
+      <Unknown index="181" dependencies="113"/>
+      <Unknown index="182" dependencies="114"/>
+      <Unknown index="183" dependencies="115"/>
+      <Unknown index="184" dependencies="116"/>
+      <Unknown index="185" dependencies="117"/>
+      <Unknown index="186" dependencies="118"/>
+      <Unknown index="187" dependencies="119"/>
+      <Unknown index="188" dependencies="120"/>
+      <Unknown index="189" dependencies="121"/>
+      <Unknown index="190" dependencies="122"/>
+      <Unknown index="191" dependencies="123"/>
+      <Unknown index="192" dependencies="124"/>
+      <Unknown index="193" dependencies="125"/>
+      <Unknown index="194" dependencies="126"/>
+      <Unknown index="195" dependencies="127"/>
+      <Unknown index="196" dependencies="128"/>
+      <Unknown index="197" dependencies="129"/>
+      <Unknown index="198" dependencies="130"/>
+      <Unknown index="199" dependencies="131"/>
+      <Unknown index="200" dependencies="132"/>
+      <Unknown index="201" dependencies="133"/>
+      <Unknown index="202" dependencies="134"/>
+      <Unknown index="203" dependencies="135"/>
+      <Unknown index="204" dependencies="136"/>
+      <Unknown index="205" dependencies="137"/>
+      <Unknown index="206" dependencies="138"/>
+      <Unknown index="207" dependencies="139"/>
+      <Unknown index="208" dependencies="140"/>
+      <Unknown index="209" dependencies="141"/>
+      <Unknown index="210" dependencies="142"/>
+      <Unknown index="211" dependencies="143"/>
+      <Unknown index="212" dependencies="144"/>
+      <Unknown index="213" dependencies="145"/>
+      <Unknown index="214" dependencies="146"/>
+      <Unknown index="215" dependencies="147"/>
+      <Unknown index="216" dependencies="148"/>
+      <Unknown index="217" dependencies="149"/>
+      <Unknown index="218" dependencies="150"/>
+      <Unknown index="219" dependencies="151"/>
+      <Unknown index="220" dependencies="152"/>
+      <Unknown index="221" dependencies="153"/>
+      <Unknown index="222" dependencies="154"/>
+      <Unknown index="223" dependencies="155"/>
+      <Unknown index="224" dependencies="156"/>
+      <Unknown index="225" dependencies="157"/>
+      <Unknown index="226"/>
+      <Unknown index="227"/>
+      <Unknown index="228"/>
+      <Unknown index="229"/>
+      <Unknown index="230"/>
+      <Unknown index="231"/>
+      <Unknown index="232"/>
+      <Unknown index="233"/>
+      <Unknown index="234"/>
+      <Unknown index="235"/>
+      <Unknown index="236"/>
+      <Unknown index="237"/>
+      <Unknown index="238"/>
+      <Unknown index="239"/>
+      <Unknown index="240"/>
+      <Unknown index="241"/>
+      <Unknown index="242"/>
+      <Unknown index="243"/>
+      <Unknown index="244"/>
+      <Unknown index="245"/>
+      <Unknown index="246"/>
+      <Unknown index="247"/>
+      <Unknown index="248"/>
+      <Unknown index="249"/>
+      <Unknown index="250"/>
+      <Unknown index="251"/>
+      <Unknown index="252"/>
+      <Unknown index="253"/>
+      <Unknown index="254"/>
+      <Unknown index="255"/>
+      <Unknown index="256"/>
+      <Unknown index="257"/>
+      <Unknown index="258"/>
+      <Unknown index="259"/>
+      <Unknown index="260"/>
+      <Unknown index="261"/>
+      <Unknown index="262"/>
+      <Unknown index="263"/>
+      <Unknown index="264"/>
+      <Unknown index="265"/>
+      <Unknown index="266"/>
+      <Unknown index="267"/>
+      <Unknown index="268"/>
+      <Unknown index="269"/>
+      <Unknown index="270"/>
+      <Unknown index="271"/>
+      <Unknown index="272"/>
+      <Unknown index="273"/>
+      <Unknown index="274"/>
+      <Unknown index="275"/>
+      <Unknown index="276"/>
+      <Unknown index="277"/>
+      <Unknown index="278"/>
+      <Unknown index="279"/>
+      <Unknown index="280"/>
+      <Unknown index="281"/>
+      <Unknown index="282"/>
+      <Unknown index="283"/>
+      <Unknown index="284"/>
+      <Unknown index="285"/>
+      <Unknown index="286"/>
+      <Unknown index="287"/>
+      <Unknown index="288"/>
+      <Unknown index="289"/>
+      <Unknown index="290" dependencies="160"/>
+      <Unknown index="291" dependencies="161"/>
+      <Unknown index="292"/>
+      <Unknown index="293"/>
+    </Derivatives>
     <InitialUnknowns>
       <Unknown index="17"/>
       <Unknown index="18"/>
@@ -194,6 +1394,270 @@
       <Unknown index="27"/>
       <Unknown index="28"/>
       <Unknown index="29"/>
+      <Unknown index="30"/>
+      <Unknown index="31"/>
+      <Unknown index="32"/>
+      <Unknown index="33"/>
+      <Unknown index="34"/>
+      <Unknown index="35"/>
+      <Unknown index="36"/>
+      <Unknown index="37"/>
+      <Unknown index="38"/>
+      <Unknown index="39"/>
+      <Unknown index="40"/>
+      <Unknown index="41"/>
+      <Unknown index="42"/>
+      <Unknown index="43"/>
+      <Unknown index="44"/>
+      <Unknown index="45"/>
+      <Unknown index="46"/>
+      <Unknown index="47"/>
+      <Unknown index="48"/>
+      <Unknown index="49"/>
+      <Unknown index="50"/>
+      <Unknown index="51"/>
+      <Unknown index="52"/>
+      <Unknown index="53"/>
+      <Unknown index="54"/>
+      <Unknown index="55"/>
+      <Unknown index="56"/>
+      <Unknown index="57"/>
+      <Unknown index="58"/>
+      <Unknown index="59"/>
+      <Unknown index="60"/>
+      <Unknown index="61"/>
+      <Unknown index="62"/>
+      <Unknown index="63"/>
+      <Unknown index="64"/>
+      <Unknown index="65"/>
+      <Unknown index="66"/>
+      <Unknown index="67"/>
+      <Unknown index="68"/>
+      <Unknown index="69"/>
+      <Unknown index="70"/>
+      <Unknown index="71"/>
+      <Unknown index="72"/>
+      <Unknown index="73"/>
+      <Unknown index="74"/>
+      <Unknown index="75"/>
+      <Unknown index="76"/>
+      <Unknown index="77"/>
+      <Unknown index="78"/>
+      <Unknown index="79"/>
+      <Unknown index="80"/>
+      <Unknown index="81"/>
+      <Unknown index="82"/>
+      <Unknown index="83"/>
+      <Unknown index="84"/>
+      <Unknown index="85"/>
+      <Unknown index="86"/>
+      <Unknown index="87"/>
+      <Unknown index="88"/>
+      <Unknown index="89"/>
+      <Unknown index="90"/>
+      <Unknown index="91"/>
+      <Unknown index="92"/>
+      <Unknown index="93"/>
+      <Unknown index="94"/>
+      <Unknown index="95"/>
+      <Unknown index="96"/>
+      <Unknown index="97"/>
+      <Unknown index="98"/>
+      <Unknown index="99"/>
+      <Unknown index="100"/>
+      <Unknown index="101"/>
+      <Unknown index="102"/>
+      <Unknown index="103"/>
+      <Unknown index="104"/>
+      <Unknown index="105"/>
+      <Unknown index="106"/>
+      <Unknown index="107"/>
+      <Unknown index="108"/>
+      <Unknown index="109"/>
+      <Unknown index="110"/>
+      <Unknown index="111"/>
+      <Unknown index="112"/>
+      <Unknown index="113"/>
+      <Unknown index="114"/>
+      <Unknown index="115"/>
+      <Unknown index="116"/>
+      <Unknown index="117"/>
+      <Unknown index="118"/>
+      <Unknown index="119"/>
+      <Unknown index="120"/>
+      <Unknown index="121"/>
+      <Unknown index="122"/>
+      <Unknown index="123"/>
+      <Unknown index="124"/>
+      <Unknown index="125"/>
+      <Unknown index="126"/>
+      <Unknown index="127"/>
+      <Unknown index="128"/>
+      <Unknown index="129"/>
+      <Unknown index="130"/>
+      <Unknown index="131"/>
+      <Unknown index="132"/>
+      <Unknown index="133"/>
+      <Unknown index="134"/>
+      <Unknown index="135"/>
+      <Unknown index="136"/>
+      <Unknown index="137"/>
+      <Unknown index="138"/>
+      <Unknown index="139"/>
+      <Unknown index="140"/>
+      <Unknown index="141"/>
+      <Unknown index="142"/>
+      <Unknown index="143"/>
+      <Unknown index="144"/>
+      <Unknown index="145"/>
+      <Unknown index="146"/>
+      <Unknown index="147"/>
+      <Unknown index="148"/>
+      <Unknown index="149"/>
+      <Unknown index="150"/>
+      <Unknown index="151"/>
+      <Unknown index="152"/>
+      <Unknown index="153"/>
+      <Unknown index="154"/>
+      <Unknown index="155"/>
+      <Unknown index="156"/>
+      <Unknown index="157"/>
+      <Unknown index="158"/>
+      <Unknown index="159"/>
+      <Unknown index="160"/>
+      <Unknown index="161"/>
+      <Unknown index="162"/>
+      <Unknown index="163"/>
+      <Unknown index="164"/>
+      <Unknown index="165"/>
+      <Unknown index="166"/>
+      <Unknown index="167"/>
+      <Unknown index="168"/>
+      <Unknown index="169"/>
+      <Unknown index="170"/>
+      <Unknown index="171"/>
+      <Unknown index="172"/>
+      <Unknown index="173"/>
+      <Unknown index="174"/>
+      <Unknown index="175"/>
+      <Unknown index="176"/>
+      <Unknown index="177"/>
+      <Unknown index="178"/>
+      <Unknown index="179"/>
+      <Unknown index="180"/>
+      <Unknown index="181"/>
+      <Unknown index="182"/>
+      <Unknown index="183"/>
+      <Unknown index="184"/>
+      <Unknown index="185"/>
+      <Unknown index="186"/>
+      <Unknown index="187"/>
+      <Unknown index="188"/>
+      <Unknown index="189"/>
+      <Unknown index="190"/>
+      <Unknown index="191"/>
+      <Unknown index="192"/>
+      <Unknown index="193"/>
+      <Unknown index="194"/>
+      <Unknown index="195"/>
+      <Unknown index="196"/>
+      <Unknown index="197"/>
+      <Unknown index="198"/>
+      <Unknown index="199"/>
+      <Unknown index="200"/>
+      <Unknown index="201"/>
+      <Unknown index="202"/>
+      <Unknown index="203"/>
+      <Unknown index="204"/>
+      <Unknown index="205"/>
+      <Unknown index="206"/>
+      <Unknown index="207"/>
+      <Unknown index="208"/>
+      <Unknown index="209"/>
+      <Unknown index="210"/>
+      <Unknown index="211"/>
+      <Unknown index="212"/>
+      <Unknown index="213"/>
+      <Unknown index="214"/>
+      <Unknown index="215"/>
+      <Unknown index="216"/>
+      <Unknown index="217"/>
+      <Unknown index="218"/>
+      <Unknown index="219"/>
+      <Unknown index="220"/>
+      <Unknown index="221"/>
+      <Unknown index="222"/>
+      <Unknown index="223"/>
+      <Unknown index="224"/>
+      <Unknown index="225"/>
+      <Unknown index="226"/>
+      <Unknown index="227"/>
+      <Unknown index="228"/>
+      <Unknown index="229"/>
+      <Unknown index="230"/>
+      <Unknown index="231"/>
+      <Unknown index="232"/>
+      <Unknown index="233"/>
+      <Unknown index="234"/>
+      <Unknown index="235"/>
+      <Unknown index="236"/>
+      <Unknown index="237"/>
+      <Unknown index="238"/>
+      <Unknown index="239"/>
+      <Unknown index="240"/>
+      <Unknown index="241"/>
+      <Unknown index="242"/>
+      <Unknown index="243"/>
+      <Unknown index="244"/>
+      <Unknown index="245"/>
+      <Unknown index="246"/>
+      <Unknown index="247"/>
+      <Unknown index="248"/>
+      <Unknown index="249"/>
+      <Unknown index="250"/>
+      <Unknown index="251"/>
+      <Unknown index="252"/>
+      <Unknown index="253"/>
+      <Unknown index="254"/>
+      <Unknown index="255"/>
+      <Unknown index="256"/>
+      <Unknown index="257"/>
+      <Unknown index="258"/>
+      <Unknown index="259"/>
+      <Unknown index="260"/>
+      <Unknown index="261"/>
+      <Unknown index="262"/>
+      <Unknown index="263"/>
+      <Unknown index="264"/>
+      <Unknown index="265"/>
+      <Unknown index="266"/>
+      <Unknown index="267"/>
+      <Unknown index="268"/>
+      <Unknown index="269"/>
+      <Unknown index="270"/>
+      <Unknown index="271"/>
+      <Unknown index="272"/>
+      <Unknown index="273"/>
+      <Unknown index="274"/>
+      <Unknown index="275"/>
+      <Unknown index="276"/>
+      <Unknown index="277"/>
+      <Unknown index="278"/>
+      <Unknown index="279"/>
+      <Unknown index="280"/>
+      <Unknown index="281"/>
+      <Unknown index="282"/>
+      <Unknown index="283"/>
+      <Unknown index="284"/>
+      <Unknown index="285"/>
+      <Unknown index="286"/>
+      <Unknown index="287"/>
+      <Unknown index="288"/>
+      <Unknown index="289"/>
+      <Unknown index="290"/>
+      <Unknown index="291"/>
+      <Unknown index="292"/>
+      <Unknown index="293"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

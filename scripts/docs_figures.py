@@ -460,8 +460,18 @@ def variables(md: ET.Element) -> list[dict]:
 
 def index_letter(prefix: str) -> str:
     """Vehicles are counted by j, as in trains.md and the CLI's columns; sections by k, as in
-    vbi check; everything else by i."""
+    vbi check; modes (Model Exchange states) by n and vehicle DOFs by k; everything else by
+    i."""
+    bare = prefix.removeprefix("der(")
+    if bare.startswith("state.q"):
+        return "n"
+    if bare.startswith("state.y"):
+        return "k"
     return {"vehicle": "j", "section": "k"}.get(prefix, "i")
+
+
+# An indexed name: prefix[index]suffix (load[1].force, state.q[1], der(state.q[1])).
+INDEXED = r"([\w.(]+?)\[(\d+)\](.*)"
 
 
 def collapse(names: list[str]) -> str:
@@ -470,7 +480,7 @@ def collapse(names: list[str]) -> str:
     items: list[list] = []  # [text, indices, index letter]
     seen: dict[tuple, list] = {}
     for n in names:
-        m = re.fullmatch(r"(\w+)\[(\d+)\](.*)", n)
+        m = re.fullmatch(INDEXED, n)
         if not m:
             items.append([f"`{n}`", "", ""])
             continue
@@ -532,7 +542,7 @@ def fmu_variables(ctx: Context, fmu: str) -> str:
     rows, done = [], set()
     vs = variables(md)
     for v in vs:
-        m = re.fullmatch(r"(\w+)\[(\d+)\](.*)", v["name"])
+        m = re.fullmatch(INDEXED, v["name"])
         name, desc = v["name"], v["description"]
         if m:
             letter = index_letter(m.group(1))
@@ -550,18 +560,28 @@ def fmu_variables(ctx: Context, fmu: str) -> str:
             desc = re.sub(r"\bsection 1\b", "section k", desc, count=1)
             desc = desc.replace("section[1]", "section[k]")
             desc = desc.replace("the rear (1) axle", "axle i (1 = rear, 2 = front)")
+            # Model Exchange states: mode n, vehicle DOF k.
+            desc = desc.replace("q_1", "q_n").replace("sin(1*pi", "sin(n*pi")
+            desc = re.sub(r"\bDOF 1\b", "DOF k", desc)
+            desc = re.sub(r"\[1\]\)?$", lambda mm: f"[{letter}]" + mm.group(0)[3:], desc)
         start = v["start"] if v["start"] is not None else ""
         if start and v["type"] == "Real":
             start = compact(float(start))
         rows.append([f"`{name}`", v["causality"], v["type"], v["unit"] or "–", start or "–",
                      desc])
+    me = md.find("ModelExchange")
+    me_text = ("" if me is None else
+               f" Model Exchange: {len(md.find('ModelStructure').find('Derivatives'))} "
+               f"continuous states, providesDirectionalDerivative "
+               f"{me.get('providesDirectionalDerivative')}, canGetAndSetFMUstate "
+               f"{me.get('canGetAndSetFMUstate')}.")
     head = (f"`{cs.get('modelIdentifier')}`: DefaultExperiment startTime {de.get('startTime')}, "
             f"stopTime {de.get('stopTime')} s, stepSize {de.get('stepSize')} s; "
             f"canInterpolateInputs {cs.get('canInterpolateInputs')}, "
             f"maxOutputDerivativeOrder {cs.get('maxOutputDerivativeOrder')}, "
             f"canGetAndSetFMUstate {cs.get('canGetAndSetFMUstate')}, "
             f"canSerializeFMUstate {cs.get('canSerializeFMUstate')}; "
-            f"{len(variables(md))} variables.")
+            f"{len(variables(md))} variables.{me_text}")
     return head + "\n\n" + table(["name", "causality", "type", "unit", "start", "description"],
                                  rows)
 

@@ -77,7 +77,12 @@ fn model_description_parses_and_matches_the_contract() {
     assert_eq!(md.variable_naming_convention.as_deref(), Some("structured"));
     let cs = md.co_simulation.as_ref().expect("CoSimulation element");
     assert_eq!(cs.model_identifier, "VehicleBridge");
-    assert!(md.model_exchange.is_none());
+    let me = md.model_exchange.as_ref().expect("ModelExchange element");
+    assert_eq!(me.model_identifier, "VehicleBridge");
+    assert_eq!(
+        md.model_structure.derivatives.unknowns.len(),
+        vbi::models::vehicle_bridge::STATES
+    );
     for &p in vbi::physics::ParamId::ALL {
         vr(&import, p.name());
     }

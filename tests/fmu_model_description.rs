@@ -166,7 +166,20 @@ fn contract_attributes() {
     ] {
         assert!(x.contains(needle), "missing {needle}");
     }
-    assert!(!x.contains("<ModelExchange"));
+    // Model Exchange for the closed models only.
+    for needle in [
+        "<ModelExchange\n    modelIdentifier=\"VehicleBridge\"",
+        "providesDirectionalDerivative=\"true\"/>\n  <CoSimulation",
+        "completedIntegratorStepNotNeeded=\"true\"",
+    ] {
+        assert!(x.contains(needle), "missing {needle}");
+    }
+    for kind in [common::ModelKind::Bridge, common::ModelKind::Vehicle2DOF] {
+        assert!(!kind
+            .model_description_xml()
+            .unwrap()
+            .contains("<ModelExchange"));
+    }
     // Every parameter: fixed, exact, with a start value.
     for &p in vbi::physics::ParamId::ALL {
         let at = x

@@ -73,6 +73,16 @@ fn exports_exactly_the_fmi2_functions() {
         "fmi2GetIntegerStatus",
         "fmi2GetBooleanStatus",
         "fmi2GetStringStatus",
+        "fmi2SetTime",
+        "fmi2SetContinuousStates",
+        "fmi2EnterEventMode",
+        "fmi2NewDiscreteStates",
+        "fmi2EnterContinuousTimeMode",
+        "fmi2CompletedIntegratorStep",
+        "fmi2GetDerivatives",
+        "fmi2GetEventIndicators",
+        "fmi2GetContinuousStates",
+        "fmi2GetNominalsOfContinuousStates",
     ];
     expected.sort();
     assert_eq!(names, expected);
@@ -105,12 +115,18 @@ fn instantiate_refuses_bad_arguments() {
             .any(|e| e.message.contains("GUID") && e.status == 3),
         "{log:?}"
     );
-    // Model Exchange.
-    let log = Raw::try_new("me", 0, &guid(), false).err().expect("null");
-    assert!(
-        log.iter().any(|e| e.message.contains("ModelExchange")),
-        "{log:?}"
-    );
+    // Model Exchange for the halves, which implement Co-Simulation only.
+    for kind in [common::ModelKind::Bridge, common::ModelKind::Vehicle2DOF] {
+        let log = Raw::try_new("me", 0, &common::guid_of(kind), false)
+            .err()
+            .expect("null");
+        assert!(
+            log.iter().any(|e| e.message.contains("fmi2ModelExchange")
+                && e.message.contains("Co-Simulation only")
+                && e.message.contains(kind.identifier())),
+            "{log:?}"
+        );
+    }
     // Not an fmi2Type.
     let log = Raw::try_new("seven", 7, &guid(), false)
         .err()

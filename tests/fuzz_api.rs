@@ -163,6 +163,9 @@ struct Model {
     outputs: Vec<u32>,
     /// String parameters.
     strings: Vec<u32>,
+    /// Model Exchange: the continuous states and their derivatives (empty for the halves).
+    states: Vec<u32>,
+    derivatives: Vec<u32>,
     /// Value references that are not in the table.
     unknown: Vec<u32>,
 }
@@ -171,6 +174,7 @@ impl Model {
     fn build(kind: ModelKind) -> Model {
         let (mut params, mut inputs, mut outputs) = (Vec::new(), Vec::new(), Vec::new());
         let mut strings = Vec::new();
+        let (mut states, mut derivatives) = (Vec::new(), Vec::new());
         for v in kind.table() {
             match v.causality {
                 _ if v.kind == vbi::fmi2::model::VarType::String => strings.push(v.vr),
@@ -179,6 +183,8 @@ impl Model {
                 }
                 Causality::Input => inputs.push(v.vr),
                 Causality::Output => outputs.push(v.vr),
+                Causality::Local if v.derivative.is_some() => derivatives.push(v.vr),
+                Causality::Local => states.push(v.vr),
             }
         }
         let known: Vec<u32> = params
@@ -187,6 +193,8 @@ impl Model {
             .chain(inputs.iter().copied())
             .chain(outputs.iter().copied())
             .chain(strings.iter().copied())
+            .chain(states.iter().copied())
+            .chain(derivatives.iter().copied())
             .collect();
         let n = ParamId::ALL.len() as u32;
         let o = 1000 + output_vrs().len() as u32;
@@ -216,8 +224,15 @@ impl Model {
             inputs,
             outputs,
             strings,
+            states,
+            derivatives,
             unknown,
         }
+    }
+
+    /// `numberOfContinuousStates` (0: Co-Simulation only).
+    fn nx(&self) -> usize {
+        self.states.len()
     }
 
     fn param(&self, vr: u32) -> Option<ParamId> {
@@ -433,6 +448,88 @@ fn normal_run(api: &Api, c: Fmi2Component, kind: ModelKind) -> Result<Vec<u64>, 
     }
 }
 
+/// A normal Model Exchange run (models with states): initialization, the event update,
+/// explicit Euler steps through the ME calls with an event update at every time event, the
+/// states, derivatives and outputs as bit patterns.
+fn normal_me_run(api: &Api, c: Fmi2Component, kind: ModelKind) -> Result<Vec<u64>, String> {
+    let m = model(kind);
+    let nx = m.nx();
+    let check = |what: &str, s: Fmi2Status| {
+        if s == Fmi2Status::Ok {
+            Ok(())
+        } else {
+            Err(format!("{what} {s:?}"))
+        }
+    };
+    unsafe {
+        check(
+            "SetupExperiment",
+            (api.fmi2SetupExperiment)(c, 0, 0.0, 0.0, 0, 0.0),
+        )?;
+        check(
+            "EnterInitializationMode",
+            (api.fmi2EnterInitializationMode)(c),
+        )?;
+        check(
+            "ExitInitializationMode",
+            (api.fmi2ExitInitializationMode)(c),
+        )?;
+        let mut info = std::mem::zeroed::<vbi::fmi2::types::Fmi2EventInfo>();
+        check(
+            "NewDiscreteStates",
+            (api.fmi2NewDiscreteStates)(c, &mut info),
+        )?;
+        check(
+            "EnterContinuousTimeMode",
+            (api.fmi2EnterContinuousTimeMode)(c),
+        )?;
+        let (mut x, mut dx) = (vec![0.0; nx], vec![0.0; nx]);
+        let mut v = vec![0.0; m.outputs.len()];
+        let mut out = Vec::new();
+        let mut t = 0.0;
+        let h = 2.0 * RUN_H;
+        for _ in 0..RUN_STEPS {
+            check(
+                "GetContinuousStates",
+                (api.fmi2GetContinuousStates)(c, x.as_mut_ptr(), nx),
+            )?;
+            check(
+                "GetDerivatives",
+                (api.fmi2GetDerivatives)(c, dx.as_mut_ptr(), nx),
+            )?;
+            let mut next = t + h;
+            let event = info.next_event_time_defined != 0 && info.next_event_time <= next;
+            if event {
+                next = info.next_event_time;
+            }
+            for (xi, di) in x.iter_mut().zip(&dx) {
+                *xi += (next - t) * di;
+            }
+            t = next;
+            check("SetTime", (api.fmi2SetTime)(c, t))?;
+            check(
+                "SetContinuousStates",
+                (api.fmi2SetContinuousStates)(c, x.as_ptr(), nx),
+            )?;
+            if event {
+                check("EnterEventMode", (api.fmi2EnterEventMode)(c))?;
+                check(
+                    "NewDiscreteStates",
+                    (api.fmi2NewDiscreteStates)(c, &mut info),
+                )?;
+                check(
+                    "EnterContinuousTimeMode",
+                    (api.fmi2EnterContinuousTimeMode)(c),
+                )?;
+            }
+            let s = (api.fmi2GetReal)(c, m.outputs.as_ptr(), m.outputs.len(), v.as_mut_ptr());
+            check("GetReal", s)?;
+            out.extend(v.iter().chain(&x).chain(&dx).map(|x| x.to_bits()));
+        }
+        Ok(out)
+    }
+}
+
 /// The serialized current state of `c`.
 fn serialized(api: &Api, c: Fmi2Component) -> Option<Vec<u8>> {
     unsafe {
@@ -458,6 +555,8 @@ fn serialized(api: &Api, c: Fmi2Component) -> Option<Vec<u8>> {
 /// A fresh instance's normal run, and states it serialized (instantiated, after the run).
 struct Reference {
     run: Vec<u64>,
+    /// The normal Model Exchange run (models with states).
+    me_run: Option<Vec<u64>>,
     blobs: Vec<Vec<u8>>,
 }
 
@@ -472,7 +571,14 @@ fn reference_run(kind: ModelKind) -> Reference {
     let run = normal_run(api, c, kind).expect("reference run");
     blobs.push(serialized(api, c).expect("serialize a stepComplete state"));
     unsafe { (api.fmi2FreeInstance)(c) };
-    Reference { run, blobs }
+    let me_run = (model(kind).nx() > 0).then(|| {
+        let c = unsafe { (api.fmi2Instantiate)(c"ref".as_ptr(), 0, g.as_ptr(), null(), &cb, 0, 0) };
+        assert!(!c.is_null());
+        let run = normal_me_run(api, c, kind).expect("reference Model Exchange run");
+        unsafe { (api.fmi2FreeInstance)(c) };
+        run
+    });
+    Reference { run, me_run, blobs }
 }
 
 fn references() -> &'static [Reference] {
@@ -507,6 +613,8 @@ struct Driver {
     callbacks: Box<Fmi2CallbackFunctions>,
     no_logger: Box<Fmi2CallbackFunctions>,
     c: Fmi2Component,
+    /// The instance was instantiated for Model Exchange.
+    me: bool,
     states: Vec<Fmi2FmuState>,
     blobs: Vec<Vec<u8>>,
     rng: Rng,
@@ -531,6 +639,7 @@ impl Driver {
             callbacks,
             no_logger,
             c: null_mut(),
+            me: false,
             states: Vec::new(),
             blobs: Vec::new(),
             rng: Rng(seed),
@@ -760,7 +869,12 @@ impl Driver {
             self.rng.pick(&names).map_or(null(), |s| s.as_ptr())
         };
         let ty = if normal {
-            1
+            // Model Exchange for the models that have it, as often as not.
+            if self.model.nx() > 0 && self.rng.chance(0.5) {
+                0
+            } else {
+                1
+            }
         } else {
             self.rng.pick(&[0, 1, 2, -1])
         };
@@ -814,6 +928,12 @@ impl Driver {
         if !c.is_null() && g != right.as_ptr() {
             self.fail("fmi2Instantiate accepted a wrong GUID".into());
         }
+        if !c.is_null() && ty == 0 && self.model.nx() == 0 {
+            self.fail(
+                "fmi2Instantiate accepted fmi2ModelExchange for a Co-Simulation-only model".into(),
+            );
+        }
+        self.me = !c.is_null() && ty == 0;
         self.c = c;
     }
 
@@ -852,6 +972,7 @@ impl Driver {
             };
             self.after(stats, "fmi2Instantiate", "normal".into(), s, before, true);
             assert!(!self.c.is_null(), "normal fmi2Instantiate failed");
+            self.me = false;
         }
     }
 
@@ -874,7 +995,7 @@ impl Driver {
 
     /// One random call.
     fn step(&mut self, stats: &mut Stats) {
-        let op = self.rng.below(42);
+        let op = self.rng.below(50);
         if op == 0 || (self.c.is_null() && self.rng.chance(0.9)) {
             return self.instantiate(stats);
         }
@@ -1382,6 +1503,7 @@ impl Driver {
                 }
             }
             37 if self.model.is_part() => self.normal_inputs(stats, c),
+            42..=49 => self.model_exchange_call(stats, c, op),
             _ => {
                 // Type platform and version need no instance.
                 let p = unsafe { std::ffi::CStr::from_ptr((api.fmi2GetTypesPlatform)()) };
@@ -1410,6 +1532,286 @@ impl Driver {
                         String::new(),
                         (api.fmi2ExitInitializationMode)(c)
                     );
+                }
+            }
+        }
+    }
+
+    /// A state-vector length: the right one mostly, else 0, one off, or huge with a null
+    /// pointer (the caller's flag).
+    fn me_length(&mut self) -> (usize, bool) {
+        let nx = self.model.nx();
+        match self.rng.below(12) {
+            0 => (0, false),
+            1 => (nx.saturating_sub(1), false),
+            2 => (nx + 1, false),
+            3 => (usize::MAX, true),
+            4 => (nx, true),
+            _ => (nx, false),
+        }
+    }
+
+    /// One Model Exchange call with random arguments (any instance: the Co-Simulation ones and
+    /// the halves must refuse them).
+    fn model_exchange_call(&mut self, stats: &mut Stats, c: Fmi2Component, op: usize) {
+        let api = self.api;
+        let live = !c.is_null();
+        macro_rules! call {
+            ($name:literal, $args:expr, $e:expr) => {{
+                let before = self.begin($name);
+                let s: Fmi2Status = unsafe { $e };
+                self.after(stats, $name, $args, s, before, live);
+                if !live && s != Fmi2Status::Error {
+                    self.fail(format!("{} with a null instance returned {s:?}", $name));
+                }
+                if s == Fmi2Status::Ok && !self.me {
+                    self.fail(format!(
+                        "{} returned fmi2OK on a Co-Simulation instance",
+                        $name
+                    ));
+                }
+                s
+            }};
+        }
+        let (n, null_ptr) = self.me_length();
+        // The buffers are at least as long as n claims (unless the pointer is null).
+        let len = if null_ptr { 0 } else { n };
+        let mut buf = vec![f64::from_bits(0x7ff4_dead_beef_0000); len];
+        let p = if null_ptr {
+            null_mut()
+        } else {
+            buf.as_mut_ptr()
+        };
+        match op {
+            42 => {
+                let t = if self.rng.chance(0.7) {
+                    self.rng.in_range(0.0, 3.0)
+                } else {
+                    self.rng.pick(EDGE_REALS)
+                };
+                call!("fmi2SetTime", format!("t={t}"), (api.fmi2SetTime)(c, t));
+            }
+            43 => {
+                // Plausible states (the current ones, perturbed) or edge values.
+                let mut x = vec![0.0; len];
+                let got = !null_ptr
+                    && len == self.model.nx()
+                    && unsafe { (api.fmi2GetContinuousStates)(c, x.as_mut_ptr(), len) }
+                        == Fmi2Status::Ok;
+                for xi in x.iter_mut() {
+                    if !got || self.rng.chance(0.05) {
+                        *xi = if self.rng.chance(0.5) {
+                            self.rng.pick(EDGE_REALS)
+                        } else {
+                            self.rng.in_range(-1e-2, 1e-2)
+                        };
+                    } else {
+                        *xi += 1e-4 * (self.rng.unit() - 0.5);
+                    }
+                }
+                let xp = if null_ptr { null() } else { x.as_ptr() };
+                call!(
+                    "fmi2SetContinuousStates",
+                    format!("nx={n}, null={null_ptr}"),
+                    (api.fmi2SetContinuousStates)(c, xp, n)
+                );
+            }
+            44 => {
+                call!(
+                    "fmi2EnterEventMode",
+                    String::new(),
+                    (api.fmi2EnterEventMode)(c)
+                );
+            }
+            45 => {
+                let mut info = unsafe { std::mem::zeroed::<vbi::fmi2::types::Fmi2EventInfo>() };
+                let null_info = self.rng.chance(0.1);
+                let ip = if null_info { null_mut() } else { &mut info };
+                let s = call!(
+                    "fmi2NewDiscreteStates",
+                    format!("null={null_info}"),
+                    (api.fmi2NewDiscreteStates)(c, ip)
+                );
+                if s == Fmi2Status::Ok
+                    && info.next_event_time_defined != 0
+                    && !info.next_event_time.is_finite()
+                {
+                    self.fail(format!("next event time {}", info.next_event_time));
+                }
+            }
+            46 if self.me && self.rng.chance(0.5) => {
+                // A normal stretch, so the continuous-time calls are reached often: the event
+                // update, then explicit Euler steps through the ME calls.
+                let nx = self.model.nx();
+                let mut info = unsafe { std::mem::zeroed::<vbi::fmi2::types::Fmi2EventInfo>() };
+                call!(
+                    "fmi2EnterEventMode",
+                    "normal".into(),
+                    (api.fmi2EnterEventMode)(c)
+                );
+                call!(
+                    "fmi2NewDiscreteStates",
+                    "normal".into(),
+                    (api.fmi2NewDiscreteStates)(c, &mut info)
+                );
+                call!(
+                    "fmi2EnterContinuousTimeMode",
+                    "normal".into(),
+                    (api.fmi2EnterContinuousTimeMode)(c)
+                );
+                let (mut x, mut dx) = (vec![0.0; nx], vec![0.0; nx]);
+                let mut t = self.rng.in_range(0.0, 2.0);
+                for _ in 0..1 + self.rng.below(4) {
+                    let sx = call!(
+                        "fmi2GetContinuousStates",
+                        "normal".into(),
+                        (api.fmi2GetContinuousStates)(c, x.as_mut_ptr(), nx)
+                    );
+                    let sd = call!(
+                        "fmi2GetDerivatives",
+                        "normal".into(),
+                        (api.fmi2GetDerivatives)(c, dx.as_mut_ptr(), nx)
+                    );
+                    if sx != Fmi2Status::Ok || sd != Fmi2Status::Ok {
+                        break;
+                    }
+                    let h = self.rng.pick(&[1e-4, 1e-3, 1e-2]);
+                    for (a, d) in x.iter_mut().zip(&dx) {
+                        *a += h * d;
+                    }
+                    t += h;
+                    call!(
+                        "fmi2SetTime",
+                        format!("normal t={t}"),
+                        (api.fmi2SetTime)(c, t)
+                    );
+                    call!(
+                        "fmi2SetContinuousStates",
+                        "normal".into(),
+                        (api.fmi2SetContinuousStates)(c, x.as_ptr(), nx)
+                    );
+                }
+            }
+            46 => {
+                if self.rng.chance(0.5) {
+                    call!(
+                        "fmi2EnterContinuousTimeMode",
+                        String::new(),
+                        (api.fmi2EnterContinuousTimeMode)(c)
+                    );
+                } else {
+                    let (mut e, mut t) = (7, 7);
+                    let nulls = self.rng.below(4);
+                    let ep: *mut c_int = if nulls == 1 { null_mut() } else { &mut e };
+                    let tp: *mut c_int = if nulls == 2 { null_mut() } else { &mut t };
+                    call!(
+                        "fmi2CompletedIntegratorStep",
+                        format!("nulls={nulls}"),
+                        (api.fmi2CompletedIntegratorStep)(c, 1, ep, tp)
+                    );
+                }
+            }
+            47 => {
+                let s = call!(
+                    "fmi2GetDerivatives",
+                    format!("nx={n}, null={null_ptr}"),
+                    (api.fmi2GetDerivatives)(c, p, n)
+                );
+                if s == Fmi2Status::Ok {
+                    if let Some(x) = buf.iter().find(|x| !x.is_finite()) {
+                        self.fail(format!("fmi2GetDerivatives OK but a derivative is {x}"));
+                    }
+                }
+            }
+            48 => {
+                let which = self.rng.below(3);
+                let s = match which {
+                    0 => call!(
+                        "fmi2GetContinuousStates",
+                        format!("nx={n}, null={null_ptr}"),
+                        (api.fmi2GetContinuousStates)(c, p, n)
+                    ),
+                    1 => call!(
+                        "fmi2GetNominalsOfContinuousStates",
+                        format!("nx={n}, null={null_ptr}"),
+                        (api.fmi2GetNominalsOfContinuousStates)(c, p, n)
+                    ),
+                    _ => {
+                        let ni = self.rng.pick(&[0usize, 0, 1, usize::MAX]);
+                        let mut z = [0.0f64; 1];
+                        let zp = if ni == usize::MAX {
+                            null_mut()
+                        } else {
+                            z.as_mut_ptr()
+                        };
+                        call!(
+                            "fmi2GetEventIndicators",
+                            format!("ni={ni}"),
+                            (api.fmi2GetEventIndicators)(c, zp, ni)
+                        )
+                    }
+                };
+                if s == Fmi2Status::Ok && which < 2 {
+                    if let Some(x) = buf
+                        .iter()
+                        .find(|x| !x.is_finite() || (which == 1 && **x <= 0.0))
+                    {
+                        self.fail(format!("a state or nominal came back as {x} with fmi2OK"));
+                    }
+                }
+            }
+            _ => {
+                // Directional derivatives: derivatives and outputs by states, with strays.
+                let m = self.model;
+                let pick = |rng: &mut Rng, from: &[u32]| -> u32 {
+                    if from.is_empty() || rng.chance(0.1) {
+                        let all: Vec<u32> = m
+                            .unknown
+                            .iter()
+                            .chain(&m.outputs)
+                            .chain(m.params.iter().map(|p| &p.0))
+                            .copied()
+                            .collect();
+                        rng.pick(&all)
+                    } else {
+                        rng.pick(from)
+                    }
+                };
+                let nu = self.rng.below(5);
+                let nk = self.rng.below(5);
+                let unknown_pool: Vec<u32> =
+                    m.derivatives.iter().chain(&m.outputs).copied().collect();
+                let unknowns: Vec<u32> = (0..nu)
+                    .map(|_| pick(&mut self.rng, &unknown_pool))
+                    .collect();
+                let knowns: Vec<u32> = (0..nk).map(|_| pick(&mut self.rng, &m.states)).collect();
+                let seed: Vec<f64> = (0..nk)
+                    .map(|_| {
+                        if self.rng.chance(0.1) {
+                            self.rng.pick(EDGE_REALS)
+                        } else {
+                            self.rng.in_range(-1.0, 1.0)
+                        }
+                    })
+                    .collect();
+                let mut out = vec![f64::from_bits(0x7ff4_dead_beef_0000); nu];
+                let s = call!(
+                    "fmi2GetDirectionalDerivative",
+                    format!("unknowns={unknowns:?}, knowns={knowns:?}, seed={seed:?}"),
+                    (api.fmi2GetDirectionalDerivative)(
+                        c,
+                        unknowns.as_ptr(),
+                        nu,
+                        knowns.as_ptr(),
+                        nk,
+                        seed.as_ptr(),
+                        out.as_mut_ptr()
+                    )
+                );
+                if s == Fmi2Status::Ok {
+                    if let Some(x) = out.iter().find(|x| !x.is_finite()) {
+                        self.fail(format!("fmi2GetDirectionalDerivative OK but gave {x}"));
+                    }
                 }
             }
         }
@@ -2145,7 +2547,10 @@ impl Driver {
         }
         if pristine && honest && s != Fmi2Status::Ok {
             let log = self.logged_since(before);
-            if !log.iter().any(|m| m.contains("illegal call sequence")) {
+            if !log
+                .iter()
+                .any(|m| m.contains("illegal call sequence") || m.contains("in Model Exchange"))
+            {
                 self.fail(format!(
                     "fmi2DeSerializeFMUstate refused an unmodified state this model serialized: {log:?}"
                 ));
@@ -2173,8 +2578,14 @@ impl Driver {
             self.fail(format!("final fmi2Reset returned {s:?}"));
         } else {
             CALL_STARTED_MS.store(now_ms(), Ordering::SeqCst);
-            let reference = &references()[kind_index(self.kind())].run;
-            match normal_run(self.api, self.c, self.kind()) {
+            let r = &references()[kind_index(self.kind())];
+            let (run, reference) = if self.me {
+                let run = normal_me_run(self.api, self.c, self.kind());
+                (run, r.me_run.as_ref().unwrap_or(&r.run))
+            } else {
+                (normal_run(self.api, self.c, self.kind()), &r.run)
+            };
+            match run {
                 Ok(out) if out == *reference => {}
                 Ok(_) => self.fail(
                     "after fmi2Reset a normal run gives other outputs than a fresh instance".into(),
@@ -2288,7 +2699,7 @@ fn random_call_sequences_keep_every_invariant() {
     let ok = |k: &KindStats, f: &str| k.ok_by_fn.get(f).copied().unwrap_or(0);
     for (kind, k) in ModelKind::ALL.iter().zip(&stats.by_kind) {
         println!(
-            "fuzz: {:<13} {} sequences, {} calls; OK: DoStep {}, SetRealInputDerivatives {}, GetRealOutputDerivatives {}, DeSerializeFMUstate {}, SetFMUstate {}, SetString {}, GetString {}; states of other models refused {}",
+            "fuzz: {:<13} {} sequences, {} calls; OK: DoStep {}, SetRealInputDerivatives {}, GetRealOutputDerivatives {}, DeSerializeFMUstate {}, SetFMUstate {}, SetString {}, GetString {}, Model Exchange: SetContinuousStates {}, GetDerivatives {}, NewDiscreteStates {}, GetDirectionalDerivative {}; states of other models refused {}",
             kind.identifier(),
             k.sequences,
             k.calls,
@@ -2299,6 +2710,10 @@ fn random_call_sequences_keep_every_invariant() {
             ok(k, "fmi2SetFMUstate"),
             ok(k, "fmi2SetString"),
             ok(k, "fmi2GetString"),
+            ok(k, "fmi2SetContinuousStates"),
+            ok(k, "fmi2GetDerivatives"),
+            ok(k, "fmi2NewDiscreteStates"),
+            ok(k, "fmi2GetDirectionalDerivative"),
             k.foreign_refused
         );
     }
@@ -2311,7 +2726,7 @@ fn random_call_sequences_keep_every_invariant() {
     );
     if stats.sequences >= 200 {
         assert!(
-            stats.calls_by_fn.len() >= 32,
+            stats.calls_by_fn.len() >= 42,
             "not every function was called: {:?}",
             stats.calls_by_fn
         );
@@ -2324,6 +2739,14 @@ fn random_call_sequences_keep_every_invariant() {
         let mut needed = vec!["fmi2DoStep", "fmi2DeSerializeFMUstate", "fmi2SetFMUstate"];
         if *kind == ModelKind::TrainBridge {
             needed.extend(["fmi2SetString", "fmi2GetString"]);
+        }
+        if model(*kind).nx() > 0 {
+            needed.extend([
+                "fmi2SetContinuousStates",
+                "fmi2GetDerivatives",
+                "fmi2NewDiscreteStates",
+                "fmi2GetDirectionalDerivative",
+            ]);
         }
         if kind.has_inputs() {
             needed.extend([

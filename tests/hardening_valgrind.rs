@@ -250,6 +250,117 @@ fn one_cycle(i: usize) {
         assert_eq!((api.fmi2Reset)(raw.c), Fmi2Status::Ok);
     }
     // Drop frees the instance.
+    if !part && (i / ModelKind::ALL.len()).is_multiple_of(2) {
+        me_cycle(i, kind);
+    }
+}
+
+/// Model Exchange of the closed models (every other of their cycles): initialization, the
+/// event update, explicit Euler steps through the ME calls with the events, outputs, a
+/// directional derivative, refused calls.
+fn me_cycle(i: usize, kind: ModelKind) {
+    let raw = common::Raw::try_new(&format!("me-{i}"), 0, &common::guid_of(kind), true)
+        .expect("fmi2Instantiate for Model Exchange");
+    if kind == ModelKind::TrainBridge {
+        set_train(&raw, i / ModelKind::ALL.len());
+    }
+    let table = kind.table();
+    let states: Vec<u32> = table
+        .iter()
+        .filter(|v| v.causality == vbi::fmi2::model::Causality::Local && v.derivative.is_none())
+        .map(|v| v.vr)
+        .collect();
+    let ders: Vec<u32> = table
+        .iter()
+        .filter(|v| v.derivative.is_some())
+        .map(|v| v.vr)
+        .collect();
+    let outs: Vec<u32> = table
+        .iter()
+        .filter(|v| v.causality == vbi::fmi2::model::Causality::Output)
+        .map(|v| v.vr)
+        .collect();
+    let nx = states.len();
+    unsafe {
+        let api = raw.api;
+        assert_eq!(
+            (api.fmi2SetupExperiment)(raw.c, 0, 0.0, 0.0, 0, 0.0),
+            Fmi2Status::Ok
+        );
+        assert_eq!((api.fmi2EnterInitializationMode)(raw.c), Fmi2Status::Ok);
+        assert_eq!((api.fmi2ExitInitializationMode)(raw.c), Fmi2Status::Ok);
+        let mut info: vbi::fmi2::types::Fmi2EventInfo = std::mem::zeroed();
+        assert_eq!(
+            (api.fmi2NewDiscreteStates)(raw.c, &mut info),
+            Fmi2Status::Ok
+        );
+        assert_eq!((api.fmi2EnterContinuousTimeMode)(raw.c), Fmi2Status::Ok);
+        let (mut x, mut dx, mut nominal) = (vec![0.0; nx], vec![0.0; nx], vec![0.0; nx]);
+        assert_eq!(
+            (api.fmi2GetNominalsOfContinuousStates)(raw.c, nominal.as_mut_ptr(), nx),
+            Fmi2Status::Ok
+        );
+        let mut t = 0.0;
+        for _ in 0..10 {
+            assert_eq!(
+                (api.fmi2GetContinuousStates)(raw.c, x.as_mut_ptr(), nx),
+                Fmi2Status::Ok
+            );
+            assert_eq!(
+                (api.fmi2GetDerivatives)(raw.c, dx.as_mut_ptr(), nx),
+                Fmi2Status::Ok
+            );
+            let mut next = t + 0.02;
+            let event = info.next_event_time_defined != 0 && info.next_event_time <= next;
+            if event {
+                next = info.next_event_time;
+            }
+            for (a, d) in x.iter_mut().zip(&dx) {
+                *a += (next - t) * d;
+            }
+            t = next;
+            assert_eq!((api.fmi2SetTime)(raw.c, t), Fmi2Status::Ok);
+            assert_eq!(
+                (api.fmi2SetContinuousStates)(raw.c, x.as_ptr(), nx),
+                Fmi2Status::Ok
+            );
+            let (mut enter, mut stop) = (1, 1);
+            assert_eq!(
+                (api.fmi2CompletedIntegratorStep)(raw.c, 1, &mut enter, &mut stop),
+                Fmi2Status::Ok
+            );
+            if event {
+                assert_eq!((api.fmi2EnterEventMode)(raw.c), Fmi2Status::Ok);
+                assert_eq!(
+                    (api.fmi2NewDiscreteStates)(raw.c, &mut info),
+                    Fmi2Status::Ok
+                );
+                assert_eq!((api.fmi2EnterContinuousTimeMode)(raw.c), Fmi2Status::Ok);
+            }
+        }
+        let values = raw.get_real(&outs).expect("fmi2GetReal outputs");
+        assert!(values.iter().all(|v| v.is_finite()));
+        let unknowns: Vec<u32> = ders[..4].iter().chain(&outs[..3]).copied().collect();
+        let mut out = vec![0.0; unknowns.len()];
+        assert_eq!(
+            (api.fmi2GetDirectionalDerivative)(
+                raw.c,
+                unknowns.as_ptr(),
+                unknowns.len(),
+                states[..2].as_ptr(),
+                2,
+                [1.0, -1.0].as_ptr(),
+                out.as_mut_ptr()
+            ),
+            Fmi2Status::Ok
+        );
+        // Refused calls (log and allocate messages).
+        assert_eq!((api.fmi2DoStep)(raw.c, t, 0.01, 0), Fmi2Status::Error);
+        let mut st: Fmi2FmuState = std::ptr::null_mut();
+        assert_eq!((api.fmi2GetFMUstate)(raw.c, &mut st), Fmi2Status::Error);
+        assert_eq!((api.fmi2Terminate)(raw.c), Fmi2Status::Ok);
+        assert_eq!((api.fmi2Reset)(raw.c), Fmi2Status::Ok);
+    }
 }
 
 #[test]

@@ -32,7 +32,8 @@ fn the_fmi_crate_parses_the_model_description_and_agrees_with_the_table() {
         let sv = md.model_variable_by_name(&v.name).expect(&v.name);
         assert_eq!(sv.value_reference, v.vr, "{}", v.name);
     }
-    assert_eq!(md.num_states(), 0);
+    // The Model Exchange states, as the fmi crate counts them (the <Derivatives>).
+    assert_eq!(md.num_states(), vbi::models::vehicle_bridge::STATES);
     assert_eq!(md.guid, ModelKind::VehicleBridge.guid().unwrap());
 }
 
@@ -49,6 +50,11 @@ fn the_fmi_crate_parses_every_model_and_agrees_with_its_table() {
             let sv = md.model_variable_by_name(&v.name).expect(&v.name);
             assert_eq!(sv.value_reference, v.vr, "{}", v.name);
         }
+        assert_eq!(
+            md.num_states(),
+            kind.model_type().continuous_states,
+            "{kind:?}"
+        );
         assert_eq!(md.guid, kind.guid().unwrap());
     }
 }

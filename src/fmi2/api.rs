@@ -206,7 +206,8 @@ macro_rules! export_fmi2_instantiate {
     ($registry:expr) => {
         /// Creates an instance of the model whose GUID is `fmuGUID`; returns null (after
         /// logging the reason, if a logger was given) on any error: null callbacks or logger,
-        /// a null or blank instance name, `fmi2ModelExchange`, an unknown GUID.
+        /// a null or blank instance name, an unknown GUID, `fmi2ModelExchange` for a model
+        /// without Model Exchange.
         ///
         /// # Safety
         /// See [`vbi::fmi2::api`]; `functions` must be null or point to a valid
@@ -284,16 +285,11 @@ pub unsafe fn instantiate(
             Ok(_) => return fail("", "instanceName is empty".into()),
             Err(f) => return fail("", f.message),
         };
-        match fmuType {
-            FMI2_CO_SIMULATION => {}
-            FMI2_MODEL_EXCHANGE => {
-                return fail(
-                    name,
-                    "fmuType fmi2ModelExchange is not supported: this FMU implements Co-Simulation only".into(),
-                )
-            }
+        let model_exchange = match fmuType {
+            FMI2_CO_SIMULATION => false,
+            FMI2_MODEL_EXCHANGE => true,
             other => return fail(name, format!("fmuType {other} is not a valid fmi2Type")),
-        }
+        };
         // SAFETY: the caller's contract for strings.
         let model_type = match unsafe { c_str(fmuGUID, "fmuGUID") } {
             Ok(g) => match find_by_guid(registry, g) {
@@ -314,7 +310,13 @@ pub unsafe fn instantiate(
             },
             Err(f) => return fail(name, f.message),
         };
-        match Instance::new(model_type, c_string(name), logger, loggingOn != FMI2_FALSE) {
+        match Instance::of_interface(
+            model_type,
+            c_string(name),
+            logger,
+            loggingOn != FMI2_FALSE,
+            model_exchange,
+        ) {
             Ok(mut inst) => {
                 // A null location is "not given"; a bad one only matters to a model that
                 // must read a resource (it keeps the reason).
@@ -782,7 +784,9 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     }
 }
 
-/// Not supported (`providesDirectionalDerivative="false"`): `fmi2Error`.
+/// Model Exchange: the exact directional derivative of state derivatives and outputs with
+/// respect to the states (`providesDirectionalDerivative="true"` in `<ModelExchange>`);
+/// Co-Simulation: not supported, `fmi2Error`.
 ///
 /// # Safety
 /// See the module documentation.
@@ -796,20 +800,14 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     dvKnown: *const Fmi2Real,
     dvUnknown: *mut Fmi2Real,
 ) -> Fmi2Status {
-    let _ = (
-        vUnknown_ref,
-        nUnknown,
-        vKnown_ref,
-        nKnown,
-        dvKnown,
-        dvUnknown,
-    );
     // SAFETY: the caller's contract (module documentation).
     unsafe {
-        guard(c, Func::GetDirectionalDerivative, |_| {
-            Err(Failure::error(
-                "not supported: the FMU does not provide directional derivatives (providesDirectionalDerivative=\"false\")",
-            ))
+        guard(c, Func::GetDirectionalDerivative, |inst| {
+            let unknowns = slice(vUnknown_ref, nUnknown, "vUnknown_ref[]")?;
+            let knowns = slice(vKnown_ref, nKnown, "vKnown_ref[]")?;
+            let seed = slice(dvKnown, nKnown, "dvKnown[]")?;
+            let out = slice_mut(dvUnknown, nUnknown, "dvUnknown[]")?;
+            inst.get_directional_derivative(unknowns, knowns, seed, out)
         })
     }
 }
@@ -1002,6 +1000,187 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
             Err(Failure::discard(format!(
                 "status kind {s} is not available: no step is pending"
             )))
+        })
+    }
+}
+
+// ----- Model Exchange -----
+
+/// Sets the time (finite).
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetTime(c: Fmi2Component, time: Fmi2Real) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe { guard(c, Func::SetTime, |inst| inst.set_time(time)) }
+}
+
+/// Sets the continuous states (`nx` = numberOfContinuousStates, every value finite).
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetContinuousStates(
+    c: Fmi2Component,
+    x: *const Fmi2Real,
+    nx: usize,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::SetContinuousStates, |inst| {
+            inst.set_continuous_states(slice(x, nx, "x[]")?)
+        })
+    }
+}
+
+/// Enters event mode.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2EnterEventMode(c: Fmi2Component) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe { guard(c, Func::EnterEventMode, |inst| inst.enter_event_mode()) }
+}
+
+/// Updates the discrete state (which axles are on the beam) for the current time and reports
+/// the next time event (the next axle entry or exit).
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2NewDiscreteStates(
+    c: Fmi2Component,
+    eventInfo: *mut Fmi2EventInfo,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::NewDiscreteStates, |inst| {
+            let info = out(eventInfo, "fmi2eventInfo")?;
+            let e = inst.new_discrete_states()?;
+            let b = |x: bool| if x { FMI2_TRUE } else { FMI2_FALSE };
+            *info = Fmi2EventInfo {
+                new_discrete_states_needed: b(e.new_discrete_states_needed),
+                terminate_simulation: b(e.terminate_simulation),
+                nominals_of_continuous_states_changed: b(e.nominals_changed),
+                values_of_continuous_states_changed: b(e.values_changed),
+                next_event_time_defined: b(e.next_event_time.is_some()),
+                next_event_time: e.next_event_time.unwrap_or(0.0),
+            };
+            Ok(())
+        })
+    }
+}
+
+/// Enters continuous-time mode.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: Fmi2Component) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::EnterContinuousTimeMode, |inst| {
+            inst.enter_continuous_time_mode()
+        })
+    }
+}
+
+/// Reports that an integrator step is complete: never an event, never a termination.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
+    c: Fmi2Component,
+    noSetFMUStatePriorToCurrentPoint: Fmi2Boolean,
+    enterEventMode: *mut Fmi2Boolean,
+    terminateSimulation: *mut Fmi2Boolean,
+) -> Fmi2Status {
+    let _ = noSetFMUStatePriorToCurrentPoint;
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::CompletedIntegratorStep, |inst| {
+            let enter = out(enterEventMode, "enterEventMode")?;
+            let terminate = out(terminateSimulation, "terminateSimulation")?;
+            let (e, t) = inst.completed_integrator_step()?;
+            *enter = if e { FMI2_TRUE } else { FMI2_FALSE };
+            *terminate = if t { FMI2_TRUE } else { FMI2_FALSE };
+            Ok(())
+        })
+    }
+}
+
+/// The state derivatives at the current time and states.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetDerivatives(
+    c: Fmi2Component,
+    derivatives: *mut Fmi2Real,
+    nx: usize,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::GetDerivatives, |inst| {
+            inst.get_derivatives(slice_mut(derivatives, nx, "derivatives[]")?)
+        })
+    }
+}
+
+/// No event indicators (`numberOfEventIndicators="0"`): only `ni = 0` is accepted.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetEventIndicators(
+    c: Fmi2Component,
+    eventIndicators: *mut Fmi2Real,
+    ni: usize,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::GetEventIndicators, |inst| {
+            slice_mut(eventIndicators, ni, "eventIndicators[]")?;
+            inst.get_event_indicators(ni)
+        })
+    }
+}
+
+/// The continuous states.
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetContinuousStates(
+    c: Fmi2Component,
+    x: *mut Fmi2Real,
+    nx: usize,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::GetContinuousStates, |inst| {
+            inst.get_continuous_states(slice_mut(x, nx, "x[]")?)
+        })
+    }
+}
+
+/// The nominal values of the continuous states (1 in state `instantiated`).
+///
+/// # Safety
+/// See the module documentation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
+    c: Fmi2Component,
+    x_nominal: *mut Fmi2Real,
+    nx: usize,
+) -> Fmi2Status {
+    // SAFETY: the caller's contract (module documentation).
+    unsafe {
+        guard(c, Func::GetNominalsOfContinuousStates, |inst| {
+            inst.get_nominals(slice_mut(x_nominal, nx, "x_nominal[]")?)
         })
     }
 }

@@ -41,6 +41,20 @@ pub trait DynModel: Send {
         orders: &[i32],
         out: &mut [f64],
     ) -> Result<(), String>;
+    fn me_initialize(&mut self) -> Result<(), String>;
+    fn me_set_time(&mut self, time: f64);
+    fn me_set_states(&mut self, x: &[f64]) -> Result<(), String>;
+    fn me_states(&mut self, x: &mut [f64], budget: &Budget) -> Result<(), String>;
+    fn me_nominals(&mut self, x: &mut [f64]) -> Result<(), String>;
+    fn me_derivatives(&mut self, dx: &mut [f64]) -> Result<(), String>;
+    fn me_event_update(&mut self) -> Result<Option<f64>, String>;
+    fn me_directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), String>;
     fn save(&self) -> Box<dyn Any + Send>;
     /// Restores a state of this model type (checked by [`ModelType::check_state`]).
     fn restore(&mut self, state: &(dyn Any + Send)) -> Result<(), String>;
@@ -98,6 +112,36 @@ impl<M: Model> DynModel for M {
     ) -> Result<(), String> {
         Model::get_output_derivatives(self, vrs, orders, out)
     }
+    fn me_initialize(&mut self) -> Result<(), String> {
+        Model::me_initialize(self)
+    }
+    fn me_set_time(&mut self, time: f64) {
+        Model::me_set_time(self, time)
+    }
+    fn me_set_states(&mut self, x: &[f64]) -> Result<(), String> {
+        Model::me_set_states(self, x)
+    }
+    fn me_states(&mut self, x: &mut [f64], budget: &Budget) -> Result<(), String> {
+        Model::me_states(self, x, budget)
+    }
+    fn me_nominals(&mut self, x: &mut [f64]) -> Result<(), String> {
+        Model::me_nominals(self, x)
+    }
+    fn me_derivatives(&mut self, dx: &mut [f64]) -> Result<(), String> {
+        Model::me_derivatives(self, dx)
+    }
+    fn me_event_update(&mut self) -> Result<Option<f64>, String> {
+        Model::me_event_update(self)
+    }
+    fn me_directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), String> {
+        Model::me_directional_derivative(self, unknowns, knowns, seed, out)
+    }
     fn save(&self) -> Box<dyn Any + Send> {
         Box::new(Model::save(self))
     }
@@ -123,6 +167,10 @@ pub struct ModelType {
     pub start_time: &'static str,
     /// [`Model::RESOURCE_DIRS`].
     pub resource_dirs: &'static [&'static str],
+    /// [`Model::MODEL_EXCHANGE`].
+    pub model_exchange: bool,
+    /// [`Model::CONTINUOUS_STATES`].
+    pub continuous_states: usize,
     pub variables: fn() -> Result<Vec<Variable>, String>,
     pub default_experiment: fn() -> Result<DefaultExperiment, String>,
     pub documentation: fn() -> Result<String, String>,
@@ -176,6 +224,8 @@ impl ModelType {
             max_output_derivative_order: M::MAX_OUTPUT_DERIVATIVE_ORDER,
             start_time: M::START_TIME,
             resource_dirs: M::RESOURCE_DIRS,
+            model_exchange: M::MODEL_EXCHANGE,
+            continuous_states: M::CONTINUOUS_STATES,
             variables: M::variables,
             default_experiment: M::default_experiment,
             documentation: M::documentation,
@@ -214,7 +264,11 @@ impl ModelType {
 
     /// The canonical text of the variable table; the GUID is its hash.
     pub fn table_text(&self) -> Result<String, String> {
-        Ok(canonical_text(self.identifier, &(self.variables)()?))
+        Ok(canonical_text(
+            self.identifier,
+            self.model_exchange,
+            &(self.variables)()?,
+        ))
     }
 
     /// The instantiation token: FNV-1a 128 of [`ModelType::table_text`], formatted as a GUID.

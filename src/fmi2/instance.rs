@@ -12,7 +12,7 @@
 
 use super::erased::{DynModel, ModelType};
 use super::logging::{LogCategory, Logger};
-use super::machine::{times_match, CallResult, Failure, Func, Mode, TIME_REL_TOL};
+use super::machine::{times_match, CallResult, Failure, Func, Interface, Mode, TIME_REL_TOL};
 use super::model::{Budget, Causality, StepError, Variability};
 use super::model::{Value, VarType};
 use super::state::{SavedState, StateHeader};
@@ -66,6 +66,18 @@ pub struct Instance {
     strings: Vec<CString>,
     /// The model's answer to the last `fmi2GetString` (buffers reused).
     string_values: Vec<String>,
+    /// Instantiated with `fmi2ModelExchange` (else `fmi2CoSimulation`).
+    model_exchange: bool,
+}
+
+/// What `fmi2NewDiscreteStates` reports (`fmi2EventInfo`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EventInfo {
+    pub new_discrete_states_needed: bool,
+    pub terminate_simulation: bool,
+    pub nominals_changed: bool,
+    pub values_changed: bool,
+    pub next_event_time: Option<f64>,
 }
 
 /// The directory a `fmuResourceLocation` URI names: `file:///abs/path`, `file://localhost/…`
@@ -120,13 +132,32 @@ pub fn resource_dir(uri: Result<&str, String>) -> Result<PathBuf, String> {
 }
 
 impl Instance {
-    /// A new instance of `model_type` in state `instantiated`, at its start values.
+    /// A new Co-Simulation instance of `model_type` in state `instantiated`, at its start
+    /// values.
     pub fn new(
         model_type: &'static ModelType,
         name: CString,
         logger: Logger,
         logging_on: bool,
     ) -> CallResult<Instance> {
+        Instance::of_interface(model_type, name, logger, logging_on, false)
+    }
+
+    /// A new instance for Co-Simulation or (`model_exchange`) Model Exchange, which the model
+    /// must implement (else the reason is the error).
+    pub fn of_interface(
+        model_type: &'static ModelType,
+        name: CString,
+        logger: Logger,
+        logging_on: bool,
+        model_exchange: bool,
+    ) -> CallResult<Instance> {
+        if model_exchange && !model_type.model_exchange {
+            return Err(Failure::error(format!(
+                "fmuType fmi2ModelExchange is not supported by {}: it implements Co-Simulation only",
+                model_type.identifier
+            )));
+        }
         let table = (model_type.variables)().map_err(Failure::error)?;
         Ok(Instance {
             name,
@@ -142,7 +173,13 @@ impl Instance {
             resources: Err("no fmuResourceLocation was given".into()),
             strings: Vec::new(),
             string_values: Vec::new(),
+            model_exchange,
         })
+    }
+
+    /// Whether the instance is for Model Exchange.
+    pub fn is_model_exchange(&self) -> bool {
+        self.model_exchange
     }
 
     /// Takes `fmi2Instantiate`'s `fmuResourceLocation` (see [`resource_dir`]) and hands the
@@ -189,8 +226,40 @@ impl Instance {
         self.log(Fmi2Status::Ok, LogCategory::Events, msg);
     }
 
-    /// Checks the state mask; logs and refuses an illegal call.
+    /// Checks the interface and the state mask; logs and refuses an illegal call.
     pub fn check_state(&self, func: Func) -> CallResult {
+        let (own, other) = if self.model_exchange {
+            (Interface::ModelExchange, "Co-Simulation")
+        } else {
+            (Interface::CoSimulation, "Model Exchange")
+        };
+        let interface = func.interface();
+        if interface != Interface::Common && interface != own {
+            return Err(Failure::error(format!(
+                "illegal call: {} is a {other} function, and this instance was instantiated for {}",
+                func.name(),
+                if self.model_exchange {
+                    "Model Exchange"
+                } else {
+                    "Co-Simulation"
+                }
+            )));
+        }
+        if self.model_exchange
+            && matches!(
+                func,
+                Func::GetFmuState
+                    | Func::SetFmuState
+                    | Func::SerializedFmuStateSize
+                    | Func::SerializeFmuState
+                    | Func::DeSerializeFmuState
+            )
+        {
+            return Err(Failure::error(format!(
+                "not supported: {} in Model Exchange (canGetAndSetFMUstate=\"false\" and canSerializeFMUstate=\"false\" in <ModelExchange>; FMU states are a Co-Simulation feature of this FMU)",
+                func.name()
+            )));
+        }
         if func.allowed_in(self.mode) {
             Ok(())
         } else {
@@ -267,12 +336,29 @@ impl Instance {
         Ok(())
     }
 
-    /// `fmi2ExitInitializationMode`: the model validates its parameters and builds its physics.
+    /// `fmi2ExitInitializationMode`: the model validates its parameters and builds its physics
+    /// (Co-Simulation: to `stepComplete`; Model Exchange: the continuous states too, to
+    /// `eventMode`).
     pub fn exit_initialization_mode(&mut self) -> CallResult {
-        match self.model.exit_initialization(&budget()) {
+        let me = self.model_exchange;
+        let result = self.model.exit_initialization(&budget()).and_then(|()| {
+            if me {
+                self.model.me_initialize()
+            } else {
+                Ok(())
+            }
+        });
+        match result {
             Ok(()) => {
                 self.time = self.start_time;
-                self.mode = Mode::StepComplete;
+                if me {
+                    self.model.me_set_time(self.start_time);
+                }
+                self.mode = if me {
+                    Mode::EventMode
+                } else {
+                    Mode::StepComplete
+                };
                 self.log_event("initialization complete");
                 Ok(())
             }
@@ -344,6 +430,135 @@ impl Instance {
                 )))
             }
         }
+    }
+
+    // ----- Model Exchange -----
+
+    /// Refuses a state vector whose length is not `numberOfContinuousStates`.
+    fn check_nx(&self, what: &str, n: usize) -> CallResult {
+        let nx = self.model_type.continuous_states;
+        if n != nx {
+            return Err(Failure::error(format!(
+                "{what} = {n}, but the model has numberOfContinuousStates = {nx}"
+            )));
+        }
+        Ok(())
+    }
+
+    /// `fmi2SetTime`.
+    pub fn set_time(&mut self, t: f64) -> CallResult {
+        if !t.is_finite() {
+            return Err(Failure::error(format!("time = {t} is not finite")));
+        }
+        self.time = t;
+        self.model.me_set_time(t);
+        Ok(())
+    }
+
+    /// `fmi2SetContinuousStates`: every value must be finite.
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> CallResult {
+        self.check_nx("nx", x.len())?;
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            return Err(Failure::error(format!(
+                "x[{i}] = {} is not finite; the continuous states are unchanged",
+                x[i]
+            )));
+        }
+        self.model.me_set_states(x).map_err(Failure::error)
+    }
+
+    /// `fmi2GetContinuousStates`.
+    pub fn get_continuous_states(&mut self, x: &mut [f64]) -> CallResult {
+        self.check_nx("nx", x.len())?;
+        self.model.me_states(x, &budget()).map_err(Failure::error)
+    }
+
+    /// `fmi2GetNominalsOfContinuousStates`: 1 before initialization ends (the scales follow
+    /// from the parameters).
+    pub fn get_nominals(&mut self, x: &mut [f64]) -> CallResult {
+        self.check_nx("nx", x.len())?;
+        if self.mode == Mode::Instantiated {
+            x.fill(1.0);
+            return Ok(());
+        }
+        self.model.me_nominals(x).map_err(Failure::error)
+    }
+
+    /// `fmi2GetDerivatives`.
+    pub fn get_derivatives(&mut self, dx: &mut [f64]) -> CallResult {
+        self.check_nx("nx", dx.len())?;
+        self.model.me_derivatives(dx).map_err(Failure::error)
+    }
+
+    /// `fmi2GetEventIndicators`: the models have none (`numberOfEventIndicators="0"`).
+    pub fn get_event_indicators(&mut self, n: usize) -> CallResult {
+        if n != 0 {
+            return Err(Failure::error(format!(
+                "ni = {n}, but the model has numberOfEventIndicators = 0"
+            )));
+        }
+        Ok(())
+    }
+
+    /// `fmi2EnterEventMode`.
+    pub fn enter_event_mode(&mut self) -> CallResult {
+        self.mode = Mode::EventMode;
+        self.log_event(&format!("entered event mode at t = {}", self.time));
+        Ok(())
+    }
+
+    /// `fmi2NewDiscreteStates`: the model updates its discrete state for the current time and
+    /// names the next time event.
+    pub fn new_discrete_states(&mut self) -> CallResult<EventInfo> {
+        let next = self.model.me_event_update().map_err(Failure::error)?;
+        self.log_event(&format!(
+            "discrete states updated at t = {}; next time event {}",
+            self.time,
+            next.map_or("none".to_string(), |t| format!("at t = {t}"))
+        ));
+        Ok(EventInfo {
+            next_event_time: next,
+            ..EventInfo::default()
+        })
+    }
+
+    /// `fmi2EnterContinuousTimeMode`.
+    pub fn enter_continuous_time_mode(&mut self) -> CallResult {
+        self.mode = Mode::ContinuousTimeMode;
+        Ok(())
+    }
+
+    /// `fmi2CompletedIntegratorStep`: no step event, no termination (the models have no
+    /// dynamic state selection and no state events).
+    pub fn completed_integrator_step(&mut self) -> CallResult<(bool, bool)> {
+        Ok((false, false))
+    }
+
+    /// `fmi2GetDirectionalDerivative`: Model Exchange only (Co-Simulation declares
+    /// `providesDirectionalDerivative="false"`).
+    pub fn get_directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> CallResult {
+        if !self.model_exchange {
+            return Err(Failure::error(
+                "not supported in Co-Simulation: the FMU provides directional derivatives in Model Exchange only (providesDirectionalDerivative=\"false\" in <CoSimulation>)",
+            ));
+        }
+        self.check_all(unknowns, VarType::Real)?;
+        self.check_all(knowns, VarType::Real)?;
+        if let Some(i) = seed.iter().position(|v| !v.is_finite()) {
+            return Err(Failure::error(format!(
+                "dvKnown[{i}] = {} is not finite",
+                seed[i]
+            )));
+        }
+        self.model
+            .me_directional_derivative(unknowns, knowns, seed, out)
+            .map_err(Failure::error)
     }
 
     // ----- values -----
@@ -456,6 +671,12 @@ impl Instance {
                     } else {
                         "calculated parameter"
                     }
+                )))
+            }
+            Causality::Local => {
+                return Err(Failure::error(format!(
+                    "variable {} (value reference {vr}) is a continuous state or a state derivative and cannot be set by fmi2SetReal (Model Exchange sets the states with fmi2SetContinuousStates)",
+                    v.name
                 )))
             }
         }

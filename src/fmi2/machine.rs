@@ -1,11 +1,15 @@
-//! The FMI 2.0 Co-Simulation state machine (FMI 2.0.4, section 4.2.4): its states, one mask of
-//! allowed states per function, and what a refused call returns.
+//! The FMI 2.0 state machines of Co-Simulation (FMI 2.0.4, section 4.2.4) and Model Exchange
+//! (section 3.2.3): their states, one mask of allowed states per function, which interface a
+//! function belongs to, and what a refused call returns.
 
 use super::model::PhysicsExpected;
 use super::types::Fmi2Status;
 use serde::{Deserialize, Serialize};
 
-/// States of the FMI 2.0 Co-Simulation state machine (FMI 2.0.4, section 4.2.4).
+/// States of the FMI 2.0 state machines: Co-Simulation (FMI 2.0.4, section 4.2.4) and, after
+/// `Fatal` (so that the encoding of the Co-Simulation states in saved FMU states is
+/// unchanged), Model Exchange's event and continuous-time modes (section 3.2.3); `Instantiated`,
+/// `InitializationMode`, `Terminated`, `Error` and `Fatal` are common to both.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Mode {
     Instantiated,
@@ -19,6 +23,10 @@ pub enum Mode {
     Terminated,
     Error,
     Fatal,
+    /// Model Exchange: discrete states may change (after initialization and at events).
+    EventMode,
+    /// Model Exchange: the importer integrates the continuous states.
+    ContinuousTimeMode,
 }
 
 impl Mode {
@@ -37,6 +45,8 @@ impl Mode {
             Mode::Terminated => "terminated",
             Mode::Error => "error",
             Mode::Fatal => "fatal",
+            Mode::EventMode => "eventMode",
+            Mode::ContinuousTimeMode => "continuousTimeMode",
         }
     }
 }
@@ -61,6 +71,8 @@ const M_SET_DEBUG_LOGGING: u16 = mask(&[
     StepCanceled,
     Terminated,
     Error,
+    EventMode,
+    ContinuousTimeMode,
 ]);
 const M_RESET: u16 = mask(&[
     Instantiated,
@@ -70,6 +82,8 @@ const M_RESET: u16 = mask(&[
     StepCanceled,
     Terminated,
     Error,
+    EventMode,
+    ContinuousTimeMode,
 ]);
 const M_GET: u16 = mask(&[
     InitializationMode,
@@ -78,12 +92,45 @@ const M_GET: u16 = mask(&[
     StepCanceled,
     Terminated,
     Error,
+    EventMode,
+    ContinuousTimeMode,
 ]);
-const M_SET: u16 = mask(&[Instantiated, InitializationMode, StepComplete]);
+const M_SET: u16 = mask(&[
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    EventMode,
+    ContinuousTimeMode,
+]);
 const M_STATUS: u16 = mask(&[StepComplete, StepInProgress, StepFailed, Terminated]);
+const M_EVENT_OR_CONTINUOUS: u16 = mask(&[EventMode, ContinuousTimeMode]);
+const M_GET_STATES: u16 = mask(&[
+    InitializationMode,
+    EventMode,
+    ContinuousTimeMode,
+    Terminated,
+    Error,
+]);
+const M_GET_DERIVATIVES: u16 = mask(&[EventMode, ContinuousTimeMode, Terminated, Error]);
+const M_GET_NOMINALS: u16 = mask(&[
+    Instantiated,
+    EventMode,
+    ContinuousTimeMode,
+    Terminated,
+    Error,
+]);
+
+/// The interface a function belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interface {
+    /// Common to Co-Simulation and Model Exchange.
+    Common,
+    CoSimulation,
+    ModelExchange,
+}
 
 /// Every function that takes an instance, with its mask of allowed states (the masks of
-/// modelica/Reference-FMUs `fmi2Functions.c`, restricted to Co-Simulation).
+/// modelica/Reference-FMUs `fmi2Functions.c`) and its interface.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Func {
     SetDebugLogging,
@@ -116,9 +163,89 @@ pub enum Func {
     GetIntegerStatus,
     GetBooleanStatus,
     GetStringStatus,
+    SetTime,
+    SetContinuousStates,
+    EnterEventMode,
+    NewDiscreteStates,
+    EnterContinuousTimeMode,
+    CompletedIntegratorStep,
+    GetDerivatives,
+    GetEventIndicators,
+    GetContinuousStates,
+    GetNominalsOfContinuousStates,
 }
 
 impl Func {
+    /// Every function.
+    pub const ALL: [Func; 40] = [
+        Func::SetDebugLogging,
+        Func::SetupExperiment,
+        Func::EnterInitializationMode,
+        Func::ExitInitializationMode,
+        Func::Terminate,
+        Func::Reset,
+        Func::GetReal,
+        Func::GetInteger,
+        Func::GetBoolean,
+        Func::GetString,
+        Func::SetReal,
+        Func::SetInteger,
+        Func::SetBoolean,
+        Func::SetString,
+        Func::GetFmuState,
+        Func::SetFmuState,
+        Func::FreeFmuState,
+        Func::SerializedFmuStateSize,
+        Func::SerializeFmuState,
+        Func::DeSerializeFmuState,
+        Func::GetDirectionalDerivative,
+        Func::SetRealInputDerivatives,
+        Func::GetRealOutputDerivatives,
+        Func::DoStep,
+        Func::CancelStep,
+        Func::GetStatus,
+        Func::GetRealStatus,
+        Func::GetIntegerStatus,
+        Func::GetBooleanStatus,
+        Func::GetStringStatus,
+        Func::SetTime,
+        Func::SetContinuousStates,
+        Func::EnterEventMode,
+        Func::NewDiscreteStates,
+        Func::EnterContinuousTimeMode,
+        Func::CompletedIntegratorStep,
+        Func::GetDerivatives,
+        Func::GetEventIndicators,
+        Func::GetContinuousStates,
+        Func::GetNominalsOfContinuousStates,
+    ];
+
+    /// The interface the function belongs to.
+    pub fn interface(self) -> Interface {
+        match self {
+            Func::SetRealInputDerivatives
+            | Func::GetRealOutputDerivatives
+            | Func::DoStep
+            | Func::CancelStep
+            | Func::GetStatus
+            | Func::GetRealStatus
+            | Func::GetIntegerStatus
+            | Func::GetBooleanStatus
+            | Func::GetStringStatus => Interface::CoSimulation,
+            Func::SetTime
+            | Func::SetContinuousStates
+            | Func::EnterEventMode
+            | Func::NewDiscreteStates
+            | Func::EnterContinuousTimeMode
+            | Func::CompletedIntegratorStep
+            | Func::GetDerivatives
+            | Func::GetEventIndicators
+            | Func::GetContinuousStates
+            | Func::GetNominalsOfContinuousStates => Interface::ModelExchange,
+            _ => Interface::Common,
+        }
+    }
+
     /// The C function's name.
     pub fn name(self) -> &'static str {
         match self {
@@ -152,6 +279,16 @@ impl Func {
             Func::GetIntegerStatus => "fmi2GetIntegerStatus",
             Func::GetBooleanStatus => "fmi2GetBooleanStatus",
             Func::GetStringStatus => "fmi2GetStringStatus",
+            Func::SetTime => "fmi2SetTime",
+            Func::SetContinuousStates => "fmi2SetContinuousStates",
+            Func::EnterEventMode => "fmi2EnterEventMode",
+            Func::NewDiscreteStates => "fmi2NewDiscreteStates",
+            Func::EnterContinuousTimeMode => "fmi2EnterContinuousTimeMode",
+            Func::CompletedIntegratorStep => "fmi2CompletedIntegratorStep",
+            Func::GetDerivatives => "fmi2GetDerivatives",
+            Func::GetEventIndicators => "fmi2GetEventIndicators",
+            Func::GetContinuousStates => "fmi2GetContinuousStates",
+            Func::GetNominalsOfContinuousStates => "fmi2GetNominalsOfContinuousStates",
         }
     }
 
@@ -161,7 +298,7 @@ impl Func {
             Func::SetDebugLogging => M_SET_DEBUG_LOGGING,
             Func::SetupExperiment | Func::EnterInitializationMode => mask(&[Instantiated]),
             Func::ExitInitializationMode => mask(&[InitializationMode]),
-            Func::Terminate => mask(&[StepComplete, StepFailed]),
+            Func::Terminate => mask(&[StepComplete, StepFailed, EventMode, ContinuousTimeMode]),
             Func::Reset
             | Func::GetFmuState
             | Func::SetFmuState
@@ -174,11 +311,10 @@ impl Func {
             | Func::GetBoolean
             | Func::GetString
             | Func::GetDirectionalDerivative => M_GET,
-            Func::SetReal
-            | Func::SetInteger
-            | Func::SetBoolean
-            | Func::SetString
-            | Func::SetRealInputDerivatives => M_SET,
+            Func::SetReal | Func::SetInteger | Func::SetBoolean | Func::SetString => M_SET,
+            Func::SetRealInputDerivatives => {
+                mask(&[Instantiated, InitializationMode, StepComplete])
+            }
             Func::GetRealOutputDerivatives => {
                 mask(&[StepComplete, StepFailed, StepCanceled, Terminated, Error])
             }
@@ -189,6 +325,14 @@ impl Func {
             | Func::GetIntegerStatus
             | Func::GetBooleanStatus
             | Func::GetStringStatus => M_STATUS,
+            Func::SetTime | Func::EnterEventMode => M_EVENT_OR_CONTINUOUS,
+            Func::NewDiscreteStates | Func::EnterContinuousTimeMode => mask(&[EventMode]),
+            Func::SetContinuousStates | Func::CompletedIntegratorStep => {
+                mask(&[ContinuousTimeMode])
+            }
+            Func::GetDerivatives => M_GET_DERIVATIVES,
+            Func::GetEventIndicators | Func::GetContinuousStates => M_GET_STATES,
+            Func::GetNominalsOfContinuousStates => M_GET_NOMINALS,
         }
     }
 
@@ -240,9 +384,60 @@ pub fn physics_expected(mode: Mode) -> CallResult<PhysicsExpected> {
         Mode::Instantiated | Mode::InitializationMode => Ok(PhysicsExpected::None),
         Mode::StepComplete | Mode::StepFailed | Mode::Terminated => Ok(PhysicsExpected::Some),
         Mode::Error => Ok(PhysicsExpected::Either),
-        Mode::StepInProgress | Mode::StepCanceled | Mode::Fatal => Err(Failure::error(format!(
-            "the FMU state has mode {}, which cannot be restored",
+        Mode::StepInProgress
+        | Mode::StepCanceled
+        | Mode::Fatal
+        | Mode::EventMode
+        | Mode::ContinuousTimeMode => Err(Failure::error(format!(
+            "the FMU state has mode {}, which cannot be restored (FMU states are Co-Simulation only)",
             mode.name()
         ))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The masks keep the interfaces apart: a Model Exchange function is never allowed in a
+    /// Co-Simulation step state, a Co-Simulation function never in event or continuous-time
+    /// mode; the common functions that work after initialization are allowed in both.
+    #[test]
+    fn masks_keep_the_interfaces_apart() {
+        let cs_only = [StepComplete, StepInProgress, StepFailed, StepCanceled];
+        let me_only = [EventMode, ContinuousTimeMode];
+        let mut names: Vec<&str> = Func::ALL.iter().map(|f| f.name()).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), Func::ALL.len());
+        for f in Func::ALL {
+            match f.interface() {
+                Interface::ModelExchange => {
+                    assert!(cs_only.iter().all(|&m| !f.allowed_in(m)), "{}", f.name())
+                }
+                Interface::CoSimulation => {
+                    assert!(me_only.iter().all(|&m| !f.allowed_in(m)), "{}", f.name())
+                }
+                Interface::Common => {}
+            }
+            assert!(!f.allowed_in(Fatal), "{}", f.name());
+        }
+        for f in [
+            Func::GetReal,
+            Func::SetReal,
+            Func::Terminate,
+            Func::Reset,
+            Func::GetDirectionalDerivative,
+        ] {
+            assert!(
+                f.allowed_in(StepComplete) && f.allowed_in(EventMode),
+                "{}",
+                f.name()
+            );
+            assert!(f.allowed_in(ContinuousTimeMode), "{}", f.name());
+        }
+        // FMU states saved in Model Exchange modes cannot be restored.
+        assert!(physics_expected(EventMode).is_err());
+        assert!(physics_expected(ContinuousTimeMode).is_err());
     }
 }

@@ -44,6 +44,8 @@ pub enum Causality {
     CalculatedParameter,
     Input,
     Output,
+    /// Model Exchange's continuous states and their derivatives.
+    Local,
 }
 
 impl Causality {
@@ -54,6 +56,7 @@ impl Causality {
             Causality::CalculatedParameter => "calculatedParameter",
             Causality::Input => "input",
             Causality::Output => "output",
+            Causality::Local => "local",
         }
     }
 }
@@ -92,9 +95,14 @@ pub struct Variable {
     pub min: Option<Value>,
     pub max: Option<Value>,
     pub description: String,
-    /// Outputs: the value references of the inputs with direct feed-through
-    /// (`ModelStructure/Outputs/Unknown/@dependencies`); empty otherwise.
+    /// Outputs: the value references of the inputs with direct feed-through and, for a model
+    /// with Model Exchange, of the continuous states they depend on
+    /// (`ModelStructure/Outputs/Unknown/@dependencies`); state derivatives: the states they
+    /// depend on (`ModelStructure/Derivatives/Unknown/@dependencies`); empty otherwise.
     pub dependencies: Vec<u32>,
+    /// A state derivative: the value reference of its state (`Real/@derivative` names the
+    /// state's index).
+    pub derivative: Option<u32>,
 }
 
 /// `DefaultExperiment` of the model description [s].
@@ -178,6 +186,10 @@ fn no_variables_of_type<T>(vrs: &[u32], _out: &mut [T], type_name: &str) -> Resu
     }
 }
 
+fn not_model_exchange() -> String {
+    "internal error: the model does not implement Model Exchange".into()
+}
+
 /// One FMU's physics behind the generic FMI 2.0 layer.
 ///
 /// Value references handed to the getters and setters are those of [`Model::variables`]
@@ -199,6 +211,12 @@ pub trait Model: Send + Sized + 'static {
     /// Directories (relative to the workspace root) whose regular files the FMU carries in its
     /// `resources/` folder (packed by fmu-build; read through [`Model::set_resources`]).
     const RESOURCE_DIRS: &'static [&'static str] = &[];
+    /// Whether the FMU also implements Model Exchange (`<ModelExchange>`, `fmi2Instantiate`
+    /// with `fmi2ModelExchange`); the `me_*` methods are then called, else never.
+    const MODEL_EXCHANGE: bool = false;
+    /// `numberOfContinuousStates` in Model Exchange (fixed: the length of every state vector
+    /// the `me_*` methods see).
+    const CONTINUOUS_STATES: usize = 0;
     /// The model's part of an FMU state (the layer adds the mode and the times).
     type State: Serialize + DeserializeOwned + Send + 'static;
 
@@ -273,6 +291,55 @@ pub trait Model: Send + Sized + 'static {
     ) -> Result<(), String> {
         let _ = (vrs, orders, out);
         Err("internal error: the model provides no output derivatives".into())
+    }
+    /// Model Exchange, after [`Model::exit_initialization`]: sets up the continuous states at
+    /// the start time (the model may refuse parameters it cannot run in Model Exchange).
+    fn me_initialize(&mut self) -> Result<(), String> {
+        Err(not_model_exchange())
+    }
+    /// Model Exchange: `fmi2SetTime` (finite, checked by the layer).
+    fn me_set_time(&mut self, time: f64) {
+        let _ = time;
+    }
+    /// Model Exchange: `fmi2SetContinuousStates` ([`Model::CONTINUOUS_STATES`] finite values,
+    /// checked by the layer).
+    fn me_set_states(&mut self, x: &[f64]) -> Result<(), String> {
+        let _ = x;
+        Err(not_model_exchange())
+    }
+    /// Model Exchange: `fmi2GetContinuousStates` (also before initialization ends: the states
+    /// the current parameters start from).
+    fn me_states(&mut self, x: &mut [f64], budget: &Budget) -> Result<(), String> {
+        let _ = (x, budget);
+        Err(not_model_exchange())
+    }
+    /// Model Exchange: `fmi2GetNominalsOfContinuousStates`.
+    fn me_nominals(&mut self, x: &mut [f64]) -> Result<(), String> {
+        let _ = x;
+        Err(not_model_exchange())
+    }
+    /// Model Exchange: `fmi2GetDerivatives` at the current time and states.
+    fn me_derivatives(&mut self, dx: &mut [f64]) -> Result<(), String> {
+        let _ = dx;
+        Err(not_model_exchange())
+    }
+    /// Model Exchange: `fmi2NewDiscreteStates` at the current time; returns the next time
+    /// event, if any.
+    fn me_event_update(&mut self) -> Result<Option<f64>, String> {
+        Err(not_model_exchange())
+    }
+    /// Model Exchange: `fmi2GetDirectionalDerivative`: ∂unknowns/∂knowns · seed (unknowns:
+    /// state derivatives and outputs; knowns: states; value references checked to exist and
+    /// to be Real by the layer).
+    fn me_directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), String> {
+        let _ = (unknowns, knowns, seed, out);
+        Err(not_model_exchange())
     }
     /// The model's part of an FMU state.
     fn save(&self) -> Self::State;

@@ -47,6 +47,7 @@ pub fn base_unit(unit: &str) -> Option<[i32; 4]> {
         "N.m2" => [1, 3, -2, 0],
         "rad" => [0, 0, 0, 1],
         "rad/s" => [0, 0, -1, 1],
+        "rad/s2" => [0, 0, -2, 1],
         "Hz" => [0, 0, -1, 0],
         _ => return None,
     })
@@ -73,8 +74,9 @@ fn units_used<'a>(units: impl Iterator<Item = &'a str>) -> Vec<&'a str> {
     used
 }
 
-/// Everything up to `<ModelVariables>`: the root element, the Co-Simulation capabilities,
-/// the units, the log categories and the default experiment.
+/// Everything up to `<ModelVariables>`: the root element, the Model Exchange (if the model has
+/// it) and Co-Simulation capabilities, the units, the log categories and the default
+/// experiment.
 fn header_xml(m: &ModelType, table: &[Variable]) -> Result<String, String> {
     let guid = m.guid()?;
     let experiment = (m.default_experiment)()?;
@@ -91,6 +93,12 @@ fn header_xml(m: &ModelType, table: &[Variable]) -> Result<String, String> {
         env!("CARGO_PKG_VERSION"),
         id = m.identifier,
     ));
+    if m.model_exchange {
+        x.push_str(&format!(
+            "  <ModelExchange\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    completedIntegratorStepNotNeeded=\"true\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    canGetAndSetFMUstate=\"false\"\n    canSerializeFMUstate=\"false\"\n    providesDirectionalDerivative=\"true\"/>\n",
+            m.identifier
+        ));
+    }
     x.push_str(&format!(
         "  <CoSimulation\n    modelIdentifier=\"{}\"\n    needsExecutionTool=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    canInterpolateInputs=\"{}\"\n    maxOutputDerivativeOrder=\"{}\"\n    canRunAsynchronuously=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"false\"/>\n",
         m.identifier, m.can_interpolate_inputs, m.max_output_derivative_order
@@ -134,8 +142,9 @@ fn format_time(t: f64) -> String {
     }
 }
 
-/// One `<ScalarVariable>` element, numbered `index` (1-based) in a comment.
-fn scalar_variable_xml(index: usize, v: &Variable) -> String {
+/// One `<ScalarVariable>` element, numbered `index` (1-based) in a comment; `derivative` is
+/// the index of the state a state derivative is the derivative of.
+fn scalar_variable_xml(index: usize, v: &Variable, derivative: Option<usize>) -> String {
     let mut s = format!(
         "    <!-- {index} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"{}\" variability=\"{}\"",
         escape(&v.name),
@@ -152,6 +161,9 @@ fn scalar_variable_xml(index: usize, v: &Variable) -> String {
     if !v.unit.is_empty() && v.kind == VarType::Real {
         s.push_str(&format!(" unit=\"{}\"", escape(v.unit)));
     }
+    if let Some(d) = derivative {
+        s.push_str(&format!(" derivative=\"{d}\""));
+    }
     for (attr, value) in [("min", v.min), ("max", v.max), ("start", v.start)] {
         if let Some(x) = value {
             s.push_str(&format!(" {attr}=\"{}\"", escape(&format_value(x))));
@@ -165,43 +177,93 @@ fn scalar_variable_xml(index: usize, v: &Variable) -> String {
 pub fn model_description_xml(m: &ModelType) -> Result<String, String> {
     let table = (m.variables)()?;
     let mut x = header_xml(m, &table)?;
+    let index_of = |vr: u32| table.iter().position(|v| v.vr == vr).map(|i| i + 1);
     x.push_str("  <ModelVariables>\n");
     for (i, v) in table.iter().enumerate() {
-        x.push_str(&scalar_variable_xml(i + 1, v));
+        let derivative = match v.derivative {
+            Some(vr) => Some(index_of(vr).ok_or_else(|| {
+                format!(
+                    "{} is the derivative of value reference {vr}, which is not in the table",
+                    v.name
+                )
+            })?),
+            None => None,
+        };
+        x.push_str(&scalar_variable_xml(i + 1, v, derivative));
     }
     x.push_str("  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n");
-    let index_of = |vr: u32| table.iter().position(|v| v.vr == vr).map(|i| i + 1);
     let outputs: Vec<usize> = table
         .iter()
         .enumerate()
         .filter(|(_, v)| v.causality == Causality::Output)
         .map(|(i, _)| i + 1)
         .collect();
-    for &i in &outputs {
+    // Model Exchange: the knowns are the states and the inputs; an unknown that depends on
+    // all of them gets no `dependencies` attribute (the standard's "depends on all knowns").
+    let mut knowns: Vec<u32> = table
+        .iter()
+        .filter_map(|v| v.derivative)
+        .chain(
+            table
+                .iter()
+                .filter(|v| v.causality == Causality::Input)
+                .map(|v| v.vr),
+        )
+        .collect();
+    knowns.sort_unstable();
+    let depends_on_all = |i: usize| {
+        let mut d = table[i - 1].dependencies.clone();
+        d.sort_unstable();
+        d.dedup();
+        m.model_exchange && !knowns.is_empty() && d == knowns
+    };
+    let unknown = |i: usize, deps: String| {
+        if depends_on_all(i) {
+            format!("      <Unknown index=\"{i}\"/>\n")
+        } else {
+            format!("      <Unknown index=\"{i}\" dependencies=\"{deps}\"/>\n")
+        }
+    };
+    let dependencies = |i: usize| -> Result<String, String> {
         let mut deps = Vec::new();
         for &vr in &table[i - 1].dependencies {
             let j = index_of(vr).ok_or_else(|| {
                 format!(
-                    "output {} depends on value reference {vr}, which is not in the table",
+                    "{} depends on value reference {vr}, which is not in the table",
                     table[i - 1].name
                 )
             })?;
             deps.push(j.to_string());
         }
-        x.push_str(&format!(
-            "      <Unknown index=\"{i}\" dependencies=\"{}\"/>\n",
-            deps.join(" ")
-        ));
+        Ok(deps.join(" "))
+    };
+    for &i in &outputs {
+        x.push_str(&unknown(i, dependencies(i)?));
     }
-    x.push_str("    </Outputs>\n    <InitialUnknowns>\n");
-    // Outputs and calculated parameters (FMI 2.0.4, 2.2.8), in index order.
+    x.push_str("    </Outputs>\n");
+    let derivatives: Vec<usize> = table
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.derivative.is_some())
+        .map(|(i, _)| i + 1)
+        .collect();
+    if !derivatives.is_empty() {
+        x.push_str("    <Derivatives>\n");
+        for &i in &derivatives {
+            x.push_str(&unknown(i, dependencies(i)?));
+        }
+        x.push_str("    </Derivatives>\n");
+    }
+    x.push_str("    <InitialUnknowns>\n");
+    // Outputs, calculated parameters, and the continuous states and their derivatives (all
+    // calculated) (FMI 2.0.4, 2.2.8), in index order.
     let initial_unknowns: Vec<usize> = table
         .iter()
         .enumerate()
         .filter(|(_, v)| {
             matches!(
                 v.causality,
-                Causality::Output | Causality::CalculatedParameter
+                Causality::Output | Causality::CalculatedParameter | Causality::Local
             )
         })
         .map(|(i, _)| i + 1)
@@ -229,11 +291,16 @@ pub fn documentation_html(m: &ModelType) -> Result<String, String> {
     ));
     h.push_str(&(m.documentation)()?);
     h.push_str(&format!(
-        "<h2>Interface</h2>\n<p>FMI 2.0 Co-Simulation. Instantiation token <code>{}</code>. \
+        "<h2>Interface</h2>\n<p>FMI 2.0 {}. Instantiation token <code>{}</code>. \
 Default experiment: {} to {:?} s, communication step {:?} s. Any communication step size \
 may be used; the internal integration grid does not depend on the communication points. \
 The FMU state can be saved, restored and serialized.</p>\n\
 <p><b>Time.</b> {}</p>\n",
+        if m.model_exchange {
+            "Co-Simulation and Model Exchange"
+        } else {
+            "Co-Simulation (only)"
+        },
         m.guid()?,
         format_time(experiment.start_time),
         experiment.stop_time,

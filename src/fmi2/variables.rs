@@ -29,13 +29,23 @@ pub fn format_value(v: Value) -> String {
     }
 }
 
-/// The canonical text of a model's table, one line per variable; its GUID is its hash.
-pub fn canonical_text(identifier: &str, table: &[Variable]) -> String {
+/// The canonical text of a model's table, one line per variable; its GUID is its hash. A model
+/// with Model Exchange adds `;ModelExchange` to the first line and `;der=<vr>` to the lines of
+/// its state derivatives (so the text of the Co-Simulation-only models is what it always was).
+pub fn canonical_text(identifier: &str, model_exchange: bool, table: &[Variable]) -> String {
     let opt = |v: Option<Value>| v.map(format_value).unwrap_or_default();
-    let mut text = format!("{identifier};fmi2;CoSimulation\n");
+    let mut text = format!("{identifier};fmi2;CoSimulation");
+    if model_exchange {
+        text.push_str(";ModelExchange");
+    }
+    text.push('\n');
     for v in table {
+        let der = v
+            .derivative
+            .map(|d| format!(";der={d}"))
+            .unwrap_or_default();
         text.push_str(&format!(
-            "{};{};{};{};{};{};{};{};{};{};{}\n",
+            "{};{};{};{};{};{};{};{};{};{};{}{der}\n",
             v.name,
             v.vr,
             kind_name(v.kind),

@@ -33,7 +33,7 @@
 use super::common::{
     check_params, default_experiment, input_variable, int_param, output_variable, param_of_vr,
     param_variable, param_vr, real_param, resolve, resolve_all, set_param, start_params,
-    HALF_START_TIME, WIRING_HTML,
+    HALF_CO_SIMULATION_ONLY_HTML, HALF_START_TIME, WIRING_HTML,
 };
 use crate::fmi2::model::{
     Budget, Causality, DefaultExperiment, Model, PhysicsExpected, StepError, Value, VarType,
@@ -475,6 +475,7 @@ impl Model for Bridge {
                     max: Some(Value::Integer(MAX_LOADS as i64)),
                     description: var.description(),
                     dependencies: Vec::new(),
+                    derivative: None,
                 },
                 Var::LoadPosition(_) | Var::LoadForce(_) => input_variable(
                     var.name(),
@@ -489,6 +490,7 @@ impl Model for Bridge {
                 ),
                 _ => Variable {
                     dependencies: var.dependencies(),
+                    derivative: None,
                     ..output_variable(var.name(), var.vr(), var.unit(), var.description())
                 },
             })
@@ -500,7 +502,9 @@ impl Model for Bridge {
     }
 
     fn documentation() -> Result<String, String> {
-        Ok(format!("{DOCUMENTATION}{WIRING_HTML}"))
+        Ok(format!(
+            "{DOCUMENTATION}{HALF_CO_SIMULATION_ONLY_HTML}{WIRING_HTML}"
+        ))
     }
 
     fn new() -> Result<Self, String> {

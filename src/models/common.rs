@@ -12,6 +12,12 @@ pub const DEFAULT_STEP_SIZE: f64 = 1e-3;
 /// What t = 0 and `startTime` mean for the two halves.
 pub const HALF_START_TIME: &str = "startTime only sets the clock: nothing is integrated before it. The beam starts at rest and the vehicle in static equilibrium on level rails at startTime; the inputs then drive them from there.";
 
+/// Why the halves are Co-Simulation only (both documentation pages).
+pub const HALF_CO_SIMULATION_ONLY_HTML: &str = "<p><b>Co-Simulation only.</b> The loads (Bridge) \
+and the rails (Vehicle2DOF) are inputs, so when an axle enters or leaves the beam depends on \
+inputs the FMU cannot foresee; VehicleBridge and TrainBridge, whose axles move at a known \
+speed, are also Model Exchange FMUs. fmi2Instantiate refuses fmi2ModelExchange.</p>\n";
+
 /// How the halves are connected to reproduce `VehicleBridge` (both documentation pages).
 pub const WIRING_HTML: &str = "<h2>Coupling Bridge and Vehicle2DOF</h2>\n\
 <p>Load 1 is the rear axle (Q1, at x_rear = v&nbsp;t &minus; W), load 2 the front axle \
@@ -100,6 +106,7 @@ pub fn param_variable(p: ParamId, start: &Params) -> Variable {
         max,
         description: p.description().to_string(),
         dependencies: Vec::new(),
+        derivative: None,
     }
 }
 
@@ -133,6 +140,7 @@ pub fn output_variable(name: String, vr: u32, unit: &'static str, description: S
         max: None,
         description,
         dependencies: Vec::new(),
+        derivative: None,
     }
 }
 

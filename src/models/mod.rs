@@ -8,6 +8,7 @@
 
 pub mod bridge;
 pub mod common;
+pub mod me;
 pub mod train_bridge;
 pub mod vehicle2dof;
 pub mod vehicle_bridge;

@@ -19,6 +19,11 @@
 //! [`TrainSimulation::modal_outputs_into`], computed when one of them is first read at a new
 //! time (into buffers sized at initialization, so reading them allocates nothing).
 //!
+//! Model Exchange ([`super::me`]): the continuous states `state.q[n]`, `state.q_rate[n]`
+//! (n = 1…[`ME_MAX_MODES`]), `state.y[k]`, `state.y_rate[k]` (k = 1…[`DOF_SLOTS`], the
+//! vehicle DOFs in train order) at [`STATE_BASE`] + index in the state vector, and their
+//! derivatives `der(…)` at [`DERIVATIVE_BASE`] + index.
+//!
 //! Time is absolute, as in `VehicleBridge`: the leading axle enters the beam at t = 0; a
 //! `startTime` > 0 integrates from 0 to `startTime` during initialization.
 //!
@@ -34,6 +39,7 @@ use super::common::{
     param_variable, param_vr, real_param, resolve, resolve_all, round_significant, set_param,
     start_params, DEFAULT_STEP_SIZE,
 };
+use super::me::{Layout, MeRun, Slot, ME_MAX_MODES};
 use crate::analysis::check::{self, SectionValues, Sections};
 use crate::analysis::en1991::acceleration_band;
 use crate::analysis::train_sweep::quasi_static_max_w_mid;
@@ -54,6 +60,16 @@ use std::path::{Path, PathBuf};
 pub const MAX_AXLES: usize = 64;
 /// Most vehicles a train may have (`vehicle[j].acceleration` slots).
 pub const MAX_VEHICLES: usize = 32;
+/// Vehicle-DOF slots of the Model Exchange state vector: every vehicle a bogie car (6 DOFs).
+pub const DOF_SLOTS: usize = 6 * MAX_VEHICLES;
+/// The Model Exchange state vector.
+pub const LAYOUT: Layout = Layout { dofs: DOF_SLOTS };
+/// `numberOfContinuousStates`.
+pub const STATES: usize = LAYOUT.states();
+/// Value reference of the first continuous state and of the first state derivative.
+pub const STATE_BASE: u32 = 6000;
+pub const DERIVATIVE_BASE: u32 = 7000;
+const _: () = assert!(STATES <= 1000);
 /// Sections of the EN check (`section[k].*` slots): `vbi check`'s default.
 pub const SECTIONS: usize = check::DEFAULT_POINTS;
 // The section variables' value references are blocks of 100.
@@ -126,6 +142,10 @@ pub enum Var {
     SectionABand(usize),
     SectionM(usize),
     SectionV(usize),
+    /// Continuous state i (0-based index in the state vector).
+    State(usize),
+    /// The derivative of continuous state i.
+    Derivative(usize),
 }
 
 impl Var {
@@ -164,6 +184,8 @@ impl Var {
         ] {
             v.extend((0..SECTIONS).map(section));
         }
+        v.extend((0..STATES).map(Var::State));
+        v.extend((0..STATES).map(Var::Derivative));
         v
     }
 
@@ -196,6 +218,8 @@ impl Var {
             Var::SectionABand(k) => SECTION_A_BASE + i(k),
             Var::SectionM(k) => SECTION_M_BASE + i(k),
             Var::SectionV(k) => SECTION_V_BASE + i(k),
+            Var::State(k) => STATE_BASE + i(k),
+            Var::Derivative(k) => DERIVATIVE_BASE + i(k),
         }
     }
 
@@ -241,6 +265,10 @@ impl Var {
                     Var::SectionABand(k)
                 } else if let Some(k) = index(SECTION_M_BASE, SECTIONS) {
                     Var::SectionM(k)
+                } else if let Some(k) = index(STATE_BASE, STATES) {
+                    Var::State(k)
+                } else if let Some(k) = index(DERIVATIVE_BASE, STATES) {
+                    Var::Derivative(k)
                 } else {
                     Var::SectionV(index(SECTION_V_BASE, SECTIONS)?)
                 }
@@ -276,6 +304,8 @@ impl Var {
             Var::SectionABand(k) => format!("section[{}].a_band", k + 1),
             Var::SectionM(k) => format!("section[{}].M", k + 1),
             Var::SectionV(k) => format!("section[{}].V", k + 1),
+            Var::State(k) => state_name(k),
+            Var::Derivative(k) => format!("der({})", state_name(k)),
         }
     }
 
@@ -299,6 +329,16 @@ impl Var {
             Var::VMid | Var::AxleForce(_) | Var::SectionV(_) => "N",
             Var::BandFrequency => "Hz",
             Var::InternalStep | Var::SamplingStep => "s",
+            Var::State(k) => match LAYOUT.slot(k) {
+                Slot::Q(_) => "m",
+                Slot::QRate(_) => "m/s",
+                Slot::Y(_) | Slot::YRate(_) => "",
+            },
+            Var::Derivative(k) => match LAYOUT.slot(k) {
+                Slot::Q(_) => "m/s",
+                Slot::QRate(_) => "m/s2",
+                Slot::Y(_) | Slot::YRate(_) => "",
+            },
         }
     }
 
@@ -330,7 +370,47 @@ impl Var {
             Var::SectionABand(k) => format!("Deck acceleration at section {} (x = section[{}].x) in the EN 1990 band: the sum over the band.modes modes up to band.frequency only (modal truncation), positive downward", i(k), i(k)),
             Var::SectionM(k) => format!("Bending moment M = -EI d2w/dx2 at section {} (x = section[{}].x), sagging positive, with the static correction (mode-acceleration method: the exact static moment of the contact forces plus the modal dynamic part)", i(k), i(k)),
             Var::SectionV(k) => format!("Shear force V = -EI d3w/dx3 at section {} (x = section[{}].x; just right of a load there), with the static correction (as section[{}].M)", i(k), i(k), i(k)),
+            Var::State(k) => {
+                let unused = |what: &str| format!("; 0 above {what} (room for {ME_MAX_MODES} modes and {DOF_SLOTS} vehicle DOFs)");
+                match LAYOUT.slot(k) {
+                    Slot::Q(n) => format!("Model Exchange state: modal coordinate q_{} of the mode sin({}*pi*x/L){}", n + 1, n + 1, unused("beam.modes")),
+                    Slot::QRate(n) => format!("Model Exchange state: modal rate dq_{}/dt{}", n + 1, unused("beam.modes")),
+                    Slot::Y(j) => format!("Model Exchange state: vehicle DOF {} of the train, vehicles in file order (two-dof: u [m], theta [rad]; bogie: z_c, theta_c, z_b1, theta_b1, z_b2, theta_b2; force vehicles have none){}", j + 1, unused("the train's DOFs")),
+                    Slot::YRate(j) => format!("Model Exchange state: rate of vehicle DOF {} [m/s or rad/s]{}", j + 1, unused("the train's DOFs")),
+                }
+            }
+            Var::Derivative(k) => format!("Model Exchange: time derivative of {}", state_name(k)),
         }
+    }
+
+    /// The states an output or a state derivative depends on in Model Exchange (value
+    /// references).
+    fn dependencies(self) -> Vec<u32> {
+        let l = LAYOUT;
+        let indices: Vec<usize> = match self {
+            Var::WMid | Var::MMid | Var::VMid | Var::SectionW(_) => l.all(Slot::Q),
+            Var::WMidRate => l.all(Slot::QRate),
+            Var::AxlePosition(_) => Vec::new(),
+            Var::AMid
+            | Var::AxleForce(_)
+            | Var::VehicleAcceleration(_)
+            | Var::SectionABand(_)
+            | Var::SectionM(_)
+            | Var::SectionV(_) => (0..STATES).collect(),
+            Var::Derivative(k) => l.derivative_dependencies(k, 6),
+            _ => Vec::new(),
+        };
+        indices.into_iter().map(|i| Var::State(i).vr()).collect()
+    }
+}
+
+/// The name of continuous state i.
+fn state_name(i: usize) -> String {
+    match LAYOUT.slot(i) {
+        Slot::Q(n) => format!("state.q[{}]", n + 1),
+        Slot::QRate(n) => format!("state.q_rate[{}]", n + 1),
+        Slot::Y(k) => format!("state.y[{}]", k + 1),
+        Slot::YRate(k) => format!("state.y_rate[{}]", k + 1),
     }
 }
 
@@ -349,6 +429,7 @@ fn calculated(var: Var, kind: VarType) -> Variable {
         max: None,
         description: var.description(),
         dependencies: Vec::new(),
+        derivative: None,
     }
 }
 
@@ -517,6 +598,11 @@ pub struct TrainBridge {
     sections_at: Option<f64>,
     /// `quasiStatic.w_mid` of `sim`, once read.
     quasi_static: Option<f64>,
+    /// Model Exchange: the run, after initialization.
+    me: Option<MeRun>,
+    /// The continuous states of the Co-Simulation stepper (or, before initialization ends,
+    /// of an initial one), for reading the state variables outside a Model Exchange run.
+    view: Option<MeRun>,
 }
 
 /// One vehicle of a train in an FMU state (the physics' [`VehicleModel`] is internally
@@ -695,6 +781,35 @@ impl TrainBridge {
         resolve(vr, Var::from_vr)
     }
 
+    fn me_run(&mut self) -> Result<&mut MeRun, String> {
+        self.me
+            .as_mut()
+            .ok_or_else(|| "the continuous states are not available: fmi2ExitInitializationMode has not completed".to_string())
+    }
+
+    /// The Model Exchange run, or a view of the stepper's current states.
+    fn states_view(&mut self, budget: &Budget) -> Result<&mut MeRun, String> {
+        if self.me.is_some() {
+            return self.me_run();
+        }
+        if let Some(sim) = &self.sim {
+            match &mut self.view {
+                Some(view) => view.sync(sim),
+                slot => *slot = Some(MeRun::new(sim.params(), sim.train(), LAYOUT, sim)?),
+            }
+        } else {
+            let unavailable = |e: String| format!("the states are not available: {e}");
+            check_params(&self.params, &PARAMS).map_err(unavailable)?;
+            let train = self.lookup().map_err(unavailable)?;
+            let sim = initial_simulation(&self.params, train, self.start_time, budget)
+                .map_err(unavailable)?;
+            self.view = Some(MeRun::new(sim.params(), sim.train(), LAYOUT, &sim)?);
+        }
+        self.view
+            .as_mut()
+            .ok_or_else(|| "internal error: no state view".to_string())
+    }
+
     fn lookup(&self) -> Result<Train, String> {
         lookup_train(
             &self.train_name,
@@ -705,6 +820,10 @@ impl TrainBridge {
     /// Fills `self.out` with the outputs now: from the simulation, or before it exists from
     /// an initial simulation for the current parameters and train (cached).
     fn refresh_outputs(&mut self, budget: &Budget) -> Result<(), String> {
+        if let Some(run) = self.me.as_mut() {
+            self.out.clone_from(run.outputs().0);
+            return Ok(());
+        }
         if let Some(sim) = &self.sim {
             sim.outputs_into(&mut self.out);
             return Ok(());
@@ -749,6 +868,15 @@ impl TrainBridge {
     /// Fills `self.sections` with the section outputs now, unless they are for this time
     /// already; before initialization ends, those of an initial simulation (cached).
     fn refresh_sections(&mut self, budget: &Budget) -> Result<(), String> {
+        if let Some(run) = self.me.as_mut() {
+            let setup = self
+                .check
+                .as_ref()
+                .ok_or("internal error: a simulation without sections")?;
+            setup.sections.evaluate(run.outputs().1, &mut self.sections);
+            self.sections_at = None;
+            return Ok(());
+        }
         if let Some(sim) = &self.sim {
             let time = sim.time();
             if self.sections_at != Some(time) {
@@ -906,6 +1034,8 @@ impl Model for TrainBridge {
     const SOURCE: &'static str = "src/models/train_bridge.rs";
     const RESOURCE_DIRS: &'static [&'static str] = &["presets/trains"];
     const START_TIME: &'static str = "Time is absolute: the train's leading axle enters the beam at t = 0. A startTime > 0 integrates from 0 to startTime during initialization.";
+    const MODEL_EXCHANGE: bool = true;
+    const CONTINUOUS_STATES: usize = STATES;
     type State = TrainBridgeState;
 
     fn variables() -> Result<Vec<Variable>, String> {
@@ -928,6 +1058,7 @@ impl Model for TrainBridge {
                     max: None,
                     description: var.description(),
                     dependencies: Vec::new(),
+                    derivative: None,
                 },
                 Var::TrainSpeed => Variable {
                     name: var.name(),
@@ -947,7 +1078,22 @@ impl Model for TrainBridge {
                 Var::TrainAxles | Var::TrainVehicles | Var::BandModes => {
                     calculated(var, VarType::Integer)
                 }
-                _ => output_variable(var.name(), var.vr(), var.unit(), var.description()),
+                Var::State(_) => Variable {
+                    causality: Causality::Local,
+                    initial: Some("calculated"),
+                    ..output_variable(var.name(), var.vr(), var.unit(), var.description())
+                },
+                Var::Derivative(k) => Variable {
+                    causality: Causality::Local,
+                    initial: Some("calculated"),
+                    dependencies: var.dependencies(),
+                    derivative: Some(Var::State(k).vr()),
+                    ..output_variable(var.name(), var.vr(), var.unit(), var.description())
+                },
+                _ => Variable {
+                    dependencies: var.dependencies(),
+                    ..output_variable(var.name(), var.vr(), var.unit(), var.description())
+                },
             })
             .collect())
     }
@@ -979,8 +1125,11 @@ check's dynamic amplification max&nbsp;w_mid&nbsp;/&nbsp;w_qs; <code>train.lengt
 <code>check.samplingStep</code> and <code>train.label</code> give the check's evaluation \
 time (beam.length + train.length)/v + free vibration, its sampling step and the name of its \
 rows (<code>scripts/sweep_fmu.py --check</code> runs the check through this FMU).</p>\n\
-<p><b>Built-in trains.</b> {}.</p>\n",
-            builtin_names().join(", ")
+<p><b>Built-in trains.</b> {}.</p>\n{}",
+            builtin_names().join(", "),
+            super::me::documentation_html(&format!(
+                "<code>state.q[n]</code>, <code>state.q_rate[n]</code> (n = 1..{ME_MAX_MODES}), <code>state.y[k]</code>, <code>state.y_rate[k]</code> (k = 1..{DOF_SLOTS}, the vehicle DOFs in train order) ({STATES})"
+            ))
         ))
     }
 
@@ -998,6 +1147,8 @@ rows (<code>scripts/sweep_fmu.py --check</code> runs the check through this FMU)
             sections: SectionValues::default(),
             sections_at: None,
             quasi_static: None,
+            me: None,
+            view: None,
         })
     }
 
@@ -1011,6 +1162,7 @@ rows (<code>scripts/sweep_fmu.py --check</code> runs the check through this FMU)
 
     fn get_real(&mut self, vrs: &[u32], out: &mut [f64], budget: &Budget) -> Result<(), String> {
         let (mut refreshed, mut sections) = (false, false);
+        let mut derivatives: Option<Vec<f64>> = None;
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
             let var = Self::var(vr)?;
             *slot = match var {
@@ -1027,6 +1179,15 @@ rows (<code>scripts/sweep_fmu.py --check</code> runs the check through this FMU)
                 | Var::InternalStep
                 | Var::SamplingStep
                 | Var::SectionX(_) => self.calculated_real(var)?,
+                Var::State(k) => self.states_view(budget)?.state(k),
+                Var::Derivative(k) => {
+                    if derivatives.is_none() {
+                        let mut dx = vec![0.0; STATES];
+                        self.states_view(budget)?.derivatives(&mut dx);
+                        derivatives = Some(dx);
+                    }
+                    derivatives.as_ref().map_or(0.0, |d| d[k])
+                }
                 Var::SectionW(_) | Var::SectionABand(_) | Var::SectionM(_) | Var::SectionV(_) => {
                     if !sections {
                         self.refresh_sections(budget)?;
@@ -1157,6 +1318,127 @@ rows (<code>scripts/sweep_fmu.py --check</code> runs the check through this FMU)
         self.check = Some(setup);
         self.sim = Some(sim);
         self.init = None;
+        self.view = None;
+        Ok(())
+    }
+
+    fn me_initialize(&mut self) -> Result<(), String> {
+        let sim = self
+            .sim
+            .as_ref()
+            .ok_or("internal error: Model Exchange without a simulation")?;
+        self.me = Some(MeRun::new(sim.params(), sim.train(), LAYOUT, sim)?);
+        Ok(())
+    }
+
+    fn me_set_time(&mut self, time: f64) {
+        if let Some(run) = self.me.as_mut() {
+            run.set_time(time);
+        }
+    }
+
+    fn me_set_states(&mut self, x: &[f64]) -> Result<(), String> {
+        self.me_run()?.set_states(x);
+        Ok(())
+    }
+
+    fn me_states(&mut self, x: &mut [f64], budget: &Budget) -> Result<(), String> {
+        self.states_view(budget)?.states(x);
+        Ok(())
+    }
+
+    fn me_nominals(&mut self, x: &mut [f64]) -> Result<(), String> {
+        self.me_run()?.nominals(x);
+        Ok(())
+    }
+
+    fn me_derivatives(&mut self, dx: &mut [f64]) -> Result<(), String> {
+        self.me_run()?.derivatives(dx);
+        Ok(())
+    }
+
+    fn me_event_update(&mut self) -> Result<Option<f64>, String> {
+        Ok(self.me_run()?.event_update())
+    }
+
+    fn me_directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), String> {
+        let knowns = knowns
+            .iter()
+            .map(|&vr| match Var::from_vr(vr) {
+                Some(Var::State(i)) => Ok(i),
+                other => Err(format!(
+                    "value reference {vr} ({}) is not a continuous state: the knowns of a directional derivative are states",
+                    other.map_or("unknown".to_string(), Var::name)
+                )),
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let unknowns = unknowns
+            .iter()
+            .map(|&vr| match Var::from_vr(vr) {
+                Some(
+                    v @ (Var::Derivative(_)
+                    | Var::WMid
+                    | Var::WMidRate
+                    | Var::AMid
+                    | Var::MMid
+                    | Var::VMid
+                    | Var::AxleForce(_)
+                    | Var::AxlePosition(_)
+                    | Var::VehicleAcceleration(_)
+                    | Var::SectionW(_)
+                    | Var::SectionABand(_)
+                    | Var::SectionM(_)
+                    | Var::SectionV(_)),
+                ) => Ok(v),
+                other => Err(format!(
+                    "value reference {vr} ({}) is neither a state derivative nor an output",
+                    other.map_or("unknown".to_string(), Var::name)
+                )),
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let setup = self
+            .check
+            .as_ref()
+            .ok_or("internal error: a simulation without sections")?;
+        let run = self.me.as_mut().ok_or(
+            "the continuous states are not available: fmi2ExitInitializationMode has not completed",
+        )?;
+        let mut der = vec![0.0; STATES];
+        let (mut modal, mut lin) = (ModalOutputs::default(), TrainOutputs::default());
+        run.directional(&knowns, seed, &mut der, &mut modal, &mut lin);
+        let mut sections = SectionValues::default();
+        if unknowns.iter().any(|v| {
+            matches!(
+                v,
+                Var::SectionW(_) | Var::SectionABand(_) | Var::SectionM(_) | Var::SectionV(_)
+            )
+        }) {
+            setup.sections.evaluate(&modal, &mut sections);
+        }
+        let at = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(0.0);
+        for (v, slot) in unknowns.into_iter().zip(out.iter_mut()) {
+            *slot = match v {
+                Var::Derivative(i) => der[i],
+                Var::WMid => lin.w_mid,
+                Var::WMidRate => lin.w_mid_rate,
+                Var::AMid => lin.a_mid,
+                Var::MMid => lin.m_mid,
+                Var::VMid => lin.shear_mid,
+                Var::AxleForce(i) => at(&lin.forces, i),
+                Var::VehicleAcceleration(j) => at(&lin.body_acc, j),
+                Var::SectionW(k) => at(&sections.w, k),
+                Var::SectionABand(k) => at(&sections.a_band, k),
+                Var::SectionM(k) => at(&sections.moment, k),
+                Var::SectionV(k) => at(&sections.shear, k),
+                _ => 0.0,
+            };
+        }
         Ok(())
     }
 
@@ -1249,6 +1531,8 @@ rows (<code>scripts/sweep_fmu.py --check</code> runs the check through this FMU)
         self.sections_at = None;
         self.quasi_static = None;
         self.init = None;
+        self.me = None;
+        self.view = None;
         Ok(())
     }
 }

@@ -13,7 +13,7 @@ use super::bridge::finite_output;
 use super::common::{
     check_params, default_experiment, input_variable, int_param, output_variable, param_of_vr,
     param_variable, param_vr, real_param, resolve, resolve_all, set_param, start_params,
-    HALF_START_TIME, WIRING_HTML,
+    HALF_CO_SIMULATION_ONLY_HTML, HALF_START_TIME, WIRING_HTML,
 };
 use crate::fmi2::model::{
     Budget, DefaultExperiment, Model, PhysicsExpected, StepError, Value, Variable,
@@ -253,6 +253,7 @@ impl Model for Vehicle2Dof {
                 }
                 _ => Variable {
                     dependencies: var.dependencies(),
+                    derivative: None,
                     ..output_variable(var.name(), var.vr(), var.unit(), var.description())
                 },
             })
@@ -264,7 +265,9 @@ impl Model for Vehicle2Dof {
     }
 
     fn documentation() -> Result<String, String> {
-        Ok(format!("{DOCUMENTATION}{WIRING_HTML}"))
+        Ok(format!(
+            "{DOCUMENTATION}{HALF_CO_SIMULATION_ONLY_HTML}{WIRING_HTML}"
+        ))
     }
 
     fn new() -> Result<Self, String> {

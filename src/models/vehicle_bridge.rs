@@ -6,21 +6,40 @@
 //! the two; the getters and setters dispatch on it with exhaustive `match`es, so a variable
 //! added to either enum cannot be forgotten.
 //!
+//! Model Exchange ([`super::me`]): the continuous states `state.q[n]`, `state.q_rate[n]`
+//! (n = 1…[`ME_MAX_MODES`]), `state.u`, `state.theta`, `state.u_rate`, `state.theta_rate`
+//! (value references [`STATE_VR_BASE`] + index in the state vector) and their derivatives
+//! `der(…)` ([`DERIVATIVE_VR_BASE`] + index), local variables appended after the outputs.
+//!
 //! Time is absolute: the front axle enters the beam at t = 0; a `startTime` > 0 integrates
-//! from 0 to `startTime` during initialization.
+//! from 0 to `startTime` during initialization (in Model Exchange too: the states then start
+//! from the stepper's solution there).
 
 use super::common::{
     default_experiment, int_param, output_variable, param_of_vr, param_variable, param_vr,
     real_param, set_param, start_params,
 };
+use super::me::{Layout, MeRun, Slot, ME_MAX_MODES};
 use crate::fmi2::model::{
-    Budget, DefaultExperiment, Model, PhysicsExpected, StepError, Value, Variable,
+    Budget, Causality, DefaultExperiment, Model, PhysicsExpected, StepError, Value, Variable,
 };
+use crate::physics::train::{ModalOutputs, Train, TrainOutputs};
 use crate::physics::{Outputs, ParamId, ParamValue, Params, Simulation, State};
 use serde::{Deserialize, Serialize};
 
 /// Value reference of the first output.
 pub const OUTPUT_VR_BASE: u32 = 1000;
+/// Value reference of the first continuous state (Model Exchange).
+pub const STATE_VR_BASE: u32 = 2000;
+/// Value reference of the first state derivative.
+pub const DERIVATIVE_VR_BASE: u32 = 3000;
+/// The Model Exchange state vector: [`ME_MAX_MODES`] modes, the vehicle's u and theta.
+pub const LAYOUT: Layout = Layout { dofs: 2 };
+/// `numberOfContinuousStates`.
+pub const STATES: usize = LAYOUT.states();
+/// Index of the rear axle (Q1) and the front axle (Q2) in the train's axle order.
+const REAR_AXLE: usize = 1;
+const FRONT_AXLE: usize = 0;
 
 macro_rules! output_table {
     ($( $id:ident => $name:literal, $field:ident, $unit:literal, $desc:literal; )*) => {
@@ -73,15 +92,21 @@ output_table! {
 pub enum VarId {
     Param(ParamId),
     Output(OutputId),
+    /// Continuous state i (0-based index in the state vector).
+    State(usize),
+    /// The derivative of continuous state i.
+    Derivative(usize),
 }
 
 impl VarId {
-    /// Every variable, in `ModelVariables` order (parameters, then outputs).
+    /// Every variable, in `ModelVariables` order (parameters, outputs, states, derivatives).
     pub fn all() -> impl Iterator<Item = VarId> {
         ParamId::ALL
             .iter()
             .map(|&p| VarId::Param(p))
             .chain(OutputId::ALL.iter().map(|&o| VarId::Output(o)))
+            .chain((0..STATES).map(VarId::State))
+            .chain((0..STATES).map(VarId::Derivative))
     }
 
     /// The value reference.
@@ -91,12 +116,22 @@ impl VarId {
             VarId::Output(o) => {
                 OUTPUT_VR_BASE + OutputId::ALL.iter().position(|&q| q == o).unwrap_or(0) as u32
             }
+            VarId::State(i) => STATE_VR_BASE + i as u32,
+            VarId::Derivative(i) => DERIVATIVE_VR_BASE + i as u32,
         }
     }
 
     /// The variable with value reference `vr`, if any.
     pub fn from_vr(vr: u32) -> Option<VarId> {
-        if vr >= OUTPUT_VR_BASE {
+        let index = |base: u32| {
+            let i = (vr - base) as usize;
+            (i < STATES).then_some(i)
+        };
+        if vr >= DERIVATIVE_VR_BASE {
+            index(DERIVATIVE_VR_BASE).map(VarId::Derivative)
+        } else if vr >= STATE_VR_BASE {
+            index(STATE_VR_BASE).map(VarId::State)
+        } else if vr >= OUTPUT_VR_BASE {
             OutputId::ALL
                 .get((vr - OUTPUT_VR_BASE) as usize)
                 .map(|&o| VarId::Output(o))
@@ -106,11 +141,97 @@ impl VarId {
     }
 
     /// The variable's name.
-    pub fn name(self) -> &'static str {
+    pub fn name(self) -> String {
         match self {
-            VarId::Param(p) => p.name(),
-            VarId::Output(o) => o.name(),
+            VarId::Param(p) => p.name().to_string(),
+            VarId::Output(o) => o.name().to_string(),
+            VarId::State(i) => state_name(i),
+            VarId::Derivative(i) => format!("der({})", state_name(i)),
         }
+    }
+}
+
+/// The name of continuous state i.
+fn state_name(i: usize) -> String {
+    match LAYOUT.slot(i) {
+        Slot::Q(n) => format!("state.q[{}]", n + 1),
+        Slot::QRate(n) => format!("state.q_rate[{}]", n + 1),
+        Slot::Y(0) => "state.u".into(),
+        Slot::Y(_) => "state.theta".into(),
+        Slot::YRate(0) => "state.u_rate".into(),
+        Slot::YRate(_) => "state.theta_rate".into(),
+    }
+}
+
+/// Unit and description of continuous state i and of its derivative.
+fn state_doc(i: usize) -> (&'static str, &'static str, String) {
+    let unused =
+        format!("; 0 for n > beam.modes (the state vector has room for {ME_MAX_MODES} modes)");
+    match LAYOUT.slot(i) {
+        Slot::Q(n) => (
+            "m",
+            "m/s",
+            format!(
+                "Model Exchange state: modal coordinate q_{} of the mode sin({}*pi*x/L){unused}",
+                n + 1,
+                n + 1
+            ),
+        ),
+        Slot::QRate(n) => (
+            "m/s",
+            "m/s2",
+            format!("Model Exchange state: modal rate dq_{}/dt{unused}", n + 1),
+        ),
+        Slot::Y(0) => (
+            "m",
+            "m/s",
+            "Model Exchange state: vertical displacement u of the vehicle's centre of gravity"
+                .into(),
+        ),
+        Slot::Y(_) => (
+            "rad",
+            "rad/s",
+            "Model Exchange state: pitch rotation theta of the vehicle body".into(),
+        ),
+        Slot::YRate(0) => ("m/s", "m/s2", "Model Exchange state: du/dt".into()),
+        Slot::YRate(_) => ("rad/s", "rad/s2", "Model Exchange state: dtheta/dt".into()),
+    }
+}
+
+/// The states an output depends on in Model Exchange (value references).
+fn output_dependencies(o: OutputId) -> Vec<u32> {
+    let l = LAYOUT;
+    let indices: Vec<usize> = match o {
+        OutputId::WMid | OutputId::MMid | OutputId::VMid => l.all(Slot::Q),
+        OutputId::WMidRate => l.all(Slot::QRate),
+        OutputId::U => vec![l.index(Slot::Y(0))],
+        OutputId::Theta => vec![l.index(Slot::Y(1))],
+        OutputId::URate => vec![l.index(Slot::YRate(0))],
+        OutputId::ThetaRate => vec![l.index(Slot::YRate(1))],
+        OutputId::XFront | OutputId::XRear => Vec::new(),
+        OutputId::Q1 | OutputId::Q2 | OutputId::AMid => (0..STATES).collect(),
+    };
+    indices.into_iter().map(|i| VarId::State(i).vr()).collect()
+}
+
+/// `VehicleBridge`'s outputs from the train outputs of a Model Exchange run and its states.
+fn me_outputs(o: &TrainOutputs, run: &MeRun) -> Outputs {
+    let y = |s| run.state(LAYOUT.index(s));
+    Outputs {
+        time: o.time,
+        q1: o.forces[REAR_AXLE],
+        q2: o.forces[FRONT_AXLE],
+        w_mid: o.w_mid,
+        w_mid_rate: o.w_mid_rate,
+        a_mid: o.a_mid,
+        m_mid: o.m_mid,
+        shear_mid: o.shear_mid,
+        u: y(Slot::Y(0)),
+        u_rate: y(Slot::YRate(0)),
+        theta: y(Slot::Y(1)),
+        theta_rate: y(Slot::YRate(1)),
+        x_front: o.positions[FRONT_AXLE],
+        x_rear: o.positions[REAR_AXLE],
     }
 }
 
@@ -122,6 +243,11 @@ pub struct VehicleBridge {
     /// Outputs computed before a simulation exists (initialization mode, error state), for
     /// these parameters and this start time.
     init_outputs: Option<(Params, f64, Outputs)>,
+    /// Model Exchange: the run, after initialization.
+    me: Option<MeRun>,
+    /// The continuous states of the Co-Simulation stepper (or, before initialization ends,
+    /// of an initial one), for reading the state variables outside a Model Exchange run.
+    view: Option<MeRun>,
 }
 
 /// The model's part of an FMU state.
@@ -147,6 +273,11 @@ impl VehicleBridge {
     /// The outputs now: from the simulation, or before it exists from an initial simulation
     /// for the current parameters (cached).
     fn outputs(&mut self, budget: &Budget) -> Result<Outputs, String> {
+        if let Some(run) = self.me.as_mut() {
+            let (o, _) = run.outputs();
+            let o = o.clone();
+            return Ok(me_outputs(&o, run));
+        }
         if let Some(sim) = &self.sim {
             return Ok(sim.outputs());
         }
@@ -161,6 +292,39 @@ impl VehicleBridge {
         let o = sim.outputs();
         self.init_outputs = Some((self.params.clone(), self.start_time, o));
         Ok(o)
+    }
+
+    /// The Model Exchange run, or a view of the stepper's current states.
+    fn states_view(&mut self, budget: &Budget) -> Result<&mut MeRun, String> {
+        if self.me.is_some() {
+            return self.me_run();
+        }
+        let built;
+        let sim = match &self.sim {
+            Some(sim) => sim,
+            None => {
+                built = self
+                    .initial_simulation(budget)
+                    .map_err(|e| format!("the states are not available: {e}"))?;
+                self.view = None;
+                &built
+            }
+        };
+        let ts = sim.train_simulation();
+        match &mut self.view {
+            Some(view) if self.sim.is_some() => view.sync(ts),
+            slot => {
+                *slot = Some(MeRun::new(
+                    ts.params(),
+                    &Train::two_dof(ts.params()),
+                    LAYOUT,
+                    ts,
+                )?);
+            }
+        }
+        self.view
+            .as_mut()
+            .ok_or_else(|| "internal error: no state view".to_string())
     }
 
     fn param(vr: u32) -> Result<ParamId, String> {
@@ -180,11 +344,21 @@ fn check_work(sim: &Simulation, target: f64, what: &str, budget: &Budget) -> Res
     budget.check(what, sim.time(), target, steps, h, per_step)
 }
 
+impl VehicleBridge {
+    fn me_run(&mut self) -> Result<&mut MeRun, String> {
+        self.me
+            .as_mut()
+            .ok_or_else(|| "the continuous states are not available: fmi2ExitInitializationMode has not completed".to_string())
+    }
+}
+
 impl Model for VehicleBridge {
     const IDENTIFIER: &'static str = "VehicleBridge";
     const DESCRIPTION: &'static str = "A two-degree-of-freedom vehicle (mass, pitch inertia, two spring-dashpot axles) crossing a simply supported Euler-Bernoulli beam at constant speed; modal beam, generalized-alpha time stepping";
     const SOURCE: &'static str = "src/models/vehicle_bridge.rs";
     const START_TIME: &'static str = "Time is absolute: the vehicle's front axle enters the beam at t = 0. A startTime > 0 integrates from 0 to startTime during initialization.";
+    const MODEL_EXCHANGE: bool = true;
+    const CONTINUOUS_STATES: usize = STATES;
     type State = VehicleBridgeState;
 
     fn variables() -> Result<Vec<Variable>, String> {
@@ -192,12 +366,42 @@ impl Model for VehicleBridge {
         Ok(VarId::all()
             .map(|id| match id {
                 VarId::Param(p) => param_variable(p, &start),
-                VarId::Output(o) => output_variable(
-                    o.name().to_string(),
-                    id.vr(),
-                    o.unit(),
-                    o.description().to_string(),
-                ),
+                VarId::Output(o) => Variable {
+                    dependencies: output_dependencies(o),
+                    ..output_variable(
+                        o.name().to_string(),
+                        id.vr(),
+                        o.unit(),
+                        o.description().to_string(),
+                    )
+                },
+                VarId::State(i) => {
+                    let (unit, _, description) = state_doc(i);
+                    Variable {
+                        causality: Causality::Local,
+                        initial: Some("calculated"),
+                        ..output_variable(id.name(), id.vr(), unit, description)
+                    }
+                }
+                VarId::Derivative(i) => {
+                    let (_, unit, _) = state_doc(i);
+                    Variable {
+                        causality: Causality::Local,
+                        initial: Some("calculated"),
+                        dependencies: LAYOUT
+                            .derivative_dependencies(i, 2)
+                            .into_iter()
+                            .map(|j| VarId::State(j).vr())
+                            .collect(),
+                        derivative: Some(VarId::State(i).vr()),
+                        ..output_variable(
+                            id.name(),
+                            id.vr(),
+                            unit,
+                            format!("Model Exchange: time derivative of {}", state_name(i)),
+                        )
+                    }
+                }
             })
             .collect())
     }
@@ -207,7 +411,12 @@ impl Model for VehicleBridge {
     }
 
     fn documentation() -> Result<String, String> {
-        Ok(DOCUMENTATION.to_string())
+        Ok(format!(
+            "{DOCUMENTATION}{}",
+            super::me::documentation_html(&format!(
+                "<code>state.q[n]</code>, <code>state.q_rate[n]</code> (n = 1..{ME_MAX_MODES}), <code>state.u</code>, <code>state.theta</code>, <code>state.u_rate</code>, <code>state.theta_rate</code> ({STATES})"
+            ))
+        ))
     }
 
     fn new() -> Result<Self, String> {
@@ -216,6 +425,8 @@ impl Model for VehicleBridge {
             start_time: 0.0,
             sim: None,
             init_outputs: None,
+            me: None,
+            view: None,
         })
     }
 
@@ -225,6 +436,7 @@ impl Model for VehicleBridge {
 
     fn get_real(&mut self, vrs: &[u32], out: &mut [f64], budget: &Budget) -> Result<(), String> {
         let mut outputs: Option<Outputs> = None;
+        let mut derivatives: Option<Vec<f64>> = None;
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
             *slot = match VarId::from_vr(vr) {
                 Some(VarId::Param(p)) => real_param(&self.params, p)?,
@@ -234,6 +446,15 @@ impl Model for VehicleBridge {
                         None => *outputs.insert(self.outputs(budget)?),
                     };
                     o.value(&outs)
+                }
+                Some(VarId::State(i)) => self.states_view(budget)?.state(i),
+                Some(VarId::Derivative(i)) => {
+                    if derivatives.is_none() {
+                        let mut dx = vec![0.0; STATES];
+                        self.states_view(budget)?.derivatives(&mut dx);
+                        derivatives = Some(dx);
+                    }
+                    derivatives.as_ref().map_or(0.0, |d| d[i])
                 }
                 None => return Err(format!("internal error: unknown value reference {vr}")),
             };
@@ -278,6 +499,117 @@ impl Model for VehicleBridge {
         let sim = self.initial_simulation(budget)?;
         self.sim = Some(sim);
         self.init_outputs = None;
+        self.view = None;
+        Ok(())
+    }
+
+    fn me_initialize(&mut self) -> Result<(), String> {
+        let sim = self
+            .sim
+            .as_ref()
+            .ok_or("internal error: Model Exchange without a simulation")?
+            .train_simulation();
+        self.me = Some(MeRun::new(
+            sim.params(),
+            &Train::two_dof(sim.params()),
+            LAYOUT,
+            sim,
+        )?);
+        Ok(())
+    }
+
+    fn me_set_time(&mut self, time: f64) {
+        if let Some(run) = self.me.as_mut() {
+            run.set_time(time);
+        }
+    }
+
+    fn me_set_states(&mut self, x: &[f64]) -> Result<(), String> {
+        self.me_run()?.set_states(x);
+        Ok(())
+    }
+
+    fn me_states(&mut self, x: &mut [f64], budget: &Budget) -> Result<(), String> {
+        self.states_view(budget)?.states(x);
+        Ok(())
+    }
+
+    fn me_nominals(&mut self, x: &mut [f64]) -> Result<(), String> {
+        self.me_run()?.nominals(x);
+        Ok(())
+    }
+
+    fn me_derivatives(&mut self, dx: &mut [f64]) -> Result<(), String> {
+        self.me_run()?.derivatives(dx);
+        Ok(())
+    }
+
+    fn me_event_update(&mut self) -> Result<Option<f64>, String> {
+        Ok(self.me_run()?.event_update())
+    }
+
+    fn me_directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), String> {
+        let knowns = knowns
+            .iter()
+            .map(|&vr| match VarId::from_vr(vr) {
+                Some(VarId::State(i)) => Ok(i),
+                other => Err(format!(
+                    "value reference {vr} ({}) is not a continuous state: the knowns of a directional derivative are states",
+                    other.map_or("unknown".to_string(), VarId::name)
+                )),
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let unknowns = unknowns
+            .iter()
+            .map(|&vr| match VarId::from_vr(vr) {
+                Some(v @ (VarId::Derivative(_) | VarId::Output(_))) => Ok(v),
+                other => Err(format!(
+                    "value reference {vr} ({}) is neither a state derivative nor an output",
+                    other.map_or("unknown".to_string(), VarId::name)
+                )),
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let run = self.me_run()?;
+        let mut der = vec![0.0; STATES];
+        let (mut modal, mut lin) = (ModalOutputs::default(), TrainOutputs::default());
+        run.directional(&knowns, seed, &mut der, &mut modal, &mut lin);
+        let seeded = |s: Slot| {
+            knowns
+                .iter()
+                .zip(seed)
+                .filter(|(&i, _)| i == LAYOUT.index(s))
+                .map(|(_, &v)| v)
+                .sum::<f64>()
+        };
+        let linear = Outputs {
+            time: 0.0,
+            q1: lin.forces[REAR_AXLE],
+            q2: lin.forces[FRONT_AXLE],
+            w_mid: lin.w_mid,
+            w_mid_rate: lin.w_mid_rate,
+            a_mid: lin.a_mid,
+            m_mid: lin.m_mid,
+            shear_mid: lin.shear_mid,
+            u: seeded(Slot::Y(0)),
+            u_rate: seeded(Slot::YRate(0)),
+            theta: seeded(Slot::Y(1)),
+            theta_rate: seeded(Slot::YRate(1)),
+            x_front: 0.0,
+            x_rear: 0.0,
+        };
+        for (v, slot) in unknowns.into_iter().zip(out.iter_mut()) {
+            *slot = match v {
+                VarId::Derivative(i) => der[i],
+                VarId::Output(o) => o.value(&linear),
+                _ => 0.0,
+            };
+        }
         Ok(())
     }
 

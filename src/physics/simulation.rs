@@ -186,6 +186,11 @@ impl Simulation {
         self.inner.params()
     }
 
+    /// The train stepper underneath (the one-vehicle train of [`Train::two_dof`]).
+    pub fn train_simulation(&self) -> &TrainSimulation {
+        &self.inner
+    }
+
     /// Current output time [s].
     pub fn time(&self) -> f64 {
         self.inner.time()

@@ -243,6 +243,16 @@ api! {
     fmi2GetIntegerStatus: unsafe extern "C" fn(C, c_int, *mut c_int) -> S;
     fmi2GetBooleanStatus: unsafe extern "C" fn(C, c_int, *mut c_int) -> S;
     fmi2GetStringStatus: unsafe extern "C" fn(C, c_int, *mut *const c_char) -> S;
+    fmi2SetTime: unsafe extern "C" fn(C, f64) -> S;
+    fmi2SetContinuousStates: unsafe extern "C" fn(C, *const f64, usize) -> S;
+    fmi2EnterEventMode: unsafe extern "C" fn(C) -> S;
+    fmi2NewDiscreteStates: unsafe extern "C" fn(C, *mut vbi::fmi2::types::Fmi2EventInfo) -> S;
+    fmi2EnterContinuousTimeMode: unsafe extern "C" fn(C) -> S;
+    fmi2CompletedIntegratorStep: unsafe extern "C" fn(C, c_int, *mut c_int, *mut c_int) -> S;
+    fmi2GetDerivatives: unsafe extern "C" fn(C, *mut f64, usize) -> S;
+    fmi2GetEventIndicators: unsafe extern "C" fn(C, *mut f64, usize) -> S;
+    fmi2GetContinuousStates: unsafe extern "C" fn(C, *mut f64, usize) -> S;
+    fmi2GetNominalsOfContinuousStates: unsafe extern "C" fn(C, *mut f64, usize) -> S;
 }
 
 /// The raw API of the packed FMU's shared library.

@@ -123,11 +123,12 @@ impl TrainOde {
         x
     }
 
-    /// Scales of the states for an integrator's absolute tolerances: the modal coordinates
-    /// the static deflection of the first mode under the whole train's weight, their rates
-    /// that times the faster of the first mode and the crossing of one half-wave, the vehicle
-    /// DOFs their static value (at least that of the suspension's static compression in
-    /// rotations: 1 mrad), their rates that times the fastest suspension frequency.
+    /// Scales of the states for an integrator's absolute tolerances: mode n's coordinate the
+    /// static deflection of that mode under the whole train's weight, W/kₙ (kₙ = ωₙ² m_b: the
+    /// scales fall as n⁻⁴ like the modes' responses), its rate that times the faster of ωₙ and
+    /// the crossing of one of its half-waves nπv/L; a vehicle DOF its static value (at least
+    /// 1 mm or 1 mrad), its rate that times the fastest suspension frequency over rigid rails
+    /// (at least the first mode's rate).
     pub fn nominals(&self, out: &mut [f64]) {
         let m = &self.model;
         let (n, d) = (m.n, m.ndof);
@@ -145,11 +146,20 @@ impl TrainOde {
                 (a.q0 + sprung).abs()
             })
             .sum();
-        let k1 = m.beam_stiffness.first().copied().unwrap_or(1.0);
-        let omega1 = (k1 / m.modal_mass).sqrt();
-        let q_nom = positive_or_one(weight / k1);
-        let rate = omega1.max(std::f64::consts::PI * m.speed / m.length);
-        let mut fastest = 0.0f64;
+        let travel = std::f64::consts::PI * m.speed / m.length;
+        let mut first_rate = 0.0;
+        for i in 0..n {
+            let k = m.beam_stiffness[i];
+            let omega = (k / m.modal_mass).sqrt();
+            let q = positive_or_one(weight / k);
+            let rate = omega.max((i as f64 + 1.0) * travel);
+            out[i] = q;
+            out[n + i] = positive_or_one(q * rate);
+            if i == 0 {
+                first_rate = rate;
+            }
+        }
+        let mut fastest = first_rate;
         for v in &m.vehicles {
             for r in 0..v.ndof {
                 let mut k = v.k[r][r];
@@ -162,14 +172,10 @@ impl TrainOde {
                 }
             }
         }
-        for i in 0..n {
-            out[i] = q_nom;
-            out[n + i] = positive_or_one(q_nom * rate);
-        }
         for k in 0..d {
             let y = m.initial_y[k].abs().max(1e-3);
             out[2 * n + k] = y;
-            out[2 * n + d + k] = positive_or_one(y * fastest.max(rate));
+            out[2 * n + d + k] = positive_or_one(y * fastest);
         }
     }
 

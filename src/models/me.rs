@@ -1,0 +1,311 @@
+//! Model Exchange for the closed models (`VehicleBridge`, `TrainBridge`): the fixed layout of
+//! the continuous states and a run of [`TrainOde`] behind it.
+//!
+//! FMI 2.0 fixes `numberOfContinuousStates` in the model description, while the number of
+//! modes and the train are parameters. The state vector therefore has room for
+//! [`ME_MAX_MODES`] modes and a model's vehicle-DOF slots ([`Layout::dofs`]):
+//! x = (q₁…q₆₄, q̇₁…q̇₆₄, y₁…y_D, ẏ₁…ẏ_D). Slots beyond `beam.modes` and beyond the train's
+//! DOFs are unused: they read 0, their derivatives are 0, values set into them are ignored,
+//! and their nominal is 1. `beam.modes` above [`ME_MAX_MODES`] is refused at
+//! `fmi2ExitInitializationMode` in Model Exchange (Co-Simulation takes up to 1000).
+//!
+//! The discrete state is the segment of [`TrainOde`] (which axles are on the beam): set by
+//! `fmi2NewDiscreteStates` from the time (a boundary within [`EVENT_TIME_TOL`]·max(1, |t|)
+//! counts as reached), kept while the importer integrates, and the next boundary is the next
+//! time event. The continuous states do not jump at events.
+
+use crate::physics::train::ode::TrainOde;
+use crate::physics::train::{ModalOutputs, Train, TrainOutputs, TrainSimulation};
+use crate::physics::Params;
+
+/// The Model Exchange paragraph of the closed models' documentation pages.
+pub fn documentation_html(states: &str) -> String {
+    format!(
+        "<p><b>Model Exchange.</b> Instantiated with fmi2ModelExchange the FMU gives the coupled \
+equations as an ODE for the importer's integrator. Continuous states: {states}; slots beyond \
+beam.modes and beyond the train's DOFs read 0 and have derivative 0; beam.modes above \
+{ME_MAX_MODES} is refused at fmi2ExitInitializationMode (Co-Simulation takes up to 1000). \
+After initialization the states are the static equilibrium (or the stepper's solution at \
+startTime &gt; 0). The time events are the axle entries and exits (nextEventTime of \
+fmi2NewDiscreteStates); which axles are on the beam changes there, the states do not. \
+fmi2GetDirectionalDerivative is exact (the system is affine in the states). FMU states are \
+not available in Model Exchange (canGetAndSetFMUstate=\"false\").</p>\n"
+    )
+}
+
+/// Modes the Model Exchange state vector has room for.
+pub const ME_MAX_MODES: usize = 64;
+/// Relative tolerance within which `fmi2NewDiscreteStates` takes an axle entry or exit as
+/// reached.
+pub const EVENT_TIME_TOL: f64 = 1e-12;
+
+/// Where each quantity sits in the FMI state vector.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Layout {
+    /// Vehicle-DOF slots.
+    pub dofs: usize,
+}
+
+/// What one entry of the FMI state vector holds (0-based indices).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Slot {
+    Q(usize),
+    QRate(usize),
+    Y(usize),
+    YRate(usize),
+}
+
+impl Layout {
+    /// `numberOfContinuousStates`.
+    pub const fn states(self) -> usize {
+        2 * (ME_MAX_MODES + self.dofs)
+    }
+
+    /// The quantity at index `i` (< [`Self::states`]).
+    pub fn slot(self, i: usize) -> Slot {
+        let m = ME_MAX_MODES;
+        if i < m {
+            Slot::Q(i)
+        } else if i < 2 * m {
+            Slot::QRate(i - m)
+        } else if i < 2 * m + self.dofs {
+            Slot::Y(i - 2 * m)
+        } else {
+            Slot::YRate(i - 2 * m - self.dofs)
+        }
+    }
+
+    /// The index of a quantity.
+    pub fn index(self, s: Slot) -> usize {
+        let m = ME_MAX_MODES;
+        match s {
+            Slot::Q(i) => i,
+            Slot::QRate(i) => m + i,
+            Slot::Y(k) => 2 * m + k,
+            Slot::YRate(k) => 2 * m + self.dofs + k,
+        }
+    }
+
+    /// Every index of one kind of quantity.
+    pub fn all(self, kind: fn(usize) -> Slot) -> Vec<usize> {
+        let n = match kind(0) {
+            Slot::Q(_) | Slot::QRate(_) => ME_MAX_MODES,
+            Slot::Y(_) | Slot::YRate(_) => self.dofs,
+        };
+        (0..n).map(|i| self.index(kind(i))).collect()
+    }
+
+    /// The states the derivative of state `i` may depend on, for any parameters: der(q) and
+    /// der(y) their rate; der(q̇) every state (every axle couples every mode and its vehicle);
+    /// der(ẏ_k) every modal state and the vehicle DOFs that can share a vehicle with DOF k
+    /// (those within `block − 1` slots: a vehicle has at most `block` DOFs).
+    pub fn derivative_dependencies(self, i: usize, block: usize) -> Vec<usize> {
+        match self.slot(i) {
+            Slot::Q(n) => vec![self.index(Slot::QRate(n))],
+            Slot::Y(k) => vec![self.index(Slot::YRate(k))],
+            Slot::QRate(_) => (0..self.states()).collect(),
+            Slot::YRate(k) => {
+                let mut d = self.all(Slot::Q);
+                d.extend(self.all(Slot::QRate));
+                let near = k.saturating_sub(block - 1)..(k + block).min(self.dofs);
+                d.extend(near.clone().map(|j| self.index(Slot::Y(j))));
+                d.extend(near.map(|j| self.index(Slot::YRate(j))));
+                d
+            }
+        }
+    }
+}
+
+/// The continuous states, the time and the discrete state of one Model Exchange run.
+#[derive(Clone, Debug)]
+pub struct MeRun {
+    ode: TrainOde,
+    layout: Layout,
+    time: f64,
+    segment: usize,
+    /// The ODE's state (2(N + D), no unused slots).
+    x: Vec<f64>,
+    scratch: Vec<f64>,
+    modal: ModalOutputs,
+    out: TrainOutputs,
+    /// Whether `modal` and `out` are for the current time, states and segment.
+    fresh: bool,
+}
+
+impl MeRun {
+    /// A run of `train` on the beam of `params` starting from the stepper's state `sim` (at
+    /// t = 0 the static equilibrium; after a `startTime` > 0 the stepper's solution there).
+    pub fn new(
+        params: &Params,
+        train: &Train,
+        layout: Layout,
+        sim: &TrainSimulation,
+    ) -> Result<MeRun, String> {
+        let modes = params.beam.modes;
+        if modes < 1 || modes as usize > ME_MAX_MODES {
+            return Err(format!(
+                "beam.modes = {modes} is out of range for Model Exchange: its state vector has room for at most {ME_MAX_MODES} modes (state.q[1] ... state.q[{ME_MAX_MODES}]); use beam.modes <= {ME_MAX_MODES}, or Co-Simulation (up to 1000 modes)"
+            ));
+        }
+        let ode = TrainOde::new(params, train).map_err(|e| e.to_string())?;
+        if ode.vehicle_dofs() > layout.dofs {
+            return Err(format!(
+                "the train has {} vehicle DOFs; the Model Exchange state vector has room for {}",
+                ode.vehicle_dofs(),
+                layout.dofs
+            ));
+        }
+        let len = ode.len();
+        let mut run = MeRun {
+            layout,
+            time: sim.time(),
+            segment: ode.segment_at(sim.time()),
+            x: vec![0.0; len],
+            scratch: vec![0.0; len],
+            modal: ModalOutputs::default(),
+            out: TrainOutputs::default(),
+            fresh: false,
+            ode,
+        };
+        run.sync(sim);
+        Ok(run)
+    }
+
+    /// Takes the stepper's state at its current time (states, time and segment).
+    pub fn sync(&mut self, sim: &TrainSimulation) {
+        let (n, d) = (self.ode.modes(), self.ode.vehicle_dofs());
+        sim.modal_outputs_into(&mut self.modal);
+        self.x[..n].copy_from_slice(&self.modal.q);
+        self.x[n..2 * n].copy_from_slice(&self.modal.q_rate);
+        for k in 0..d {
+            let (y, yr) = sim.vehicle_dof(k);
+            self.x[2 * n + k] = y;
+            self.x[2 * n + d + k] = yr;
+        }
+        self.time = sim.time();
+        self.segment = self.ode.segment_at(self.time);
+        self.fresh = false;
+    }
+
+    /// The current time [s].
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The current segment (the discrete state).
+    pub fn segment(&self) -> usize {
+        self.segment
+    }
+
+    /// The ODE's index of FMI state `i`, if it is used.
+    fn compact(&self, i: usize) -> Option<usize> {
+        let (n, d) = (self.ode.modes(), self.ode.vehicle_dofs());
+        match self.layout.slot(i) {
+            Slot::Q(j) => (j < n).then_some(j),
+            Slot::QRate(j) => (j < n).then_some(n + j),
+            Slot::Y(k) => (k < d).then_some(2 * n + k),
+            Slot::YRate(k) => (k < d).then_some(2 * n + d + k),
+        }
+    }
+
+    /// Scatters an ODE vector into the FMI layout (unused slots `fill`).
+    fn scatter(&self, from: &[f64], to: &mut [f64], fill: f64) {
+        for (i, slot) in to.iter_mut().enumerate() {
+            *slot = self.compact(i).map_or(fill, |j| from[j]);
+        }
+    }
+
+    /// `fmi2SetTime`.
+    pub fn set_time(&mut self, t: f64) {
+        self.time = t;
+        self.fresh = false;
+    }
+
+    /// `fmi2SetContinuousStates` (unused slots are ignored).
+    pub fn set_states(&mut self, x: &[f64]) {
+        for (i, &v) in x.iter().enumerate() {
+            if let Some(j) = self.compact(i) {
+                self.x[j] = v;
+            }
+        }
+        self.fresh = false;
+    }
+
+    /// `fmi2GetContinuousStates`.
+    pub fn states(&self, out: &mut [f64]) {
+        self.scatter(&self.x, out, 0.0);
+    }
+
+    /// The FMI state vector's value `i`.
+    pub fn state(&self, i: usize) -> f64 {
+        self.compact(i).map_or(0.0, |j| self.x[j])
+    }
+
+    /// `fmi2GetNominalsOfContinuousStates`.
+    pub fn nominals(&mut self, out: &mut [f64]) {
+        let mut nom = std::mem::take(&mut self.scratch);
+        self.ode.nominals(&mut nom);
+        self.scatter(&nom, out, 1.0);
+        self.scratch = nom;
+    }
+
+    /// `fmi2GetDerivatives`.
+    pub fn derivatives(&mut self, out: &mut [f64]) {
+        let mut dx = std::mem::take(&mut self.scratch);
+        self.ode
+            .derivatives(self.segment, self.time, &self.x, &mut dx);
+        self.scatter(&dx, out, 0.0);
+        self.scratch = dx;
+    }
+
+    /// `fmi2NewDiscreteStates`: the segment of the current time; the next time event.
+    pub fn event_update(&mut self) -> Option<f64> {
+        let tol = EVENT_TIME_TOL * self.time.abs().max(1.0);
+        self.segment = self.ode.segment_at(self.time + tol);
+        self.fresh = false;
+        self.ode.segment_end(self.segment)
+    }
+
+    /// The outputs and the modal state at the current time and states.
+    pub fn outputs(&mut self) -> (&TrainOutputs, &ModalOutputs) {
+        if !self.fresh {
+            self.ode.outputs(
+                self.segment,
+                self.time,
+                &self.x,
+                true,
+                &mut self.modal,
+                &mut self.out,
+            );
+            self.fresh = true;
+        }
+        (&self.out, &self.modal)
+    }
+
+    /// The directional derivative for a seed on the FMI states `knowns` (each an index below
+    /// [`Layout::states`]): the state derivatives' part into `der` (FMI layout), the outputs'
+    /// linear part into `modal` and `out` (axle positions, which depend on t only, 0 in `out`).
+    pub fn directional(
+        &mut self,
+        knowns: &[usize],
+        seed: &[f64],
+        der: &mut [f64],
+        modal: &mut ModalOutputs,
+        out: &mut TrainOutputs,
+    ) {
+        let mut v = vec![0.0; self.x.len()];
+        for (&i, &s) in knowns.iter().zip(seed) {
+            if let Some(j) = self.compact(i) {
+                v[j] += s;
+            }
+        }
+        let mut jv = vec![0.0; self.x.len()];
+        self.ode
+            .jacobian_times(self.segment, self.time, &v, &mut jv);
+        self.scatter(&jv, der, 0.0);
+        self.ode
+            .outputs(self.segment, self.time, &v, false, modal, out);
+        out.positions.fill(0.0);
+        self.fresh = false;
+    }
+}
