@@ -1,4 +1,5 @@
-"""FMPy FMU2Slave cycles under valgrind memcheck, taking VehicleBridge.fmu, Bridge.fmu,
+"""FMPy FMU2Slave cycles (and, every other cycle of VehicleBridge and TrainBridge, FMU2Model
+Model Exchange runs) under valgrind memcheck, taking VehicleBridge.fmu, Bridge.fmu,
 Vehicle2DOF.fmu and TrainBridge.fmu in turn (cycle i runs model i % 4, in one valgrind process):
 no error and no definitely lost block whose allocation stack passes through the FMUs' shared
 library.
@@ -115,6 +116,11 @@ def test_fmpy_cycles_under_valgrind(all_fmus, tmp_path):
     for k, name in enumerate(MODELS):
         share = len(range(k, cycles, len(MODELS)))
         assert f"fmpy_cycles: {name}: {share} cycles" in out.stdout, out.stdout
+        # Every other cycle of the closed models also runs Model Exchange (FMU2Model).
+        if name in ("VehicleBridge", "TrainBridge") and share >= 1:
+            me_runs = len(range(0, share, 2))
+            assert f"{name}: {share} cycles ({me_runs} with Model Exchange)" in out.stdout, \
+                out.stdout
     blocks = records(text)
     lost = [b for b in blocks if "definitely lost" in b and "loss record" in b and ours(b)]
     errors = [b for b in blocks if re.match(r"(Invalid|Conditional|Use of uninit|Mismatched|Syscall param|Source and destination)", b) and ours(b)]

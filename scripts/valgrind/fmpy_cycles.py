@@ -9,18 +9,23 @@ initialization mode and before every step; for TrainBridge.fmu its train by fmi2
 turn a built-in name and a train file of its resources, read back with fmi2GetString),
 initializes, does a few steps, reads the outputs (and
 their order-1 derivatives where the FMU provides them), saves/serializes/restores an FMU state,
-terminates and frees the instance. Prints one line per FMU with its number of cycles, then
-"fmpy_cycles: N cycles done".
+terminates and frees the instance; every other cycle of an FMU with Model Exchange
+(VehicleBridge.fmu, TrainBridge.fmu) then runs it through FMPy's FMU2Model too: the event
+updates, explicit Euler steps through fmi2SetTime / fmi2SetContinuousStates /
+fmi2GetDerivatives, the nominals and the outputs. Prints one line per FMU with its number of
+cycles (and Model Exchange runs), then "fmpy_cycles: N cycles done".
 """
 
 from __future__ import annotations
 
 import math
 import sys
+from ctypes import POINTER, c_double
 from dataclasses import dataclass, field
 
+import numpy as np
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi2 import FMU2Model, FMU2Slave
 
 
 @dataclass
@@ -38,6 +43,7 @@ class Prepared:
     calculated_reals: list[int]
     calculated_strings: list[int]
     cycles: int = field(default=0)
+    me_runs: int = field(default=0)
 
 
 def prepare(fmu: str) -> Prepared:
@@ -81,7 +87,7 @@ def set_inputs(slave: FMU2Slave, p: Prepared, i: int, t: float) -> None:
         slave.setRealInputDerivatives(vrs, [1] * len(vrs), rates)
 
 
-def cycle(p: Prepared, i: int) -> None:
+def cycle(p: Prepared, i: int, n_fmus: int) -> None:
     # FMPy's freeInstance also unloads the library, so each cycle loads it anew
     # (dlopen/dlclose of the cdylib, as FMPy's simulate_fmu does per run).
     slave = FMU2Slave(guid=p.md.guid, unzipDirectory=p.unzipdir,
@@ -125,14 +131,56 @@ def cycle(p: Prepared, i: int) -> None:
     slave.terminate()
     slave.freeInstance()
     p.cycles += 1
+    if p.md.modelExchange is not None and (i // n_fmus) % 2 == 0:
+        me_cycle(p, i)
+
+
+def me_cycle(p: Prepared, i: int) -> None:
+    model = FMU2Model(guid=p.md.guid, unzipDirectory=p.unzipdir,
+                      modelIdentifier=p.md.modelExchange.modelIdentifier, instanceName="valgrind-me")
+    model.instantiate()
+    if "vehicle.speed" in p.params:
+        model.setReal([p.params["vehicle.speed"]], [40.0 + i % 10])
+    model.setupExperiment(startTime=0.0)
+    model.enterInitializationMode()
+    model.exitInitializationMode()
+    info = model.newDiscreteStates()
+    model.enterContinuousTimeMode()
+    nx = p.md.numberOfContinuousStates
+    x, dx, nominal = np.zeros(nx), np.zeros(nx), np.zeros(nx)
+    px, pdx, pn = (a.ctypes.data_as(POINTER(c_double)) for a in (x, dx, nominal))
+    model.getNominalsOfContinuousStates(pn, nx)
+    assert np.all(nominal > 0)
+    t = 0.0
+    for _ in range(5):
+        model.getContinuousStates(px, nx)
+        model.getDerivatives(pdx, nx)
+        step = 0.02
+        event = info[4] and info[5] <= t + step
+        t_next = info[5] if event else t + step
+        x += (t_next - t) * dx
+        t = t_next
+        model.setTime(t)
+        model.setContinuousStates(px, nx)
+        model.completedIntegratorStep()
+        if event:
+            model.enterEventMode()
+            info = model.newDiscreteStates()
+            model.enterContinuousTimeMode()
+    values = model.getReal(p.outputs)
+    assert all(math.isfinite(v) for v in values), values
+    model.terminate()
+    model.freeInstance()
+    p.me_runs += 1
 
 
 def main(fmus: list[str], cycles: int) -> None:
     prepared = [prepare(f) for f in fmus]
     for i in range(cycles):
-        cycle(prepared[i % len(prepared)], i)
+        cycle(prepared[i % len(prepared)], i, len(prepared))
     for p in prepared:
-        print(f"fmpy_cycles: {p.md.coSimulation.modelIdentifier}: {p.cycles} cycles")
+        print(f"fmpy_cycles: {p.md.coSimulation.modelIdentifier}: {p.cycles} cycles "
+              f"({p.me_runs} with Model Exchange)")
     print(f"fmpy_cycles: {cycles} cycles done")
 
 
