@@ -383,3 +383,51 @@ fn train_bridge_starts_in_equilibrium_with_its_axle_events() {
     assert!(v[1] > 0.0);
     assert!(v[2].is_finite());
 }
+
+/// Found by the fuzzer: finite states so large that the derivatives overflow were accepted
+/// and fmi2GetDerivatives returned NaN with fmi2OK; a seed of 1.8e308 gave a directional
+/// derivative of -inf with fmi2OK. Both are refused now, and the states stay as they were.
+#[test]
+fn overflowing_states_and_seeds_are_refused() {
+    let mut raw = me(VB);
+    raw.init(None);
+    event_update(&raw);
+    continuous_mode(&raw);
+    set_time(&raw, 0.3);
+    let before = states(&raw, STATES);
+    let mut huge = before.clone();
+    huge[0] = 1e300;
+    huge[64] = -1e300;
+    let s = unsafe { (raw.api.fmi2SetContinuousStates)(raw.c, huge.as_ptr(), STATES) };
+    assert_eq!(s, Fmi2Status::Error);
+    assert!(
+        raw.last_message().contains("overflow"),
+        "{}",
+        raw.last_message()
+    );
+    assert_eq!(states(&raw, STATES), before);
+    assert!(derivatives(&raw, STATES).iter().all(|v| v.is_finite()));
+    let unknowns = [
+        vbi::models::vehicle_bridge::DERIVATIVE_VR_BASE + 64,
+        vr("Q1"),
+    ];
+    let knowns = [STATE_VR_BASE, STATE_VR_BASE + 67];
+    let mut out = [0.0; 2];
+    let s = unsafe {
+        (raw.api.fmi2GetDirectionalDerivative)(
+            raw.c,
+            unknowns.as_ptr(),
+            2,
+            knowns.as_ptr(),
+            2,
+            [-0.5, f64::MAX].as_ptr(),
+            out.as_mut_ptr(),
+        )
+    };
+    assert_eq!(s, Fmi2Status::Error);
+    assert!(
+        raw.last_message().contains("overflows"),
+        "{}",
+        raw.last_message()
+    );
+}

@@ -558,7 +558,14 @@ impl Instance {
         }
         self.model
             .me_directional_derivative(unknowns, knowns, seed, out)
-            .map_err(Failure::error)
+            .map_err(Failure::error)?;
+        if let Some(i) = out.iter().position(|v| !v.is_finite()) {
+            return Err(Failure::error(format!(
+                "dvUnknown[{i}] = {} overflows (dvKnown too large)",
+                out[i]
+            )));
+        }
+        Ok(())
     }
 
     // ----- values -----

@@ -221,14 +221,39 @@ impl MeRun {
         self.fresh = false;
     }
 
-    /// `fmi2SetContinuousStates` (unused slots are ignored).
-    pub fn set_states(&mut self, x: &[f64]) {
+    /// `fmi2SetContinuousStates` (unused slots are ignored). Finite states can still be so
+    /// large that the derivatives or the outputs overflow; those are refused and the states
+    /// stay as they were.
+    pub fn set_states(&mut self, x: &[f64]) -> Result<(), String> {
+        let old = self.x.clone();
         for (i, &v) in x.iter().enumerate() {
             if let Some(j) = self.compact(i) {
                 self.x[j] = v;
             }
         }
         self.fresh = false;
+        if let Err(e) = self.check_finite() {
+            self.x = old;
+            self.fresh = false;
+            return Err(format!("{e}; the continuous states are unchanged"));
+        }
+        Ok(())
+    }
+
+    /// Whether the derivatives and the outputs at the current time and states are finite.
+    fn check_finite(&mut self) -> Result<(), String> {
+        let mut dx = std::mem::take(&mut self.scratch);
+        self.ode
+            .derivatives(self.segment, self.time, &self.x, &mut dx);
+        let derivatives_ok = dx.iter().all(|v| v.is_finite());
+        self.scratch = dx;
+        if !derivatives_ok {
+            return Err(format!(
+                "the states overflow the derivatives at t = {} s (states too large)",
+                self.time
+            ));
+        }
+        self.outputs().map(|_| ())
     }
 
     /// `fmi2GetContinuousStates`.
@@ -249,13 +274,23 @@ impl MeRun {
         self.scratch = nom;
     }
 
-    /// `fmi2GetDerivatives`.
-    pub fn derivatives(&mut self, out: &mut [f64]) {
+    /// `fmi2GetDerivatives`; non-finite derivatives (states accepted at another time that
+    /// overflow at this one) are an error.
+    pub fn derivatives(&mut self, out: &mut [f64]) -> Result<(), String> {
         let mut dx = std::mem::take(&mut self.scratch);
         self.ode
             .derivatives(self.segment, self.time, &self.x, &mut dx);
+        let finite = dx.iter().all(|v| v.is_finite());
         self.scatter(&dx, out, 0.0);
         self.scratch = dx;
+        if finite {
+            Ok(())
+        } else {
+            Err(format!(
+                "the derivatives overflow at t = {} s (states too large)",
+                self.time
+            ))
+        }
     }
 
     /// `fmi2NewDiscreteStates`: the segment of the current time; the next time event.
@@ -266,8 +301,27 @@ impl MeRun {
         self.ode.segment_end(self.segment)
     }
 
-    /// The outputs and the modal state at the current time and states.
-    pub fn outputs(&mut self) -> (&TrainOutputs, &ModalOutputs) {
+    /// The outputs and the modal state at the current time and states; non-finite ones (states
+    /// so large that they overflow) are an error.
+    pub fn outputs(&mut self) -> Result<(&TrainOutputs, &ModalOutputs), String> {
+        let (o, m) = self.computed_outputs();
+        let finite = [o.w_mid, o.w_mid_rate, o.a_mid, o.m_mid, o.shear_mid]
+            .iter()
+            .chain(&o.forces)
+            .chain(&o.body_acc)
+            .chain(&m.q_acc)
+            .chain(&m.modal_force)
+            .all(|v| v.is_finite());
+        if !finite {
+            return Err(format!(
+                "the states overflow the outputs at t = {} s (states too large)",
+                self.time
+            ));
+        }
+        Ok(self.computed_outputs())
+    }
+
+    fn computed_outputs(&mut self) -> (&TrainOutputs, &ModalOutputs) {
         if !self.fresh {
             self.ode.outputs(
                 self.segment,

@@ -821,7 +821,7 @@ impl TrainBridge {
     /// an initial simulation for the current parameters and train (cached).
     fn refresh_outputs(&mut self, budget: &Budget) -> Result<(), String> {
         if let Some(run) = self.me.as_mut() {
-            self.out.clone_from(run.outputs().0);
+            self.out.clone_from(run.outputs()?.0);
             return Ok(());
         }
         if let Some(sim) = &self.sim {
@@ -873,7 +873,20 @@ impl TrainBridge {
                 .check
                 .as_ref()
                 .ok_or("internal error: a simulation without sections")?;
-            setup.sections.evaluate(run.outputs().1, &mut self.sections);
+            setup
+                .sections
+                .evaluate(run.outputs()?.1, &mut self.sections);
+            let s = &self.sections;
+            if !s
+                .w
+                .iter()
+                .chain(&s.a_band)
+                .chain(&s.moment)
+                .chain(&s.shear)
+                .all(|v| v.is_finite())
+            {
+                return Err("the states overflow the section outputs (states too large)".into());
+            }
             self.sections_at = None;
             return Ok(());
         }
@@ -1183,7 +1196,7 @@ rows (<code>scripts/sweep_fmu.py --check</code> runs the check through this FMU)
                 Var::Derivative(k) => {
                     if derivatives.is_none() {
                         let mut dx = vec![0.0; STATES];
-                        self.states_view(budget)?.derivatives(&mut dx);
+                        self.states_view(budget)?.derivatives(&mut dx)?;
                         derivatives = Some(dx);
                     }
                     derivatives.as_ref().map_or(0.0, |d| d[k])
@@ -1338,8 +1351,7 @@ rows (<code>scripts/sweep_fmu.py --check</code> runs the check through this FMU)
     }
 
     fn me_set_states(&mut self, x: &[f64]) -> Result<(), String> {
-        self.me_run()?.set_states(x);
-        Ok(())
+        self.me_run()?.set_states(x)
     }
 
     fn me_states(&mut self, x: &mut [f64], budget: &Budget) -> Result<(), String> {
@@ -1353,8 +1365,7 @@ rows (<code>scripts/sweep_fmu.py --check</code> runs the check through this FMU)
     }
 
     fn me_derivatives(&mut self, dx: &mut [f64]) -> Result<(), String> {
-        self.me_run()?.derivatives(dx);
-        Ok(())
+        self.me_run()?.derivatives(dx)
     }
 
     fn me_event_update(&mut self) -> Result<Option<f64>, String> {

@@ -274,7 +274,7 @@ impl VehicleBridge {
     /// for the current parameters (cached).
     fn outputs(&mut self, budget: &Budget) -> Result<Outputs, String> {
         if let Some(run) = self.me.as_mut() {
-            let (o, _) = run.outputs();
+            let (o, _) = run.outputs()?;
             let o = o.clone();
             return Ok(me_outputs(&o, run));
         }
@@ -451,7 +451,7 @@ impl Model for VehicleBridge {
                 Some(VarId::Derivative(i)) => {
                     if derivatives.is_none() {
                         let mut dx = vec![0.0; STATES];
-                        self.states_view(budget)?.derivatives(&mut dx);
+                        self.states_view(budget)?.derivatives(&mut dx)?;
                         derivatives = Some(dx);
                     }
                     derivatives.as_ref().map_or(0.0, |d| d[i])
@@ -525,8 +525,7 @@ impl Model for VehicleBridge {
     }
 
     fn me_set_states(&mut self, x: &[f64]) -> Result<(), String> {
-        self.me_run()?.set_states(x);
-        Ok(())
+        self.me_run()?.set_states(x)
     }
 
     fn me_states(&mut self, x: &mut [f64], budget: &Budget) -> Result<(), String> {
@@ -540,8 +539,7 @@ impl Model for VehicleBridge {
     }
 
     fn me_derivatives(&mut self, dx: &mut [f64]) -> Result<(), String> {
-        self.me_run()?.derivatives(dx);
-        Ok(())
+        self.me_run()?.derivatives(dx)
     }
 
     fn me_event_update(&mut self) -> Result<Option<f64>, String> {
