@@ -431,3 +431,27 @@ fn overflowing_states_and_seeds_are_refused() {
         raw.last_message()
     );
 }
+
+/// Found by the fuzzer: at fmi2SetTime(1.8e308) the axle positions v·t overflow, and
+/// fmi2GetReal returned x_rear = inf with fmi2OK. Non-finite outputs are refused now.
+#[test]
+fn outputs_at_a_time_whose_positions_overflow_are_refused() {
+    let mut raw = me(VB);
+    raw.init(None);
+    event_update(&raw);
+    continuous_mode(&raw);
+    set_time(&raw, f64::MAX);
+    assert_eq!(
+        raw.get_real(&[vr("x_rear")]).unwrap_err(),
+        Fmi2Status::Error
+    );
+    assert!(
+        raw.last_message().contains("not finite"),
+        "{}",
+        raw.last_message()
+    );
+    // A sensible time afterwards gives finite outputs again.
+    set_time(&raw, 0.3);
+    let x = raw.get_real(&[vr("x_front"), vr("x_rear")]).unwrap();
+    assert!(x.iter().all(|v| v.is_finite()), "{x:?}");
+}

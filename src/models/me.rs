@@ -308,13 +308,14 @@ impl MeRun {
         let finite = [o.w_mid, o.w_mid_rate, o.a_mid, o.m_mid, o.shear_mid]
             .iter()
             .chain(&o.forces)
+            .chain(&o.positions)
             .chain(&o.body_acc)
             .chain(&m.q_acc)
             .chain(&m.modal_force)
             .all(|v| v.is_finite());
         if !finite {
             return Err(format!(
-                "the states overflow the outputs at t = {} s (states too large)",
+                "the outputs at t = {} s are not finite (the states or the time are too large)",
                 self.time
             ));
         }
