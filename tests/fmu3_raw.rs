@@ -9,7 +9,7 @@ mod common;
 use common::{packed, Entry, Log, ModelKind, Raw};
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::path::Path;
-use vbi::fmi2::model::{Causality, VarType};
+use vbi::fmi2::model::{Causality, Value, VarType};
 use vbi::fmi3::machine::Func3;
 use vbi::fmi3::types::Fmi3Status;
 use vbi::fmi3::variables::{fmi3_variables, instantiation_token, Causality3, Variable3, TIME_VR};
@@ -67,6 +67,7 @@ api3! {
     fmi3SetContinuousStates: unsafe extern "C" fn(I, *const f64, usize) -> S;
     fmi3GetContinuousStates: unsafe extern "C" fn(I, *mut f64, usize) -> S;
     fmi3GetContinuousStateDerivatives: unsafe extern "C" fn(I, *mut f64, usize) -> S;
+    fmi3GetNominalsOfContinuousStates: unsafe extern "C" fn(I, *mut f64, usize) -> S;
     fmi3GetNumberOfContinuousStates: unsafe extern "C" fn(I, *mut usize) -> S;
     fmi3GetDirectionalDerivative: unsafe extern "C" fn(I, *const Vr, usize, *const Vr, usize, *const f64, usize, *mut f64, usize) -> S;
     fmi3EnterConfigurationMode: unsafe extern "C" fn(I) -> S;
@@ -716,4 +717,164 @@ fn with_logging_off_nothing_is_logged() {
     let on = Inst3::new(kind, false);
     assert_eq!(on.do_step(0.0, 1e-3).0, S::Error);
     assert!(on.last().contains("fmi3DoStep"), "{}", on.last());
+}
+
+/// What FMI 3.0 allows before and during initialization: values in Instantiated (start values
+/// and the outputs the parameters start from), the state derivatives and nominals in
+/// Initialization Mode (the numbers Event Mode then starts with, bit for bit); a directional
+/// derivative only once initialization has begun.
+#[test]
+fn calls_before_the_end_of_initialization_follow_fmi3() {
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for kind in [ModelKind::VehicleBridge, ModelKind::TrainBridge] {
+        let nx = kind.model_type().continuous_states;
+        let i = Inst3::new(kind, true);
+        let (api, c) = (i.api, i.c);
+        // A Float64 parameter reads its start value; an output reads as at the start.
+        let param = vars3(kind)
+            .into_iter()
+            .find(|v| {
+                v.kind == VarType::Real
+                    && v.causality == Causality3::Of(Causality::Parameter)
+                    && matches!(v.start.first(), Some(Value::Real(_)))
+            })
+            .unwrap();
+        let Some(&Value::Real(start)) = param.start.first() else {
+            unreachable!()
+        };
+        assert_eq!(i.get(&[param.vr], 1), Ok(vec![start]), "{}", i.last());
+        let w = var3(kind, "w_mid");
+        let w_instantiated = i.get(&[w.vr], 1).unwrap_or_else(|_| panic!("{}", i.last()));
+        let mut nominals = vec![0.0; nx];
+        let s = unsafe { (api.fmi3GetNominalsOfContinuousStates)(c, nominals.as_mut_ptr(), nx) };
+        assert_eq!(s, S::Ok, "{}", i.last());
+        assert!(nominals.iter().all(|&x| x == 1.0));
+        let (unknown, known) = (3000u32, 2000u32);
+        let (seed, mut out) = (1.0, 0.0);
+        let s = unsafe {
+            (api.fmi3GetDirectionalDerivative)(c, &unknown, 1, &known, 1, &seed, 1, &mut out, 1)
+        };
+        assert_eq!(s, S::Error);
+        assert!(i.last().contains("Instantiated"), "{}", i.last());
+
+        // Initialization Mode: states, derivatives and nominals of the starting point.
+        let s = unsafe { (api.fmi3EnterInitializationMode)(c, 0, 0.0, 0.0, 0, 0.0) };
+        assert_eq!(s, S::Ok, "{}", i.last());
+        assert_eq!(i.get(&[w.vr], 1).unwrap(), w_instantiated);
+        let read = |what: &str| {
+            let mut v = vec![f64::NAN; nx];
+            let s = unsafe {
+                match what {
+                    "x" => (api.fmi3GetContinuousStates)(c, v.as_mut_ptr(), nx),
+                    "dx" => (api.fmi3GetContinuousStateDerivatives)(c, v.as_mut_ptr(), nx),
+                    _ => (api.fmi3GetNominalsOfContinuousStates)(c, v.as_mut_ptr(), nx),
+                }
+            };
+            assert_eq!(s, S::Ok, "{what}: {}", i.last());
+            v
+        };
+        let before = [read("x"), read("dx"), read("nominal")];
+        assert!(before[1].iter().all(|v| v.is_finite()));
+        assert!(before[2].iter().all(|&v| v > 0.0) && before[2].iter().any(|&v| v != 1.0));
+        assert_eq!(unsafe { (api.fmi3ExitInitializationMode)(c) }, S::Ok);
+        let after = [read("x"), read("dx"), read("nominal")];
+        for (b, a) in before.iter().zip(&after) {
+            assert_eq!(bits(b), bits(a), "{kind:?}");
+        }
+    }
+}
+
+#[test]
+fn freeing_a_null_fmu_state_is_ignored_and_a_negative_start_time_is_a_model_limit() {
+    let i = Inst3::new(ModelKind::VehicleBridge, false);
+    let s = unsafe { (i.api.fmi3FreeFMUState)(i.c, std::ptr::null_mut()) };
+    assert_eq!(s, S::Ok, "{}", i.last());
+    let mut none = std::ptr::null_mut();
+    assert_eq!(unsafe { (i.api.fmi3FreeFMUState)(i.c, &mut none) }, S::Ok);
+    let s = unsafe { (i.api.fmi3EnterInitializationMode)(i.c, 0, 0.0, -1.0, 0, 0.0) };
+    assert_eq!(s, S::Error);
+    assert!(
+        i.last().contains("startTime = -1") && i.last().contains("time starts at 0"),
+        "{}",
+        i.last()
+    );
+}
+
+/// The `ModelStructure` says which outputs and state derivatives depend on the time itself
+/// (`time`, value reference 999999, among their dependencies): at the same states and
+/// discrete state, moving the time changes those that list it and none of the others.
+#[test]
+fn dependencies_on_time_are_declared_as_they_are() {
+    for kind in [ModelKind::VehicleBridge, ModelKind::TrainBridge] {
+        let nx = kind.model_type().continuous_states;
+        let i = Inst3::new(kind, true);
+        let (api, c) = (i.api, i.c);
+        i.init();
+        let (mut need, mut term, mut nom, mut val, mut def, mut next) = (0, 0, 0, 0, 0, 0.0);
+        unsafe {
+            assert_eq!(
+                (api.fmi3UpdateDiscreteStates)(
+                    c, &mut need, &mut term, &mut nom, &mut val, &mut def, &mut next
+                ),
+                S::Ok
+            );
+            assert_eq!((api.fmi3EnterContinuousTimeMode)(c), S::Ok);
+        }
+        let mut x = vec![0.0; nx];
+        assert_eq!(
+            unsafe { (api.fmi3GetContinuousStates)(c, x.as_mut_ptr(), nx) },
+            S::Ok
+        );
+        // Away from equilibrium, so that every coupling shows.
+        for (k, v) in x.iter_mut().enumerate() {
+            *v += 1e-4 * ((k % 7) as f64 - 3.0) * v.abs().max(1e-3);
+        }
+        let vars = vars3(kind);
+        let outputs: Vec<&Variable3> = vars
+            .iter()
+            .filter(|v| v.causality == Causality3::Of(Causality::Output))
+            .collect();
+        let derivatives: Vec<&Variable3> = vars.iter().filter(|v| v.derivative.is_some()).collect();
+        assert_eq!(derivatives.len(), nx);
+        let at = |t: f64| {
+            unsafe {
+                assert_eq!((api.fmi3SetTime)(c, t), S::Ok);
+                assert_eq!((api.fmi3SetContinuousStates)(c, x.as_ptr(), nx), S::Ok);
+            }
+            let mut dx = vec![0.0; nx];
+            assert_eq!(
+                unsafe { (api.fmi3GetContinuousStateDerivatives)(c, dx.as_mut_ptr(), nx) },
+                S::Ok
+            );
+            let outs: Vec<Vec<f64>> = outputs
+                .iter()
+                .map(|v| i.get(&[v.vr], v.len()).unwrap())
+                .collect();
+            (outs, dx)
+        };
+        let (t1, t2) = (0.3 * next, 0.6 * next);
+        let ((o1, d1), (o2, d2)) = (at(t1), at(t2));
+        let mut moved = 0;
+        for (k, v) in outputs.iter().enumerate() {
+            let changed = o1[k] != o2[k];
+            if v.dependencies.contains(&TIME_VR) {
+                moved += usize::from(changed);
+            } else {
+                assert!(!changed, "{kind:?}: {} moves with the time", v.name);
+            }
+        }
+        for (k, v) in derivatives.iter().enumerate() {
+            if !v.dependencies.contains(&TIME_VR) {
+                assert_eq!(d1[k], d2[k], "{kind:?}: {} moves with the time", v.name);
+            }
+        }
+        // The axle positions move; so do the contact forces.
+        assert!(moved >= 2, "{kind:?}: {moved}");
+        let position = outputs
+            .iter()
+            .position(|v| v.name.contains("position") || v.name == "x_front")
+            .unwrap();
+        assert_eq!(outputs[position].dependencies, vec![TIME_VR]);
+        assert_ne!(o1[position], o2[position]);
+    }
 }

@@ -231,3 +231,23 @@ fn documentation_pages_name_every_variable() {
         }
     }
 }
+
+/// FMI 2.0 declares no time variable, so an output that depends on the time alone (an axle's
+/// position) has no `dependencies` attribute: "depends on every known", not "on none".
+#[test]
+fn an_output_of_the_time_alone_is_not_declared_independent() {
+    for (kind, name) in [
+        (common::ModelKind::VehicleBridge, "x_front"),
+        (common::ModelKind::TrainBridge, "axle[1].position"),
+    ] {
+        let x = kind.model_description_xml().unwrap();
+        let at = x.find(&format!("name=\"{name}\"")).unwrap();
+        let index = x[..at].matches("<ScalarVariable").count();
+        let outputs = &x[x.find("<Outputs>").unwrap()..x.find("</Outputs>").unwrap()];
+        let line = outputs
+            .lines()
+            .find(|l| l.contains(&format!("<Unknown index=\"{index}\"")))
+            .unwrap_or_else(|| panic!("{name} (index {index}) is not among the outputs"));
+        assert!(!line.contains("dependencies"), "{name}: {line}");
+    }
+}

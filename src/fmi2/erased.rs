@@ -73,8 +73,8 @@ dyn_model! {
     fn me_set_time(&mut self, time: f64);
     fn me_set_states(&mut self, x: &[f64]) -> Result<(), String>;
     fn me_states(&mut self, x: &mut [f64], budget: &Budget) -> Result<(), String>;
-    fn me_nominals(&mut self, x: &mut [f64]) -> Result<(), String>;
-    fn me_derivatives(&mut self, dx: &mut [f64]) -> Result<(), String>;
+    fn me_nominals(&mut self, x: &mut [f64], budget: &Budget) -> Result<(), String>;
+    fn me_derivatives(&mut self, dx: &mut [f64], budget: &Budget) -> Result<(), String>;
     fn me_event_update(&mut self) -> Result<Option<f64>, String>;
     fn me_directional_derivative(
         &mut self,

@@ -317,7 +317,7 @@ impl Instance {
     pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> CallResult {
         if !start.is_finite() || start < 0.0 {
             return Err(Failure::error(format!(
-                "startTime = {start} is invalid: it must be finite and >= 0 ({})",
+                "startTime = {start} is refused: this model's time starts at 0, so startTime must be finite and >= 0 ({})",
                 self.model_type.start_time
             )));
         }
@@ -491,13 +491,15 @@ impl Instance {
             x.fill(1.0);
             return Ok(());
         }
-        self.model.me_nominals(x).map_err(Failure::error)
+        self.model.me_nominals(x, &budget()).map_err(Failure::error)
     }
 
     /// `fmi2GetDerivatives`.
     pub fn get_derivatives(&mut self, dx: &mut [f64]) -> CallResult {
         self.check_nx("nx", dx.len())?;
-        self.model.me_derivatives(dx).map_err(Failure::error)
+        self.model
+            .me_derivatives(dx, &budget())
+            .map_err(Failure::error)
     }
 
     /// `fmi2GetEventIndicators`: the models have none (`numberOfEventIndicators="0"`).

@@ -78,6 +78,11 @@ impl Variability {
     }
 }
 
+/// The time in a dependency list ([`Variable::dependencies`]): the value reference of FMI
+/// 3.0's independent variable `time`, reserved in every table. The FMI 2.0 descriptions
+/// declare no time variable, so there it cannot be listed.
+pub const TIME: u32 = 999_999;
+
 /// One row of a model's variable table: everything the model description, the documentation
 /// page, the instantiation token and the layer's checks take from it.
 #[derive(Clone, Debug, PartialEq)]
@@ -96,9 +101,10 @@ pub struct Variable {
     pub max: Option<Value>,
     pub description: String,
     /// Outputs: the value references of the inputs with direct feed-through and, for a model
-    /// with Model Exchange, of the continuous states they depend on
-    /// (`ModelStructure/Outputs/Unknown/@dependencies`); state derivatives: the states they
-    /// depend on (`ModelStructure/Derivatives/Unknown/@dependencies`); empty otherwise.
+    /// with Model Exchange, of the continuous states they depend on and [`TIME`] if they
+    /// depend on the time itself (`ModelStructure/Outputs/Unknown/@dependencies`); state
+    /// derivatives: the same for the derivative
+    /// (`ModelStructure/Derivatives/Unknown/@dependencies`); empty otherwise.
     pub dependencies: Vec<u32>,
     /// A state derivative: the value reference of its state (`Real/@derivative` names the
     /// state's index).
@@ -313,14 +319,17 @@ pub trait Model: Send + Sized + 'static {
         let _ = (x, budget);
         Err(not_model_exchange())
     }
-    /// Model Exchange: `fmi2GetNominalsOfContinuousStates`.
-    fn me_nominals(&mut self, x: &mut [f64]) -> Result<(), String> {
-        let _ = x;
+    /// Model Exchange: `fmi2GetNominalsOfContinuousStates` (also in Initialization Mode,
+    /// where FMI 3.0 allows it: the scales of the states the current parameters start from).
+    fn me_nominals(&mut self, x: &mut [f64], budget: &Budget) -> Result<(), String> {
+        let _ = (x, budget);
         Err(not_model_exchange())
     }
-    /// Model Exchange: `fmi2GetDerivatives` at the current time and states.
-    fn me_derivatives(&mut self, dx: &mut [f64]) -> Result<(), String> {
-        let _ = dx;
+    /// Model Exchange: `fmi2GetDerivatives` at the current time and states (also in
+    /// Initialization Mode, where FMI 3.0 allows it: at the states the current parameters
+    /// start from).
+    fn me_derivatives(&mut self, dx: &mut [f64], budget: &Budget) -> Result<(), String> {
+        let _ = (dx, budget);
         Err(not_model_exchange())
     }
     /// Model Exchange: `fmi2NewDiscreteStates` at the current time; returns the next time

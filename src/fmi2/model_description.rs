@@ -6,7 +6,7 @@
 use super::erased::ModelType;
 use super::logging::LogCategory;
 use super::model::VarType;
-use super::model::{Causality, Value, Variable};
+use super::model::{Causality, Value, Variable, TIME};
 use super::variables::{format_value, kind_name};
 
 /// How to regenerate the committed file.
@@ -211,11 +211,23 @@ pub fn model_description_xml(m: &ModelType) -> Result<String, String> {
         )
         .collect();
     knowns.sort_unstable();
+    // FMI 2.0 declares no time variable: the lists leave the time out, and an unknown that
+    // depends on the time alone gets no `dependencies` attribute (an empty list would say it
+    // depends on nothing).
+    let listed = |i: usize| -> Vec<u32> {
+        table[i - 1]
+            .dependencies
+            .iter()
+            .copied()
+            .filter(|&vr| vr != TIME)
+            .collect()
+    };
     let depends_on_all = |i: usize| {
-        let mut d = table[i - 1].dependencies.clone();
+        let mut d = listed(i);
         d.sort_unstable();
         d.dedup();
-        m.model_exchange && !knowns.is_empty() && d == knowns
+        let time_only = d.is_empty() && table[i - 1].dependencies.contains(&TIME);
+        time_only || (m.model_exchange && !knowns.is_empty() && d == knowns)
     };
     let unknown = |i: usize, deps: String| {
         if depends_on_all(i) {
@@ -226,7 +238,7 @@ pub fn model_description_xml(m: &ModelType) -> Result<String, String> {
     };
     let dependencies = |i: usize| -> Result<String, String> {
         let mut deps = Vec::new();
-        for &vr in &table[i - 1].dependencies {
+        for vr in listed(i) {
             let j = index_of(vr).ok_or_else(|| {
                 format!(
                     "{} depends on value reference {vr}, which is not in the table",

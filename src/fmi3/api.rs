@@ -952,7 +952,15 @@ pub unsafe extern "C" fn fmi3FreeFMUState(
     FMUState: *mut Fmi3FmuState,
 ) -> Fmi3Status {
     // SAFETY: the caller's contract (module documentation).
-    unsafe { guard(c, Func3::FreeFmuState, |_| fmu_state::free(FMUState)) }
+    // FMI 3.0: "If a null pointer is provided, the call is ignored".
+    unsafe {
+        guard(c, Func3::FreeFmuState, |_| {
+            if FMUState.is_null() {
+                return Ok(());
+            }
+            fmu_state::free(FMUState)
+        })
+    }
 }
 
 /// The size of the serialized form of a saved state.

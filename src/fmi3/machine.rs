@@ -18,7 +18,10 @@ const fn mask(modes: &[Mode]) -> u16 {
 
 use Mode::*;
 const ANY_BUT_FATAL: u16 = !mask(&[Fatal]);
+/// Values: also in Instantiated (start values and what was set; outputs as they would be at
+/// the start for the current parameters), as Reference-FMUs allows.
 const GET: u16 = mask(&[
+    Instantiated,
     InitializationMode,
     StepComplete,
     StepFailed,
@@ -27,6 +30,8 @@ const GET: u16 = mask(&[
     EventMode,
     ContinuousTimeMode,
 ]);
+/// Directional and adjoint derivatives: once initialization has begun.
+const DERIVATIVES: u16 = GET & !mask(&[Instantiated]);
 const SET: u16 = mask(&[
     Instantiated,
     InitializationMode,
@@ -135,8 +140,8 @@ functions! {
     SerializedFmuStateSize => "fmi3SerializedFMUStateSize", Common, ANY_BUT_FATAL;
     SerializeFmuState => "fmi3SerializeFMUState", Common, ANY_BUT_FATAL;
     DeserializeFmuState => "fmi3DeserializeFMUState", Common, ANY_BUT_FATAL;
-    GetDirectionalDerivative => "fmi3GetDirectionalDerivative", Common, GET;
-    GetAdjointDerivative => "fmi3GetAdjointDerivative", Common, GET;
+    GetDirectionalDerivative => "fmi3GetDirectionalDerivative", Common, DERIVATIVES;
+    GetAdjointDerivative => "fmi3GetAdjointDerivative", Common, DERIVATIVES;
     EnterConfigurationMode => "fmi3EnterConfigurationMode", Common, ANY_BUT_FATAL;
     ExitConfigurationMode => "fmi3ExitConfigurationMode", Common, ANY_BUT_FATAL;
     GetIntervalDecimal => "fmi3GetIntervalDecimal", Common, ANY_BUT_FATAL;

@@ -4,7 +4,9 @@
 //! The output is deterministic, so the committed copy at [`committed_path3`] can be compared
 //! byte for byte with a fresh generation (like the FMI 2.0 one).
 
-use super::variables::{fmi3_variables, instantiation_token, type_name, Causality3, Variable3};
+use super::variables::{
+    fmi3_variables, instantiation_token, type_name, Causality3, Variable3, TIME_VR,
+};
 use crate::fmi2::erased::ModelType;
 use crate::fmi2::logging::LogCategory;
 use crate::fmi2::model::{Causality, Value, VarType};
@@ -191,8 +193,9 @@ pub fn model_description_xml3(m: &ModelType) -> Result<String, String> {
     }
     x.push_str("  </ModelVariables>\n  <ModelStructure>\n");
     let is = |v: &Variable3, c: Causality| v.causality == Causality3::Of(c);
-    // Model Exchange: the knowns are the states and the inputs; an unknown that depends on
-    // all of them gets no `dependencies` attribute (the standard's "depends on all knowns").
+    // Model Exchange: the knowns are the time, the states and the inputs; an unknown that
+    // depends on all of them gets no `dependencies` attribute (the standard's "depends on all
+    // knowns").
     let mut knowns: Vec<u32> = vars
         .iter()
         .filter_map(|v| v.derivative)
@@ -201,6 +204,7 @@ pub fn model_description_xml3(m: &ModelType) -> Result<String, String> {
                 .filter(|v| is(v, Causality::Input))
                 .map(|v| v.vr),
         )
+        .chain(std::iter::once(TIME_VR))
         .collect();
     knowns.sort_unstable();
     knowns.dedup();

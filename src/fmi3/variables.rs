@@ -19,7 +19,7 @@ use crate::fmi2::variables::{fnv1a128, format_guid};
 use std::collections::HashMap;
 
 /// Value reference of the independent variable `time` (unused by every table; checked).
-pub const TIME_VR: u32 = 999_999;
+pub const TIME_VR: u32 = crate::fmi2::model::TIME;
 
 /// `causality` of an FMI 3.0 variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -229,7 +229,11 @@ pub fn fmi3_variables(table: &[Variable]) -> Result<Vec<Variable3>, String> {
         let mut dependencies = Vec::new();
         for &j in &members {
             for &d in &table[j].dependencies {
-                dependencies.push(map_vr(d, &table[j].name)?);
+                dependencies.push(if d == TIME_VR {
+                    TIME_VR
+                } else {
+                    map_vr(d, &table[j].name)?
+                });
             }
         }
         dependencies.sort_unstable();

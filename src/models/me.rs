@@ -114,6 +114,12 @@ impl Layout {
             }
         }
     }
+
+    /// Whether the derivative of state `i` depends on the time itself: the rates' derivatives
+    /// do (the axles move along the mode shapes), der(q) and der(y) do not.
+    pub fn derivative_depends_on_time(self, i: usize) -> bool {
+        matches!(self.slot(i), Slot::QRate(_) | Slot::YRate(_))
+    }
 }
 
 /// The continuous states, the time and the discrete state of one Model Exchange run.
@@ -456,17 +462,6 @@ pub fn set_time(me: &mut Option<MeRun>, time: f64) {
 /// `fmi2SetContinuousStates`.
 pub fn set_states(me: &mut Option<MeRun>, x: &[f64]) -> Result<(), String> {
     run(me)?.set_states(x)
-}
-
-/// `fmi2GetNominalsOfContinuousStates`.
-pub fn nominals(me: &mut Option<MeRun>, x: &mut [f64]) -> Result<(), String> {
-    run(me)?.nominals(x);
-    Ok(())
-}
-
-/// `fmi2GetDerivatives`.
-pub fn derivatives(me: &mut Option<MeRun>, dx: &mut [f64]) -> Result<(), String> {
-    run(me)?.derivatives(dx)
 }
 
 /// `fmi2NewDiscreteStates`: the next time event.

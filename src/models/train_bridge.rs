@@ -45,7 +45,7 @@ use crate::analysis::en1991::acceleration_band;
 use crate::analysis::train_sweep::quasi_static_max_w_mid;
 use crate::fmi2::model::{
     Budget, Causality, DefaultExperiment, Model, PhysicsExpected, StepError, Value, VarType,
-    Variability, Variable,
+    Variability, Variable, TIME,
 };
 use crate::physics::train::{
     default_end_time, ModalOutputs, Train, TrainOutputs, TrainSimulation, TrainState, VehicleModel,
@@ -384,24 +384,31 @@ impl Var {
         }
     }
 
-    /// The states an output or a state derivative depends on in Model Exchange (value
-    /// references).
+    /// The states an output or a state derivative depends on in Model Exchange and [`TIME`]
+    /// if it depends on the time itself (value references).
     fn dependencies(self) -> Vec<u32> {
         let l = LAYOUT;
-        let indices: Vec<usize> = match self {
-            Var::WMid | Var::MMid | Var::VMid | Var::SectionW(_) => l.all(Slot::Q),
-            Var::WMidRate => l.all(Slot::QRate),
-            Var::AxlePosition(_) => Vec::new(),
+        let (indices, time): (Vec<usize>, bool) = match self {
+            Var::WMid | Var::MMid | Var::VMid | Var::SectionW(_) => (l.all(Slot::Q), false),
+            Var::WMidRate => (l.all(Slot::QRate), false),
+            Var::AxlePosition(_) => (Vec::new(), true),
             Var::AMid
             | Var::AxleForce(_)
             | Var::VehicleAcceleration(_)
             | Var::SectionABand(_)
             | Var::SectionM(_)
-            | Var::SectionV(_) => (0..STATES).collect(),
-            Var::Derivative(k) => l.derivative_dependencies(k, 6),
-            _ => Vec::new(),
+            | Var::SectionV(_) => ((0..STATES).collect(), true),
+            Var::Derivative(k) => (
+                l.derivative_dependencies(k, 6),
+                l.derivative_depends_on_time(k),
+            ),
+            _ => (Vec::new(), false),
         };
-        indices.into_iter().map(|i| Var::State(i).vr()).collect()
+        indices
+            .into_iter()
+            .map(|i| Var::State(i).vr())
+            .chain(time.then_some(TIME))
+            .collect()
     }
 }
 
@@ -1394,12 +1401,12 @@ rows (<code>scripts/sweep_fmu.py --check</code> runs the check through this FMU)
         self.states_view(budget).map(|run| run.states(x))
     }
 
-    fn me_nominals(&mut self, x: &mut [f64]) -> Result<(), String> {
-        me::nominals(&mut self.me, x)
+    fn me_nominals(&mut self, x: &mut [f64], budget: &Budget) -> Result<(), String> {
+        self.states_view(budget).map(|run| run.nominals(x))
     }
 
-    fn me_derivatives(&mut self, dx: &mut [f64]) -> Result<(), String> {
-        me::derivatives(&mut self.me, dx)
+    fn me_derivatives(&mut self, dx: &mut [f64], budget: &Budget) -> Result<(), String> {
+        self.states_view(budget)?.derivatives(dx)
     }
 
     fn me_event_update(&mut self) -> Result<Option<f64>, String> {

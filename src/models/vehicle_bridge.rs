@@ -21,7 +21,7 @@ use super::common::{
 };
 use super::me::{self, Layout, MeRun, MeVar, Role, Slot, ME_MAX_MODES};
 use crate::fmi2::model::{
-    Budget, Causality, DefaultExperiment, Model, PhysicsExpected, StepError, Value, Variable,
+    Budget, Causality, DefaultExperiment, Model, PhysicsExpected, StepError, Value, Variable, TIME,
 };
 use crate::physics::train::{Train, TrainOutputs};
 use crate::physics::{Outputs, ParamId, ParamValue, Params, Simulation, State};
@@ -215,7 +215,8 @@ fn state_doc(i: usize) -> (&'static str, &'static str, String) {
     }
 }
 
-/// The states an output depends on in Model Exchange (value references).
+/// The states an output depends on in Model Exchange and [`TIME`] if it depends on the time
+/// itself (value references).
 fn output_dependencies(o: OutputId) -> Vec<u32> {
     let l = LAYOUT;
     let indices: Vec<usize> = match o {
@@ -225,8 +226,12 @@ fn output_dependencies(o: OutputId) -> Vec<u32> {
         OutputId::Theta => vec![l.index(Slot::Y(1))],
         OutputId::URate => vec![l.index(Slot::YRate(0))],
         OutputId::ThetaRate => vec![l.index(Slot::YRate(1))],
-        OutputId::XFront | OutputId::XRear => Vec::new(),
-        OutputId::Q1 | OutputId::Q2 | OutputId::AMid => (0..STATES).collect(),
+        OutputId::XFront | OutputId::XRear => return vec![TIME],
+        OutputId::Q1 | OutputId::Q2 | OutputId::AMid => {
+            let mut d: Vec<u32> = (0..STATES).map(|i| VarId::State(i).vr()).collect();
+            d.push(TIME);
+            return d;
+        }
     };
     indices.into_iter().map(|i| VarId::State(i).vr()).collect()
 }
@@ -401,6 +406,7 @@ impl Model for VehicleBridge {
                             .derivative_dependencies(i, 2)
                             .into_iter()
                             .map(|j| VarId::State(j).vr())
+                            .chain(LAYOUT.derivative_depends_on_time(i).then_some(TIME))
                             .collect(),
                         derivative: Some(VarId::State(i).vr()),
                         ..output_variable(
@@ -539,12 +545,12 @@ impl Model for VehicleBridge {
         self.states_view(budget).map(|run| run.states(x))
     }
 
-    fn me_nominals(&mut self, x: &mut [f64]) -> Result<(), String> {
-        me::nominals(&mut self.me, x)
+    fn me_nominals(&mut self, x: &mut [f64], budget: &Budget) -> Result<(), String> {
+        self.states_view(budget).map(|run| run.nominals(x))
     }
 
-    fn me_derivatives(&mut self, dx: &mut [f64]) -> Result<(), String> {
-        me::derivatives(&mut self.me, dx)
+    fn me_derivatives(&mut self, dx: &mut [f64], budget: &Budget) -> Result<(), String> {
+        self.states_view(budget)?.derivatives(dx)
     }
 
     fn me_event_update(&mut self) -> Result<Option<f64>, String> {
