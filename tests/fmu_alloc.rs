@@ -5,7 +5,8 @@
 //! 300 steps of a Bridge with 64 loads whose speeds are inferred; for TrainBridge neither does
 //! reading every output after each step, nor reading its section outputs (the EN check's,
 //! computed when first read at a new time) alone. In Model Exchange, repeated
-//! fmi2GetDirectionalDerivative calls of VehicleBridge and TrainBridge allocate nothing.
+//! fmi2GetDirectionalDerivative calls of VehicleBridge and TrainBridge allocate nothing, nor
+//! does an integrator's evaluation (fmi2SetTime, fmi2SetContinuousStates, fmi2GetDerivatives).
 
 #[path = "common/mod.rs"]
 mod common;
@@ -305,6 +306,31 @@ fn directional_derivatives_allocate_nothing() {
             assert_eq!(
                 allocated, 0,
                 "{kind:?}: {allocated} allocations in 100 fmi2GetDirectionalDerivative"
+            );
+            // An integrator's evaluation: time, states, derivatives (after one warm-up).
+            let nx = kind.model_type().continuous_states;
+            let mut x = vec![0.0; nx];
+            let mut dx = vec![0.0; nx];
+            assert_eq!(
+                fmi2GetContinuousStates(c, x.as_mut_ptr(), nx),
+                Fmi2Status::Ok
+            );
+            let evaluate = |i: usize, x: &mut [f64], dx: &mut [f64]| {
+                x[i % nx] *= 1.0 + 1e-6;
+                assert_eq!(fmi2SetTime(c, 0.3 + 1e-5 * i as f64), Fmi2Status::Ok);
+                assert_eq!(fmi2SetContinuousStates(c, x.as_ptr(), nx), Fmi2Status::Ok);
+                assert_eq!(fmi2GetDerivatives(c, dx.as_mut_ptr(), nx), Fmi2Status::Ok);
+            };
+            evaluate(0, &mut x, &mut dx);
+            let before = allocations();
+            for i in 1..=100 {
+                evaluate(i, &mut x, &mut dx);
+            }
+            let allocated = allocations() - before;
+            assert!(dx.iter().any(|&v| v != 0.0), "{kind:?}");
+            assert_eq!(
+                allocated, 0,
+                "{kind:?}: {allocated} allocations in 100 fmi2SetTime + fmi2SetContinuousStates + fmi2GetDerivatives"
             );
             fmi2FreeInstance(c);
         }

@@ -131,11 +131,17 @@ pub struct MeRun {
     segment: usize,
     /// The ODE's state (2(N + D), no unused slots).
     x: Vec<f64>,
+    /// The states before the last `set_states` (kept to undo a refused one).
+    previous: Vec<f64>,
     scratch: Vec<f64>,
     modal: ModalOutputs,
     out: TrainOutputs,
     /// Whether `modal` and `out` are for the current time, states and segment.
     fresh: bool,
+    /// The derivatives, valid while `dx_fresh` (set_states checks them, and an importer then
+    /// asks for them at the same states).
+    dx: Vec<f64>,
+    dx_fresh: bool,
     /// A directional derivative's seed in the ODE's layout and its outputs, kept so that
     /// repeated calls do not allocate.
     seed: Vec<f64>,
@@ -172,7 +178,10 @@ impl MeRun {
             time: sim.time(),
             segment: ode.segment_at(sim.time()),
             x: vec![0.0; len],
+            previous: vec![0.0; len],
             scratch: vec![0.0; len],
+            dx: vec![0.0; len],
+            dx_fresh: false,
             modal: ModalOutputs::default(),
             out: TrainOutputs::default(),
             fresh: false,
@@ -198,7 +207,7 @@ impl MeRun {
         }
         self.time = sim.time();
         self.segment = self.ode.segment_at(self.time);
-        self.fresh = false;
+        self.invalidate();
     }
 
     /// The current time [s].
@@ -232,23 +241,39 @@ impl MeRun {
     /// `fmi2SetTime`.
     pub fn set_time(&mut self, t: f64) {
         self.time = t;
+        self.invalidate();
+    }
+
+    /// Forgets the outputs and derivatives computed for the previous time, states or segment.
+    fn invalidate(&mut self) {
         self.fresh = false;
+        self.dx_fresh = false;
+    }
+
+    /// The derivatives at the current time, states and segment (computed once).
+    fn computed_derivatives(&mut self) -> &[f64] {
+        if !self.dx_fresh {
+            self.ode
+                .derivatives(self.segment, self.time, &self.x, &mut self.dx);
+            self.dx_fresh = true;
+        }
+        &self.dx
     }
 
     /// `fmi2SetContinuousStates` (unused slots are ignored). Finite states can still be so
     /// large that the derivatives or the outputs overflow; those are refused and the states
     /// stay as they were.
     pub fn set_states(&mut self, x: &[f64]) -> Result<(), String> {
-        let old = self.x.clone();
+        self.previous.clone_from(&self.x);
         for (i, &v) in x.iter().enumerate() {
             if let Some(j) = self.compact(i) {
                 self.x[j] = v;
             }
         }
-        self.fresh = false;
+        self.invalidate();
         if let Err(e) = self.check_finite() {
-            self.x = old;
-            self.fresh = false;
+            std::mem::swap(&mut self.x, &mut self.previous);
+            self.invalidate();
             return Err(format!("{e}; the continuous states are unchanged"));
         }
         Ok(())
@@ -256,11 +281,7 @@ impl MeRun {
 
     /// Whether the derivatives and the outputs at the current time and states are finite.
     fn check_finite(&mut self) -> Result<(), String> {
-        let mut dx = std::mem::take(&mut self.scratch);
-        self.ode
-            .derivatives(self.segment, self.time, &self.x, &mut dx);
-        let derivatives_ok = dx.iter().all(|v| v.is_finite());
-        self.scratch = dx;
+        let derivatives_ok = self.computed_derivatives().iter().all(|v| v.is_finite());
         if !derivatives_ok {
             return Err(format!(
                 "the states overflow the derivatives at t = {} s (states too large)",
@@ -291,12 +312,8 @@ impl MeRun {
     /// `fmi2GetDerivatives`; non-finite derivatives (states accepted at another time that
     /// overflow at this one) are an error.
     pub fn derivatives(&mut self, out: &mut [f64]) -> Result<(), String> {
-        let mut dx = std::mem::take(&mut self.scratch);
-        self.ode
-            .derivatives(self.segment, self.time, &self.x, &mut dx);
-        let finite = dx.iter().all(|v| v.is_finite());
-        self.scatter(&dx, out, 0.0);
-        self.scratch = dx;
+        let finite = self.computed_derivatives().iter().all(|v| v.is_finite());
+        self.scatter(&self.dx, out, 0.0);
         if finite {
             Ok(())
         } else {
@@ -311,7 +328,7 @@ impl MeRun {
     pub fn event_update(&mut self) -> Option<f64> {
         let tol = EVENT_TIME_TOL * self.time.abs().max(1.0);
         self.segment = self.ode.segment_at(self.time + tol);
-        self.fresh = false;
+        self.invalidate();
         self.ode.segment_end(self.segment)
     }
 
@@ -396,7 +413,7 @@ impl MeRun {
         }
         self.seed = v;
         self.scratch = jv;
-        self.fresh = false;
+        self.invalidate();
     }
 }
 
