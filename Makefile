@@ -14,7 +14,7 @@
 #                        model i % 4, natively (tests/hardening_valgrind.rs)
 #                        and through FMPy (scripts/tests/test_valgrind_fmpy.py): 120 (30 per model) / 1000
 #   VBI_VALGRIND_CYCLES3 FMI 3.0 cycles besides those, in both (the same instance code through the FMI 3.0
-#                        layer, each about three FMI 2.0 cycles' time under valgrind): 40 / 250
+#                        layer, each about 1.5 FMI 2.0 cycles' time under valgrind): 40 / 250
 #   VBI_VALGRIND_LOADS   loads/unloads of the library under valgrind, each instantiating every
 #                        model (tests/hardening_valgrind.rs): 2 / 10
 #   VBI_LONG_STEPS       communication steps per long run (tests/hardening_long_run.rs):

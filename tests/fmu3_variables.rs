@@ -93,3 +93,23 @@ fn tokens_differ_between_models_and_from_the_fmi2_guids() {
         tokens.push(t);
     }
 }
+
+/// An instance's variables (built without the dependencies) are the model description's
+/// but for them.
+#[test]
+fn the_instances_variables_differ_only_in_the_dependencies() {
+    for m in &REGISTRY {
+        let table = (m.variables)().unwrap();
+        let mut full = fmi3_variables(&table).unwrap();
+        assert!(full.iter().any(|v| !v.dependencies.is_empty()) || !m.model_exchange);
+        for v in &mut full {
+            v.dependencies.clear();
+        }
+        assert_eq!(
+            fmi3_variables_without_dependencies(&table).unwrap(),
+            full,
+            "{}",
+            m.identifier
+        );
+    }
+}

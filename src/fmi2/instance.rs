@@ -14,7 +14,7 @@ use super::erased::{DynModel, ModelType};
 use super::logging::{LogCategory, Logger};
 use super::machine::{times_match, CallResult, Failure, Func, Interface, Mode, TIME_REL_TOL};
 use super::model::{Budget, Causality, StepError, Variability};
-use super::model::{Value, VarType};
+use super::model::{Value, VarType, Variable};
 use super::state::{SavedState, StateHeader};
 use super::types::Fmi2Status;
 use super::variables::{kind_name, VarIndex, VarInfo};
@@ -152,13 +152,26 @@ impl Instance {
         logging_on: bool,
         model_exchange: bool,
     ) -> CallResult<Instance> {
+        let table = (model_type.variables)().map_err(Failure::error)?;
+        Instance::with_table(model_type, &table, name, logger, logging_on, model_exchange)
+    }
+
+    /// [`Instance::of_interface`] with the model's variable table already built (the FMI 3.0
+    /// layer builds its variables from the same table).
+    pub fn with_table(
+        model_type: &'static ModelType,
+        table: &[Variable],
+        name: CString,
+        logger: Logger,
+        logging_on: bool,
+        model_exchange: bool,
+    ) -> CallResult<Instance> {
         if model_exchange && !model_type.model_exchange {
             return Err(Failure::error(format!(
                 "fmuType fmi2ModelExchange is not supported by {}: it implements Co-Simulation only",
                 model_type.identifier
             )));
         }
-        let table = (model_type.variables)().map_err(Failure::error)?;
         Ok(Instance {
             name,
             logger,
@@ -168,7 +181,7 @@ impl Instance {
             stop_time: None,
             time: 0.0,
             model_type,
-            vars: VarIndex::new(&table).map_err(Failure::error)?,
+            vars: VarIndex::new(table).map_err(Failure::error)?,
             model: model_type.new_model().map_err(Failure::error)?,
             resources: Err("no fmuResourceLocation was given".into()),
             strings: Vec::new(),

@@ -7,7 +7,9 @@
 //! 2.0 scalars the arrays are made of, so both versions compute the same numbers.
 
 use super::machine::Func3;
-use super::variables::{fmi3_variables, type_name, Causality3, VarIndex3, TIME_VR};
+use super::variables::{
+    fmi3_variables_without_dependencies, type_name, Causality3, VarIndex3, TIME_VR,
+};
 use crate::fmi2::erased::ModelType;
 use crate::fmi2::instance::{EventInfo, Instance};
 use crate::fmi2::logging::Logger;
@@ -52,10 +54,11 @@ impl Instance3 {
         logging_on: bool,
         model_exchange: bool,
     ) -> CallResult<Instance3> {
-        let inner = Instance::of_interface(model_type, name, logger, logging_on, model_exchange)
-            .map_err(|f| Failure::error(f.message.replace("fmi2", "fmi3")))?;
         let table = (model_type.variables)().map_err(Failure::error)?;
-        let vars = fmi3_variables(&table)
+        let inner =
+            Instance::with_table(model_type, &table, name, logger, logging_on, model_exchange)
+                .map_err(|f| Failure::error(f.message.replace("fmi2", "fmi3")))?;
+        let vars = fmi3_variables_without_dependencies(&table)
             .and_then(VarIndex3::new)
             .map_err(Failure::error)?;
         Ok(Instance3 {

@@ -137,6 +137,17 @@ fn array_description(p: &str, s: &str, descriptions: &[&str]) -> String {
 
 /// The FMI 3.0 variables of `table`, in `ModelVariables` order (`time` first).
 pub fn fmi3_variables(table: &[Variable]) -> Result<Vec<Variable3>, String> {
+    variables3(table, true)
+}
+
+/// [`fmi3_variables`] with empty `dependencies`: an instance checks value references and
+/// needs none, and mapping them costs most of the conversion (TrainBridge's derivatives
+/// depend on about 500 states each).
+pub fn fmi3_variables_without_dependencies(table: &[Variable]) -> Result<Vec<Variable3>, String> {
+    variables3(table, false)
+}
+
+fn variables3(table: &[Variable], with_dependencies: bool) -> Result<Vec<Variable3>, String> {
     if let Some(v) = table.iter().find(|v| v.vr == TIME_VR) {
         return Err(format!(
             "internal error: {} uses value reference {TIME_VR}, reserved for time in FMI 3.0",
@@ -227,7 +238,7 @@ pub fn fmi3_variables(table: &[Variable]) -> Result<Vec<Variable3>, String> {
             None => vec![i],
         };
         let mut dependencies = Vec::new();
-        for &j in &members {
+        for &j in members.iter().filter(|_| with_dependencies) {
             for &d in &table[j].dependencies {
                 dependencies.push(if d == TIME_VR {
                     TIME_VR
