@@ -45,6 +45,8 @@
 
 mod common;
 
+use common::rng::Rng;
+
 use common::{api, guid_of, output_vrs, Api, Fmi2CallbackFunctions, Fmi2Component};
 use common::{Fmi2FmuState, Fmi2Status, Log, ModelKind};
 use std::ffi::{c_char, c_int, CString};
@@ -73,42 +75,6 @@ fn setup_env() -> &'static Api {
     // Set before the library is loaded and before any thread of ours reads the environment.
     ONCE.call_once(|| std::env::set_var(MAX_WORK_ENV, FUZZ_MAX_WORK));
     api()
-}
-
-// ----- a small deterministic RNG (SplitMix64) -----
-
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-    fn chance(&mut self, p: f64) -> bool {
-        self.unit() < p
-    }
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn pick<T: Copy>(&mut self, xs: &[T]) -> T {
-        xs[self.below(xs.len())]
-    }
-    /// Log-uniform in [lo, hi] for lo > 0, else uniform.
-    fn in_range(&mut self, lo: f64, hi: f64) -> f64 {
-        if lo > 0.0 {
-            (lo.ln() + self.unit() * (hi.ln() - lo.ln()))
-                .exp()
-                .clamp(lo, hi)
-        } else {
-            lo + self.unit() * (hi - lo)
-        }
-    }
 }
 
 const EDGE_REALS: &[f64] = &[

@@ -8,6 +8,8 @@
 
 #![allow(dead_code, non_snake_case)]
 
+pub mod rng;
+
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
