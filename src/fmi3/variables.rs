@@ -141,8 +141,8 @@ pub fn fmi3_variables(table: &[Variable]) -> Result<Vec<Variable3>, String> {
 }
 
 /// [`fmi3_variables`] with empty `dependencies`: an instance checks value references and
-/// needs none, and mapping them costs most of the conversion (TrainBridge's derivatives
-/// depend on about 500 states each).
+/// needs none, and mapping them costs most of the conversion (a state derivative may depend
+/// on hundreds of states).
 pub fn fmi3_variables_without_dependencies(table: &[Variable]) -> Result<Vec<Variable3>, String> {
     variables3(table, false)
 }
