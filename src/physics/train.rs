@@ -585,6 +585,10 @@ struct Model {
     /// Axles on the beam per segment (increasing index) and the same as flags.
     on_beam: Vec<Vec<usize>>,
     on_flag: Vec<Vec<bool>>,
+    /// Per segment: the positions in `on_beam` of the sprung axles on the beam (the Woodbury
+    /// set), and the sprung axles off the beam (on rigid rails).
+    sprung_on: Vec<Vec<usize>>,
+    sprung_off: Vec<Vec<usize>>,
     max_on: usize,
     initial_y: Vec<f64>,
     ga: GenAlpha,
@@ -894,6 +898,18 @@ impl Model {
             .map(|f| (0..f.len()).filter(|&i| f[i]).collect())
             .collect();
         let max_on = on_beam.iter().map(Vec::len).max().unwrap_or(0);
+        let sprung_on = on_beam
+            .iter()
+            .map(|on| (0..on.len()).filter(|&j| axles[on[j]].sprung).collect())
+            .collect();
+        let sprung_off = on_flag
+            .iter()
+            .map(|f| {
+                (0..axles.len())
+                    .filter(|&ai| axles[ai].sprung && !f[ai])
+                    .collect()
+            })
+            .collect();
         let step = if p.solver.step > 0.0 {
             p.solver.step
         } else {
@@ -949,6 +965,8 @@ impl Model {
             boundaries,
             on_beam,
             on_flag,
+            sprung_on,
+            sprung_off,
             max_on,
             initial_y,
             ga: GenAlpha::new(p.solver.rho_infinity),
@@ -1012,8 +1030,6 @@ struct Workspace {
     dphi_x0: Vec<f64>,
     /// D_b⁻¹φ per sprung axle on the beam (Woodbury index), one row of N each.
     phid: Vec<f64>,
-    /// Woodbury set: positions in the segment's list of the sprung axles.
-    sprung: Vec<usize>,
     cap: DMatrix<f64>,
     lambda: Vec<f64>,
     pivot: Vec<usize>,
@@ -1058,7 +1074,6 @@ impl Workspace {
             phi_x0: vec![0.0; a],
             dphi_x0: vec![0.0; a],
             phid: vec![0.0; n * a],
-            sprung: Vec::with_capacity(a),
             cap: DMatrix::zeros(a, a),
             lambda: vec![0.0; a],
             pivot: vec![0; a],
@@ -1271,6 +1286,34 @@ fn step(
         w.block_key = Some(bkey);
     }
 
+    let ns = m.sprung_on[seg].len();
+    let use_schur = match m.dense {
+        DenseSolver::Auto => ns > n && w.z.nrows() == n,
+        DenseSolver::Woodbury => false,
+        DenseSolver::Schur => true,
+    };
+    let k = StepConstants {
+        am,
+        af,
+        h,
+        hh_beta,
+        h_gamma,
+        pred_acc,
+        pred_rate,
+        vchi,
+    };
+    // One to four axles on the beam, all sprung (one car, one bogie vehicle): every pass
+    // over the modes fused, the per-axle sums in registers.
+    if !use_schur && ns == on.len() {
+        match ns {
+            1 => return step_few::<1>(m, w, from, to, t_new, seg, &k),
+            2 => return step_few::<2>(m, w, from, to, t_new, seg, &k),
+            3 => return step_few::<3>(m, w, from, to, t_new, seg, &k),
+            4 => return step_few::<4>(m, w, from, to, t_new, seg, &k),
+            _ => {}
+        }
+    }
+
     // Contact geometry at t_{n+1−αf}, from the phases the caller put in `w.phase`.
     let k1 = PI / m.length;
     for j in 0..on.len() {
@@ -1300,46 +1343,12 @@ fn step(
             rhs[i] = -m.modal_mass * am * fa[i] - beam_damping[i] * rk - beam_stiffness[i] * qk;
         }
     }
-    // Vehicles: predictors, known parts, residual of the suspension and gravity.
-    for k in 0..m.ndof {
-        w.y_pred[k] = from.y[k] + h * from.y_rate[k] + pred_acc * from.y_acc[k];
-        w.v_pred[k] = from.y_rate[k] + pred_rate * from.y_acc[k];
-        w.y_known[k] = (1.0 - af) * w.y_pred[k] + af * from.y[k];
-        w.v_known[k] = (1.0 - af) * w.v_pred[k] + af * from.y_rate[k];
-    }
-    for v in &m.vehicles {
-        let s0 = v.start;
-        for r in 0..v.ndof {
-            let mut x = v.f[r] - v.mass[r] * am * from.y_acc[s0 + r];
-            for s in 0..v.ndof {
-                x -= v.c[r][s] * w.v_known[s0 + s] + v.k[r][s] * w.y_known[s0 + s];
-            }
-            w.vrhs[s0 + r] = x;
-        }
-    }
-    // Known contact forces: off the beam on rigid rails, on the beam with the deflection.
-    for (ai, a) in m.axles.iter().enumerate() {
-        if !a.sprung || flags[ai] {
-            continue;
-        }
-        let v = &m.vehicles[a.vehicle];
-        let (mut z, mut zr) = (0.0, 0.0);
-        for r in 0..v.ndof {
-            z += a.g[r] * w.y_known[v.start + r];
-            zr += a.g[r] * w.v_known[v.start + r];
-        }
-        // The wheelset's weight q0 loads the rail, not the vehicle's DOFs.
-        let f = a.k * z + a.c * zr;
-        for r in 0..v.ndof {
-            w.vrhs[v.start + r] -= a.g[r] * f;
-        }
-    }
-    w.sprung.clear();
+    vehicles_known(m, w, from, seg, &k);
+    let sprung = &m.sprung_on[seg];
     for (j, &ai) in on.iter().enumerate() {
         let a = &m.axles[ai];
-        let (phi, dphi) = (&w.phi[j * n..(j + 1) * n], &w.dphi[j * n..(j + 1) * n]);
         let f = if a.sprung {
-            w.sprung.push(j);
+            let (phi, dphi) = (&w.phi[j * n..(j + 1) * n], &w.dphi[j * n..(j + 1) * n]);
             let (mut pq, mut pr, mut dq) = (0.0, 0.0, 0.0);
             let (q_known, r_known) = (&w.q_known[..n], &w.r_known[..n]);
             for i in 0..n {
@@ -1347,46 +1356,26 @@ fn step(
                 pr += phi[i] * r_known[i];
                 dq += dphi[i] * q_known[i];
             }
-            let v = &m.vehicles[a.vehicle];
-            let (mut z, mut zr) = (0.0, 0.0);
-            for r in 0..v.ndof {
-                z += a.g[r] * w.y_known[v.start + r];
-                zr += a.g[r] * w.v_known[v.start + r];
-            }
-            let spring = a.k * (z - pq) + a.c * (zr - pr - vchi * dq);
-            for r in 0..v.ndof {
-                w.vrhs[v.start + r] -= a.g[r] * spring;
-            }
-            a.q0 + spring
+            a.q0 + contact_spring(m, w, a, (pq, pr, dq), vchi)
         } else {
             a.q0
         };
+        let phi = &w.phi[j * n..(j + 1) * n];
         for (r, &ph) in w.rhs[..n].iter_mut().zip(phi) {
             *r += f * ph;
         }
     }
-    let ns = w.sprung.len();
-    let use_schur = match m.dense {
-        DenseSolver::Auto => ns > n && w.z.nrows() == n,
-        DenseSolver::Woodbury => false,
-        DenseSolver::Schur => true,
-    };
     if use_schur {
-        schur_solve(m, w, on, (af, am, h_gamma, hh_beta), from.t)?;
+        schur_solve(m, w, on, sprung, (af, am, h_gamma, hh_beta), from.t)?;
     } else {
         // x0 = D⁻¹ r.
         for (r, &d) in w.rhs[..n].iter_mut().zip(&w.dinv[..n]) {
             *r *= d;
         }
-        for (vi, v) in m.vehicles.iter().enumerate() {
-            let inv = &w.block_inv[vi];
-            for r in 0..v.ndof {
-                w.vx0[v.start + r] = (0..v.ndof).map(|s| inv[r][s] * w.vrhs[v.start + s]).sum();
-            }
-        }
+        vehicles_x0(m, w);
         // Woodbury: capacitance C_pq = δ + r_p·D⁻¹g_q, right side r_p·x0.
         for p in 0..ns {
-            let j = w.sprung[p];
+            let j = sprung[p];
             let (phi, dphi) = (&w.phi[j * n..(j + 1) * n], &w.dphi[j * n..(j + 1) * n]);
             let phid = &mut w.phid[p * n..(p + 1) * n];
             let (x0, dinv) = (&w.rhs[..n], &w.dinv[..n]);
@@ -1400,7 +1389,7 @@ fn step(
             w.dphi_x0[p] = dx;
         }
         for p in 0..ns {
-            let jp = w.sprung[p];
+            let jp = sprung[p];
             let ap = &m.axles[on[jp]];
             let vp = &m.vehicles[ap.vehicle];
             let mu = (1.0 - af) * (h_gamma * ap.c + hh_beta * ap.k);
@@ -1412,7 +1401,7 @@ fn step(
             w.lambda[p] = mu * g_x0 + nu * (-vchi * w.dphi_x0[p]);
             let (phi_p, dphi_p) = (&w.phi[jp * n..(jp + 1) * n], &w.dphi[jp * n..(jp + 1) * n]);
             for qq in 0..ns {
-                let aq_i = on[w.sprung[qq]];
+                let aq_i = on[sprung[qq]];
                 let phid_q = &w.phid[qq * n..(qq + 1) * n];
                 let (mut pp, mut dp) = (0.0, 0.0);
                 for i in 0..n {
@@ -1438,7 +1427,7 @@ fn step(
         }
         // a = x0 − D⁻¹ G λ (the beam part of g is −φ).
         for p in 0..ns {
-            let j = w.sprung[p];
+            let j = sprung[p];
             let l = w.lambda[p];
             let phid = &w.phid[p * n..(p + 1) * n];
             for (r, &pd) in w.rhs[..n].iter_mut().zip(phid) {
@@ -1465,18 +1454,426 @@ fn step(
         tr[i] = fr[i] + pred_rate * fa[i] + h_gamma * acc[i];
         sum += tq[i];
     }
-    for k in 0..m.ndof {
-        let acc = w.vx0[k];
-        to.y_acc[k] = acc;
-        to.y[k] = w.y_pred[k] + hh_beta * acc;
-        to.y_rate[k] = w.v_pred[k] + h_gamma * acc;
-        sum += to.y[k] + to.y_rate[k];
+    vehicles_update(m, w, to, t_new, sum, &k)
+}
+
+/// The coefficients of one step, derived once from [`Coefs`].
+struct StepConstants {
+    am: f64,
+    af: f64,
+    h: f64,
+    hh_beta: f64,
+    h_gamma: f64,
+    pred_acc: f64,
+    pred_rate: f64,
+    /// χ·v.
+    vchi: f64,
+}
+
+/// Vehicles: predictors, known parts, the residual of the suspension and gravity, and the
+/// known contact forces of the sprung axles off the beam (on rigid rails).
+#[inline]
+fn vehicles_known(
+    m: &Model,
+    w: &mut Workspace,
+    from: &TrainGridPoint,
+    seg: usize,
+    k: &StepConstants,
+) {
+    for v in &m.vehicles {
+        let r = v.start..v.start + v.ndof;
+        vehicle_known(
+            v,
+            k,
+            (
+                &from.y[r.clone()],
+                &from.y_rate[r.clone()],
+                &from.y_acc[r.clone()],
+            ),
+            w,
+        );
+    }
+    // Known contact forces off the beam, on rigid rails.
+    for &ai in &m.sprung_off[seg] {
+        let a = &m.axles[ai];
+        let v = &m.vehicles[a.vehicle];
+        let r = v.start..v.start + v.ndof;
+        let z = g_dot(0.0, &a.g, &w.y_known[r.clone()]);
+        let zr = g_dot(0.0, &a.g, &w.v_known[r.clone()]);
+        // The wheelset's weight q0 loads the rail, not the vehicle's DOFs.
+        let f = a.k * z + a.c * zr;
+        g_sub(&a.g, f, &mut w.vrhs[r]);
+    }
+}
+
+/// `init + Σ_r g[r]·x[r]` over one vehicle's DOFs (`x` its part of a vehicle vector), summed
+/// in order; unrolled for the two-dof (2) and bogie (6) vehicles.
+#[inline(always)]
+fn g_dot(init: f64, g: &[f64; MAX_DOF], x: &[f64]) -> f64 {
+    #[inline(always)]
+    fn fixed<const D: usize>(init: f64, g: &[f64; MAX_DOF], x: &[f64]) -> f64 {
+        let x: &[f64; D] = x.try_into().unwrap();
+        let mut sum = init;
+        for r in 0..D {
+            sum += g[r] * x[r];
+        }
+        sum
+    }
+    match x.len() {
+        2 => fixed::<2>(init, g, x),
+        6 => fixed::<6>(init, g, x),
+        _ => {
+            let mut sum = init;
+            for (g, x) in g.iter().zip(x) {
+                sum += g * x;
+            }
+            sum
+        }
+    }
+}
+
+/// `x[r] −= g[r]·f` over one vehicle's DOFs; unrolled as [`g_dot`].
+#[inline(always)]
+fn g_sub(g: &[f64; MAX_DOF], f: f64, x: &mut [f64]) {
+    #[inline(always)]
+    fn fixed<const D: usize>(g: &[f64; MAX_DOF], f: f64, x: &mut [f64]) {
+        let x: &mut [f64; D] = x.try_into().unwrap();
+        for r in 0..D {
+            x[r] -= g[r] * f;
+        }
+    }
+    match x.len() {
+        2 => fixed::<2>(g, f, x),
+        6 => fixed::<6>(g, f, x),
+        _ => {
+            for (x, g) in x.iter_mut().zip(g) {
+                *x -= g * f;
+            }
+        }
+    }
+}
+
+/// One vehicle's predictors, known parts (`w.y_pred`, `w.v_pred`, `w.y_known`, `w.v_known`)
+/// and residual of gravity, inertia (αm) and its suspension at the known state,
+/// f − M·αm·a − C·v_known − K·y_known (`w.vrhs`), from its part of the old state; unrolled
+/// as [`g_dot`].
+#[inline(always)]
+fn vehicle_known(
+    v: &VehicleDyn,
+    k: &StepConstants,
+    (y, y_rate, y_acc): (&[f64], &[f64], &[f64]),
+    w: &mut Workspace,
+) {
+    #[inline(always)]
+    fn fixed<const D: usize>(
+        v: &VehicleDyn,
+        k: &StepConstants,
+        (y, y_rate, y_acc): (&[f64], &[f64], &[f64]),
+        w: &mut Workspace,
+    ) {
+        let (am, af, h, pred_acc, pred_rate) = (k.am, k.af, k.h, k.pred_acc, k.pred_rate);
+        let r = v.start..v.start + D;
+        let y: &[f64; D] = y.try_into().unwrap();
+        let y_rate: &[f64; D] = y_rate.try_into().unwrap();
+        let y_acc: &[f64; D] = y_acc.try_into().unwrap();
+        let y_pred: &mut [f64; D] = (&mut w.y_pred[r.clone()]).try_into().unwrap();
+        let v_pred: &mut [f64; D] = (&mut w.v_pred[r.clone()]).try_into().unwrap();
+        let y_known: &mut [f64; D] = (&mut w.y_known[r.clone()]).try_into().unwrap();
+        let v_known: &mut [f64; D] = (&mut w.v_known[r.clone()]).try_into().unwrap();
+        let out: &mut [f64; D] = (&mut w.vrhs[r]).try_into().unwrap();
+        for d in 0..D {
+            y_pred[d] = y[d] + h * y_rate[d] + pred_acc * y_acc[d];
+            v_pred[d] = y_rate[d] + pred_rate * y_acc[d];
+            y_known[d] = (1.0 - af) * y_pred[d] + af * y[d];
+            v_known[d] = (1.0 - af) * v_pred[d] + af * y_rate[d];
+        }
+        for r in 0..D {
+            let mut x = v.f[r] - v.mass[r] * am * y_acc[r];
+            for s in 0..D {
+                x -= v.c[r][s] * v_known[s] + v.k[r][s] * y_known[s];
+            }
+            out[r] = x;
+        }
+    }
+    match v.ndof {
+        0 => {}
+        2 => fixed::<2>(v, k, (y, y_rate, y_acc), w),
+        6 => fixed::<6>(v, k, (y, y_rate, y_acc), w),
+        n => {
+            let (am, af, h, pred_acc, pred_rate) = (k.am, k.af, k.h, k.pred_acc, k.pred_rate);
+            let s0 = v.start;
+            for d in 0..n {
+                w.y_pred[s0 + d] = y[d] + h * y_rate[d] + pred_acc * y_acc[d];
+                w.v_pred[s0 + d] = y_rate[d] + pred_rate * y_acc[d];
+                w.y_known[s0 + d] = (1.0 - af) * w.y_pred[s0 + d] + af * y[d];
+                w.v_known[s0 + d] = (1.0 - af) * w.v_pred[s0 + d] + af * y_rate[d];
+            }
+            for r in 0..n {
+                let mut x = v.f[r] - v.mass[r] * am * y_acc[r];
+                for s in 0..n {
+                    x -= v.c[r][s] * w.v_known[s0 + s] + v.k[r][s] * w.y_known[s0 + s];
+                }
+                w.vrhs[s0 + r] = x;
+            }
+        }
+    }
+}
+
+/// `out = inv · x` for one vehicle's block; unrolled as [`g_dot`].
+#[inline(always)]
+fn block_mul(inv: &[[f64; MAX_DOF]; MAX_DOF], x: &[f64], out: &mut [f64]) {
+    #[inline(always)]
+    fn fixed<const D: usize>(inv: &[[f64; MAX_DOF]; MAX_DOF], x: &[f64], out: &mut [f64]) {
+        let x: &[f64; D] = x.try_into().unwrap();
+        let out: &mut [f64; D] = out.try_into().unwrap();
+        for r in 0..D {
+            out[r] = (0..D).map(|s| inv[r][s] * x[s]).sum();
+        }
+    }
+    match out.len() {
+        0 => {}
+        2 => fixed::<2>(inv, x, out),
+        6 => fixed::<6>(inv, x, out),
+        _ => {
+            let n = out.len();
+            for r in 0..n {
+                out[r] = (0..n).map(|s| inv[r][s] * x[s]).sum();
+            }
+        }
+    }
+}
+
+/// The known part of a sprung axle's contact force on the beam, k·s + c·ṡ with the beam's
+/// known φ·q, φ·q̇ and φ′·q in `(pq, pr, dq)`; also subtracts it from its vehicle's residual.
+#[inline]
+fn contact_spring(
+    m: &Model,
+    w: &mut Workspace,
+    a: &AxleDyn,
+    (pq, pr, dq): (f64, f64, f64),
+    vchi: f64,
+) -> f64 {
+    let v = &m.vehicles[a.vehicle];
+    let r = v.start..v.start + v.ndof;
+    let z = g_dot(0.0, &a.g, &w.y_known[r.clone()]);
+    let zr = g_dot(0.0, &a.g, &w.v_known[r.clone()]);
+    let spring = a.k * (z - pq) + a.c * (zr - pr - vchi * dq);
+    g_sub(&a.g, spring, &mut w.vrhs[r]);
+    spring
+}
+
+/// The vehicles' x0 = D_v⁻¹ r_v, block by block.
+#[inline]
+fn vehicles_x0(m: &Model, w: &mut Workspace) {
+    for (vi, v) in m.vehicles.iter().enumerate() {
+        let r = v.start..v.start + v.ndof;
+        block_mul(&w.block_inv[vi], &w.vrhs[r.clone()], &mut w.vx0[r]);
+    }
+}
+
+/// The vehicles' Newmark updates from the accelerations in `w.vx0`, the time, and the
+/// finiteness check of the new state (`sum` carries the beam's part).
+#[inline]
+fn vehicles_update(
+    m: &Model,
+    w: &Workspace,
+    to: &mut TrainGridPoint,
+    t_new: f64,
+    mut sum: f64,
+    k: &StepConstants,
+) -> Result<(), SimError> {
+    let nv = m.ndof;
+    let (acc, y_pred, v_pred) = (&w.vx0[..nv], &w.y_pred[..nv], &w.v_pred[..nv]);
+    let (ty, tr, ta) = (&mut to.y[..nv], &mut to.y_rate[..nv], &mut to.y_acc[..nv]);
+    for i in 0..nv {
+        ta[i] = acc[i];
+        ty[i] = y_pred[i] + k.hh_beta * acc[i];
+        tr[i] = v_pred[i] + k.h_gamma * acc[i];
+        sum += ty[i] + tr[i];
     }
     to.t = t_new;
     if !sum.is_finite() {
         return Err(SimError::NonFinite { time: t_new });
     }
     Ok(())
+}
+
+/// [`step`]'s Woodbury path for `S` axles on the beam, all of them sprung: the mode shapes,
+/// the known parts, the contact sums, x0, D⁻¹φ, the capacitance sums and the update each in
+/// one of three passes over the modes, the per-axle sums in arrays of `S`. Every sum
+/// accumulates in the same order as the general path, so the results are the same bits.
+fn step_few<const S: usize>(
+    m: &Model,
+    w: &mut Workspace,
+    from: &TrainGridPoint,
+    to: &mut TrainGridPoint,
+    t_new: f64,
+    seg: usize,
+    k: &StepConstants,
+) -> Result<(), SimError> {
+    let StepConstants {
+        am,
+        af,
+        h,
+        hh_beta,
+        h_gamma,
+        pred_acc,
+        pred_rate,
+        vchi,
+    } = *k;
+    let n = m.n;
+    let on = &m.on_beam[seg][..S];
+    let axle: [&AxleDyn; S] = std::array::from_fn(|p| &m.axles[on[p]]);
+
+    // Pass 1: the mode shapes (angle-addition recurrences, one per axle, interleaved), the
+    // known parts, the residual without contact and the contact sums φ·q, φ·q̇, φ′·q.
+    let k1 = PI / m.length;
+    let first: [(f64, f64); S] = std::array::from_fn(|p| w.phase[p]);
+    let mut s: [f64; S] = std::array::from_fn(|p| first[p].0);
+    let mut c: [f64; S] = std::array::from_fn(|p| first[p].1);
+    let (fq, fr, fa) = (&from.q[..n], &from.q_rate[..n], &from.q_acc[..n]);
+    let (beam_damping, beam_stiffness) = (&m.beam_damping[..n], &m.beam_stiffness[..n]);
+    let (phi, _) = w.phi[..n * S].as_chunks_mut::<S>();
+    let (dphi, _) = w.dphi[..n * S].as_chunks_mut::<S>();
+    let (phi, dphi) = (&mut phi[..n], &mut dphi[..n]);
+    let (q_pred, r_pred, rhs) = (&mut w.q_known[..n], &mut w.r_known[..n], &mut w.rhs[..n]);
+    let (mut pq, mut pr, mut dq) = ([0.0; S], [0.0; S], [0.0; S]);
+    for i in 0..n {
+        let qp = fq[i] + h * fr[i] + pred_acc * fa[i];
+        let rp = fr[i] + pred_rate * fa[i];
+        let qk = (1.0 - af) * qp + af * fq[i];
+        let rk = (1.0 - af) * rp + af * fr[i];
+        q_pred[i] = qp;
+        r_pred[i] = rp;
+        rhs[i] = -m.modal_mass * am * fa[i] - beam_damping[i] * rk - beam_stiffness[i] * qk;
+        let kn = (i as f64 + 1.0) * k1;
+        for p in 0..S {
+            let (sp, cp) = (s[p], c[p]);
+            let dp = kn * cp;
+            phi[i][p] = sp;
+            dphi[i][p] = dp;
+            pq[p] += sp * qk;
+            pr[p] += sp * rk;
+            dq[p] += dp * qk;
+            let (s1, c1) = first[p];
+            s[p] = sp * c1 + cp * s1;
+            c[p] = cp * c1 - sp * s1;
+        }
+    }
+
+    vehicles_known(m, w, from, seg, k);
+    let mut f = [0.0; S];
+    for p in 0..S {
+        f[p] = axle[p].q0 + contact_spring(m, w, axle[p], (pq[p], pr[p], dq[p]), vchi);
+    }
+
+    // Pass 2: the contact loads, x0 = D⁻¹r, D⁻¹φ and the Woodbury sums φ·x0, φ′·x0,
+    // φ_p·D⁻¹φ_q, φ′_p·D⁻¹φ_q.
+    let (phi, _) = w.phi[..n * S].as_chunks::<S>();
+    let (dphi, _) = w.dphi[..n * S].as_chunks::<S>();
+    let (phid, _) = w.phid[..n * S].as_chunks_mut::<S>();
+    let (phi, dphi, phid) = (&phi[..n], &dphi[..n], &mut phid[..n]);
+    let (rhs, dinv) = (&mut w.rhs[..n], &w.dinv[..n]);
+    let (mut px, mut dx) = ([0.0; S], [0.0; S]);
+    let (mut pp, mut dp) = ([[0.0; S]; S], [[0.0; S]; S]);
+    for i in 0..n {
+        let (ph, dph) = (&phi[i], &dphi[i]);
+        let mut r = rhs[i];
+        for p in 0..S {
+            r += f[p] * ph[p];
+        }
+        let d = dinv[i];
+        let x0 = r * d;
+        rhs[i] = x0;
+        let pd: [f64; S] = std::array::from_fn(|p| ph[p] * d);
+        phid[i] = pd;
+        for p in 0..S {
+            px[p] += ph[p] * x0;
+            dx[p] += dph[p] * x0;
+            for q in 0..S {
+                pp[p][q] += ph[p] * pd[q];
+                dp[p][q] += dph[p] * pd[q];
+            }
+        }
+    }
+    vehicles_x0(m, w);
+
+    // The S×S capacitance C_pq = δ + r_p·D⁻¹g_q and its right side r_p·x0.
+    let mut cap = [[0.0; S]; S];
+    let mut lambda = [0.0; S];
+    for p in 0..S {
+        let ap = axle[p];
+        let vp = &m.vehicles[ap.vehicle];
+        let mu = (1.0 - af) * (h_gamma * ap.c + hh_beta * ap.k);
+        let nu = (1.0 - af) * hh_beta * ap.c;
+        let rp = vp.start..vp.start + vp.ndof;
+        let g_x0 = g_dot(-px[p], &ap.g, &w.vx0[rp]);
+        lambda[p] = mu * g_x0 + nu * (-vchi * dx[p]);
+        for q in 0..S {
+            let mut g_g = pp[p][q];
+            if axle[q].vehicle == ap.vehicle {
+                g_g = g_dot(g_g, &ap.g, &w.dinv_g[on[q]][..vp.ndof]);
+            }
+            let identity = if p == q { 1.0 } else { 0.0 };
+            cap[p][q] = identity + mu * g_g + nu * vchi * dp[p][q];
+        }
+    }
+    let solved = match S {
+        1 => {
+            lambda[0] /= cap[0][0];
+            cap[0][0] != 0.0 && cap[0][0].is_finite()
+        }
+        2 => {
+            // As `solve_dense`.
+            let (a00, a10, a01, a11) = (cap[0][0], cap[1][0], cap[0][1], cap[1][1]);
+            let det = a00 * a11 - a01 * a10;
+            if det == 0.0 || !det.is_finite() {
+                false
+            } else {
+                let (b0, b1) = (lambda[0], lambda[1]);
+                lambda[0] = (b0 * a11 - a01 * b1) / det;
+                lambda[1] = (a00 * b1 - a10 * b0) / det;
+                true
+            }
+        }
+        _ => {
+            for p in 0..S {
+                for q in 0..S {
+                    w.cap[(p, q)] = cap[p][q];
+                }
+            }
+            solve_dense(&mut w.cap, S, &mut lambda, &mut w.pivot)
+        }
+    };
+    if !solved || !lambda.iter().all(|l| l.is_finite()) {
+        return Err(SimError::NonFinite { time: from.t });
+    }
+    for p in 0..S {
+        let v = &m.vehicles[axle[p].vehicle];
+        g_sub(
+            &w.dinv_g[on[p]],
+            lambda[p],
+            &mut w.vx0[v.start..v.start + v.ndof],
+        );
+    }
+
+    // Pass 3: a = x0 − D⁻¹Gλ (the beam part of g is −φ) and the Newmark updates.
+    let (phid, _) = w.phid[..n * S].as_chunks::<S>();
+    let phid = &phid[..n];
+    let (q_pred, r_pred, x0) = (&w.q_known[..n], &w.r_known[..n], &w.rhs[..n]);
+    let (tq, tr, ta) = (&mut to.q[..n], &mut to.q_rate[..n], &mut to.q_acc[..n]);
+    let mut sum = 0.0;
+    for i in 0..n {
+        let mut acc = x0[i];
+        for p in 0..S {
+            acc += lambda[p] * phid[i][p];
+        }
+        ta[i] = acc;
+        tq[i] = q_pred[i] + hh_beta * acc;
+        tr[i] = r_pred[i] + h_gamma * acc;
+        sum += tq[i];
+    }
+    vehicles_update(m, w, to, t_new, sum, k)
 }
 
 /// The other reduction, cheaper when the sprung axles on the beam outnumber the modes
@@ -1492,6 +1889,7 @@ fn schur_solve(
     m: &Model,
     w: &mut Workspace,
     on: &[usize],
+    sprung: &[usize],
     (af, am, h_gamma, hh_beta): (f64, f64, f64, f64),
     t: f64,
 ) -> Result<(), SimError> {
@@ -1544,7 +1942,7 @@ fn schur_solve(
             w.vx0[v.start + r] = (0..v.ndof).map(|s| inv[r][s] * w.vrhs[v.start + s]).sum();
         }
     }
-    let ns = w.sprung.len();
+    let ns = sprung.len();
     let mu_of = |a: &AxleDyn| (1.0 - af) * (h_gamma * a.c + hh_beta * a.k);
     let nu_of = |a: &AxleDyn| (1.0 - af) * hh_beta * a.c;
     // Right side and Z's diagonal part.
@@ -1559,7 +1957,7 @@ fn schur_solve(
         }
     }
     for p in 0..ns {
-        let j = w.sprung[p];
+        let j = sprung[p];
         let a = &m.axles[on[j]];
         let v = &m.vehicles[a.vehicle];
         let mut g_x = 0.0;
@@ -1573,13 +1971,13 @@ fn schur_solve(
         }
     }
     for q in 0..ns {
-        let jq = w.sprung[q];
+        let jq = sprung[q];
         let aq = &m.axles[on[jq]];
         let (mu_q, nu_q) = (mu_of(aq), nu_of(aq));
         // ψ_q.
         w.psi[..n].copy_from_slice(&w.phi[jq * n..(jq + 1) * n]);
         for p in 0..ns {
-            let jp = w.sprung[p];
+            let jp = sprung[p];
             let ap = &m.axles[on[jp]];
             if ap.vehicle != aq.vehicle {
                 continue;
@@ -1611,7 +2009,7 @@ fn schur_solve(
     }
     // a_v = S_vv⁻¹ r_v + Σ_p (ρ_p·a_b) S_vv⁻¹ ĝ_p.
     for p in 0..ns {
-        let j = w.sprung[p];
+        let j = sprung[p];
         let ai = on[j];
         let a = &m.axles[ai];
         let (mu, nu) = (mu_of(a), nu_of(a));
