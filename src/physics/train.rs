@@ -1304,12 +1304,24 @@ fn step(
     };
     // One to four axles on the beam, all sprung (one car, one bogie vehicle): every pass
     // over the modes fused, the per-axle sums in registers.
+    // A one-vehicle train keeps its vehicle's vectors in registers.
     if !use_schur && ns == on.len() {
-        match ns {
-            1 => return step_few::<1>(m, w, from, to, t_new, seg, &k),
-            2 => return step_few::<2>(m, w, from, to, t_new, seg, &k),
-            3 => return step_few::<3>(m, w, from, to, t_new, seg, &k),
-            4 => return step_few::<4>(m, w, from, to, t_new, seg, &k),
+        let one = match m.vehicles.as_slice() {
+            [v] => v.ndof,
+            _ => 0,
+        };
+        let args = (m, &mut *w, from, &mut *to, t_new, seg, &k);
+        match (ns, one) {
+            (1, 2) => return step_few::<1, OneVehicle<2>>(args),
+            (2, 2) => return step_few::<2, OneVehicle<2>>(args),
+            (1, 6) => return step_few::<1, OneVehicle<6>>(args),
+            (2, 6) => return step_few::<2, OneVehicle<6>>(args),
+            (3, 6) => return step_few::<3, OneVehicle<6>>(args),
+            (4, 6) => return step_few::<4, OneVehicle<6>>(args),
+            (1, _) => return step_few::<1, AllVehicles>(args),
+            (2, _) => return step_few::<2, AllVehicles>(args),
+            (3, _) => return step_few::<3, AllVehicles>(args),
+            (4, _) => return step_few::<4, AllVehicles>(args),
             _ => {}
         }
     }
@@ -1698,18 +1710,238 @@ fn vehicles_update(
     Ok(())
 }
 
+/// [`step`]'s arguments, as [`step_few`] takes them.
+type StepArgs<'a> = (
+    &'a Model,
+    &'a mut Workspace,
+    &'a TrainGridPoint,
+    &'a mut TrainGridPoint,
+    f64,
+    usize,
+    &'a StepConstants,
+);
+
+/// The vehicles' part of [`step_few`]: [`AllVehicles`] keeps their vectors in the workspace,
+/// [`OneVehicle`] (a one-vehicle train of `D` DOFs) in arrays of `D`. Both do the same
+/// arithmetic in the same order.
+trait VehicleSide: Sized {
+    /// Predictors, known parts and the residual with the contact forces off the beam.
+    fn known(
+        m: &Model,
+        w: &mut Workspace,
+        from: &TrainGridPoint,
+        seg: usize,
+        k: &StepConstants,
+    ) -> Self;
+    /// [`contact_spring`].
+    fn spring(
+        &mut self,
+        m: &Model,
+        w: &mut Workspace,
+        a: &AxleDyn,
+        sums: (f64, f64, f64),
+        vchi: f64,
+    ) -> f64;
+    /// x0 = D_v⁻¹ r_v.
+    fn x0(&mut self, m: &Model, w: &mut Workspace);
+    /// The DOF count of `v`.
+    fn dofs(v: &VehicleDyn) -> usize;
+    /// `init + ĝ·x0` over the DOFs of `a`'s vehicle `v`.
+    fn g_dot_x0(&self, w: &Workspace, v: &VehicleDyn, a: &AxleDyn, init: f64) -> f64;
+    /// x0 −= λ·D_v⁻¹ĝ of axle `ai` (`a`).
+    fn sub_dinv_g(&mut self, m: &Model, w: &mut Workspace, a: &AxleDyn, ai: usize, lambda: f64);
+    /// [`vehicles_update`].
+    fn update(
+        &self,
+        m: &Model,
+        w: &Workspace,
+        to: &mut TrainGridPoint,
+        t_new: f64,
+        sum: f64,
+        k: &StepConstants,
+    ) -> Result<(), SimError>;
+}
+
+/// Any train: the vehicle vectors in the workspace.
+struct AllVehicles;
+
+impl VehicleSide for AllVehicles {
+    #[inline(always)]
+    fn known(
+        m: &Model,
+        w: &mut Workspace,
+        from: &TrainGridPoint,
+        seg: usize,
+        k: &StepConstants,
+    ) -> Self {
+        vehicles_known(m, w, from, seg, k);
+        AllVehicles
+    }
+    #[inline(always)]
+    fn spring(
+        &mut self,
+        m: &Model,
+        w: &mut Workspace,
+        a: &AxleDyn,
+        sums: (f64, f64, f64),
+        vchi: f64,
+    ) -> f64 {
+        contact_spring(m, w, a, sums, vchi)
+    }
+    #[inline(always)]
+    fn x0(&mut self, m: &Model, w: &mut Workspace) {
+        vehicles_x0(m, w)
+    }
+    #[inline(always)]
+    fn dofs(v: &VehicleDyn) -> usize {
+        v.ndof
+    }
+    #[inline(always)]
+    fn g_dot_x0(&self, w: &Workspace, v: &VehicleDyn, a: &AxleDyn, init: f64) -> f64 {
+        g_dot(init, &a.g, &w.vx0[v.start..v.start + v.ndof])
+    }
+    #[inline(always)]
+    fn sub_dinv_g(&mut self, m: &Model, w: &mut Workspace, a: &AxleDyn, ai: usize, lambda: f64) {
+        let v = &m.vehicles[a.vehicle];
+        g_sub(&w.dinv_g[ai], lambda, &mut w.vx0[v.start..v.start + v.ndof]);
+    }
+    #[inline(always)]
+    fn update(
+        &self,
+        m: &Model,
+        w: &Workspace,
+        to: &mut TrainGridPoint,
+        t_new: f64,
+        sum: f64,
+        k: &StepConstants,
+    ) -> Result<(), SimError> {
+        vehicles_update(m, w, to, t_new, sum, k)
+    }
+}
+
+/// A one-vehicle train of `D` DOFs: its predictors, known parts, residual and x0 in arrays.
+struct OneVehicle<const D: usize> {
+    y_pred: [f64; D],
+    v_pred: [f64; D],
+    y_known: [f64; D],
+    v_known: [f64; D],
+    rhs: [f64; D],
+    x0: [f64; D],
+}
+
+impl<const D: usize> VehicleSide for OneVehicle<D> {
+    #[inline(always)]
+    fn known(
+        m: &Model,
+        _w: &mut Workspace,
+        from: &TrainGridPoint,
+        seg: usize,
+        k: &StepConstants,
+    ) -> Self {
+        let (am, af, h, pred_acc, pred_rate) = (k.am, k.af, k.h, k.pred_acc, k.pred_rate);
+        let v = &m.vehicles[0];
+        let y: &[f64; D] = from.y[..D].try_into().unwrap();
+        let y_rate: &[f64; D] = from.y_rate[..D].try_into().unwrap();
+        let y_acc: &[f64; D] = from.y_acc[..D].try_into().unwrap();
+        let mut o = OneVehicle {
+            y_pred: [0.0; D],
+            v_pred: [0.0; D],
+            y_known: [0.0; D],
+            v_known: [0.0; D],
+            rhs: [0.0; D],
+            x0: [0.0; D],
+        };
+        for d in 0..D {
+            o.y_pred[d] = y[d] + h * y_rate[d] + pred_acc * y_acc[d];
+            o.v_pred[d] = y_rate[d] + pred_rate * y_acc[d];
+            o.y_known[d] = (1.0 - af) * o.y_pred[d] + af * y[d];
+            o.v_known[d] = (1.0 - af) * o.v_pred[d] + af * y_rate[d];
+        }
+        for r in 0..D {
+            let mut x = v.f[r] - v.mass[r] * am * y_acc[r];
+            for s in 0..D {
+                x -= v.c[r][s] * o.v_known[s] + v.k[r][s] * o.y_known[s];
+            }
+            o.rhs[r] = x;
+        }
+        for &ai in &m.sprung_off[seg] {
+            let a = &m.axles[ai];
+            let z = g_dot(0.0, &a.g, &o.y_known);
+            let zr = g_dot(0.0, &a.g, &o.v_known);
+            // The wheelset's weight q0 loads the rail, not the vehicle's DOFs.
+            let f = a.k * z + a.c * zr;
+            g_sub(&a.g, f, &mut o.rhs);
+        }
+        o
+    }
+    #[inline(always)]
+    fn spring(
+        &mut self,
+        _m: &Model,
+        _w: &mut Workspace,
+        a: &AxleDyn,
+        (pq, pr, dq): (f64, f64, f64),
+        vchi: f64,
+    ) -> f64 {
+        let z = g_dot(0.0, &a.g, &self.y_known);
+        let zr = g_dot(0.0, &a.g, &self.v_known);
+        let spring = a.k * (z - pq) + a.c * (zr - pr - vchi * dq);
+        g_sub(&a.g, spring, &mut self.rhs);
+        spring
+    }
+    #[inline(always)]
+    fn x0(&mut self, _m: &Model, w: &mut Workspace) {
+        let inv = &w.block_inv[0];
+        for r in 0..D {
+            self.x0[r] = (0..D).map(|s| inv[r][s] * self.rhs[s]).sum();
+        }
+    }
+    #[inline(always)]
+    fn dofs(_v: &VehicleDyn) -> usize {
+        D
+    }
+    #[inline(always)]
+    fn g_dot_x0(&self, _w: &Workspace, _v: &VehicleDyn, a: &AxleDyn, init: f64) -> f64 {
+        g_dot(init, &a.g, &self.x0)
+    }
+    #[inline(always)]
+    fn sub_dinv_g(&mut self, _m: &Model, w: &mut Workspace, _a: &AxleDyn, ai: usize, lambda: f64) {
+        g_sub(&w.dinv_g[ai], lambda, &mut self.x0);
+    }
+    #[inline(always)]
+    fn update(
+        &self,
+        _m: &Model,
+        _w: &Workspace,
+        to: &mut TrainGridPoint,
+        t_new: f64,
+        mut sum: f64,
+        k: &StepConstants,
+    ) -> Result<(), SimError> {
+        let ty: &mut [f64; D] = (&mut to.y[..D]).try_into().unwrap();
+        let tr: &mut [f64; D] = (&mut to.y_rate[..D]).try_into().unwrap();
+        let ta: &mut [f64; D] = (&mut to.y_acc[..D]).try_into().unwrap();
+        for i in 0..D {
+            let acc = self.x0[i];
+            ta[i] = acc;
+            ty[i] = self.y_pred[i] + k.hh_beta * acc;
+            tr[i] = self.v_pred[i] + k.h_gamma * acc;
+            sum += ty[i] + tr[i];
+        }
+        to.t = t_new;
+        if !sum.is_finite() {
+            return Err(SimError::NonFinite { time: t_new });
+        }
+        Ok(())
+    }
+}
+
 /// [`step`]'s Woodbury path for `S` axles on the beam, all of them sprung: the mode shapes,
 /// the known parts, the contact sums, x0, D⁻¹φ, the capacitance sums and the update each in
 /// one of three passes over the modes, the per-axle sums in arrays of `S`. Every sum
 /// accumulates in the same order as the general path, so the results are the same bits.
-fn step_few<const S: usize>(
-    m: &Model,
-    w: &mut Workspace,
-    from: &TrainGridPoint,
-    to: &mut TrainGridPoint,
-    t_new: f64,
-    seg: usize,
-    k: &StepConstants,
+fn step_few<const S: usize, V: VehicleSide>(
+    (m, w, from, to, t_new, seg, k): StepArgs,
 ) -> Result<(), SimError> {
     let StepConstants {
         am,
@@ -1761,10 +1993,10 @@ fn step_few<const S: usize>(
         }
     }
 
-    vehicles_known(m, w, from, seg, k);
+    let mut veh = V::known(m, w, from, seg, k);
     let mut f = [0.0; S];
     for p in 0..S {
-        f[p] = axle[p].q0 + contact_spring(m, w, axle[p], (pq[p], pr[p], dq[p]), vchi);
+        f[p] = axle[p].q0 + veh.spring(m, w, axle[p], (pq[p], pr[p], dq[p]), vchi);
     }
 
     // Pass 2: the contact loads, x0 = D⁻¹r, D⁻¹φ and the Woodbury sums φ·x0, φ′·x0,
@@ -1796,7 +2028,7 @@ fn step_few<const S: usize>(
             }
         }
     }
-    vehicles_x0(m, w);
+    veh.x0(m, w);
 
     // The S×S capacitance C_pq = δ + r_p·D⁻¹g_q and its right side r_p·x0.
     let mut cap = [[0.0; S]; S];
@@ -1806,13 +2038,12 @@ fn step_few<const S: usize>(
         let vp = &m.vehicles[ap.vehicle];
         let mu = (1.0 - af) * (h_gamma * ap.c + hh_beta * ap.k);
         let nu = (1.0 - af) * hh_beta * ap.c;
-        let rp = vp.start..vp.start + vp.ndof;
-        let g_x0 = g_dot(-px[p], &ap.g, &w.vx0[rp]);
+        let g_x0 = veh.g_dot_x0(w, vp, ap, -px[p]);
         lambda[p] = mu * g_x0 + nu * (-vchi * dx[p]);
         for q in 0..S {
             let mut g_g = pp[p][q];
             if axle[q].vehicle == ap.vehicle {
-                g_g = g_dot(g_g, &ap.g, &w.dinv_g[on[q]][..vp.ndof]);
+                g_g = g_dot(g_g, &ap.g, &w.dinv_g[on[q]][..V::dofs(vp)]);
             }
             let identity = if p == q { 1.0 } else { 0.0 };
             cap[p][q] = identity + mu * g_g + nu * vchi * dp[p][q];
@@ -1849,12 +2080,7 @@ fn step_few<const S: usize>(
         return Err(SimError::NonFinite { time: from.t });
     }
     for p in 0..S {
-        let v = &m.vehicles[axle[p].vehicle];
-        g_sub(
-            &w.dinv_g[on[p]],
-            lambda[p],
-            &mut w.vx0[v.start..v.start + v.ndof],
-        );
+        veh.sub_dinv_g(m, w, axle[p], on[p], lambda[p]);
     }
 
     // Pass 3: a = x0 − D⁻¹Gλ (the beam part of g is −φ) and the Newmark updates.
@@ -1873,7 +2099,7 @@ fn step_few<const S: usize>(
         tr[i] = r_pred[i] + h_gamma * acc;
         sum += tq[i];
     }
-    vehicles_update(m, w, to, t_new, sum, k)
+    veh.update(m, w, to, t_new, sum, k)
 }
 
 /// The other reduction, cheaper when the sprung axles on the beam outnumber the modes
