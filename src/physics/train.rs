@@ -593,6 +593,9 @@ struct Model {
     initial_y: Vec<f64>,
     ga: GenAlpha,
     dense: DenseSolver,
+    /// Whether one to four sprung axles on the beam take the fused step (`step_few`; off
+    /// only in a test that compares it with the general path).
+    fused: bool,
     /// The error control (`solver.step = 0` with `solver.tolerance > 0`), else `None`.
     control: Option<StepControl>,
     /// Every vehicle over rigid rails, for the free vibration after the last exit, and the
@@ -971,6 +974,7 @@ impl Model {
             initial_y,
             ga: GenAlpha::new(p.solver.rho_infinity),
             dense: DenseSolver::Auto,
+            fused: true,
             control,
             free_vehicles,
             free_same_as,
@@ -1305,7 +1309,7 @@ fn step(
     // One to four axles on the beam, all sprung (one car, one bogie vehicle): every pass
     // over the modes fused, the per-axle sums in registers.
     // A one-vehicle train keeps its vehicle's vectors in registers.
-    if !use_schur && ns == on.len() {
+    if m.fused && !use_schur && ns == on.len() {
         let one = match m.vehicles.as_slice() {
             [v] => v.ndof,
             _ => 0,
@@ -3350,6 +3354,37 @@ mod tests {
                 "N = {modes}: {:e} {dq:e}",
                 dw / pw
             );
+        }
+    }
+
+    #[test]
+    fn the_fused_step_gives_the_general_steps_bits() {
+        // One to four sprung axles on the beam, all of them sprung, take `step_few` (arrays of
+        // the DOF count for a one-vehicle train); switched off, the same steps run through
+        // the general Woodbury path: the same state and outputs at every time. The car, one
+        // bogie vehicle (up to four axles on the beam) and three (the workspace's vectors).
+        let p5 = Params::preset("train-bridge").unwrap();
+        let mut p20 = p5.clone();
+        p20.beam.modes = 20;
+        p20.beam.damping_ratio = 0.01;
+        for (p, t) in [
+            (p5.clone(), Train::two_dof(&p5)),
+            (p20.clone(), bogie_train(1)),
+            (p20, bogie_train(3)),
+        ] {
+            let mut a = TrainSimulation::new(p.clone(), t.clone()).unwrap();
+            let mut b = TrainSimulation::new(p.clone(), t.clone()).unwrap();
+            b.model.fused = false;
+            b.set_closed_form_free_vibration(false);
+            a.set_closed_form_free_vibration(false);
+            let t_end = (p.beam.length + t.length()) / p.vehicle.speed + 0.1;
+            for i in 1..=300 {
+                let time = t_end * i as f64 / 300.0;
+                a.advance_to(time).unwrap();
+                b.advance_to(time).unwrap();
+                assert_eq!(a.state(), b.state(), "{} at t = {time}", t.name);
+                assert_eq!(a.outputs(), b.outputs(), "{} at t = {time}", t.name);
+            }
         }
     }
 
