@@ -62,7 +62,7 @@ fn vbi_peak_rss_kib(args: &[&str]) -> i64 {
             assert!(status.success(), "vbi {args:?}: {status}");
             return peak;
         }
-        std::thread::sleep(std::time::Duration::from_millis(5));
+        std::thread::sleep(std::time::Duration::from_millis(1));
     }
 }
 
@@ -338,9 +338,11 @@ fn simulate_refuses_a_run_over_the_work_limit_at_once() {
     assert!(err.contains("--max-work 1e2"), "{err}");
 }
 
-/// Rows go to the file as they are computed: 100 times the end time (1e3 s and 1e5 s, one
-/// row per second, 1e3 and 1e5 rows) leaves the peak RSS unchanged. Collecting the rows
-/// first needs 112 bytes a row, +11 MB for the 1e5 s run (measured: 7.8 MB -> 18.8 MB).
+/// Rows go to the file as they are computed: 10 times the end time (1e4 s and 1e5 s, one
+/// row per second, 1e4 and 1e5 rows) leaves the peak RSS unchanged. Collecting the rows
+/// first needs 112 bytes a row, +10 MB for the 1e5 s run (measured: 7.8 MB -> 18.8 MB for
+/// 1e3 -> 1e5 rows). The shorter run lasts some 10 ms, so that the 1 ms sampling of the peak
+/// sees it (a run of 1e3 s ended before the first sample).
 #[test]
 fn simulate_streams_rows_memory_does_not_grow_with_the_end_time() {
     let dir = scratch("streaming");
@@ -363,11 +365,13 @@ fn simulate_streams_rows_memory_does_not_grow_with_the_end_time() {
         std::fs::remove_file(&out).ok();
         (kib, rows, last.parse::<f64>().unwrap())
     };
-    let (short, rows_short, end_short) = rss("1e3");
+    let (short, rows_short, end_short) = rss("1e4");
     let (long, rows_long, end_long) = rss("1e5");
-    assert_eq!((rows_short, rows_long), (1001, 100_001));
-    assert_eq!((end_short, end_long), (1e3, 1e5));
-    eprintln!("peak RSS: t_end 1e3 s {short} KiB, t_end 1e5 s {long} KiB");
+    assert_eq!((rows_short, rows_long), (10_001, 100_001));
+    assert_eq!((end_short, end_long), (1e4, 1e5));
+    eprintln!("peak RSS: t_end 1e4 s {short} KiB, t_end 1e5 s {long} KiB");
+    // A process image is well over 1 MiB: less means no sample caught the run.
+    assert!(short > 1024, "the sampling missed the run: {short} KiB");
     assert!(long - short < 2048, "{short} KiB -> {long} KiB");
 }
 
