@@ -194,8 +194,8 @@ fn variables3(table: &[Variable], with_dependencies: bool) -> Result<Vec<Variabl
         }
         arrays.insert(members[0].1, members.iter().map(|&(_, i)| i).collect());
     }
-    // FMI 2.0 value reference → FMI 3.0 value reference.
-    let mut to_vr3: HashMap<u32, u32> = HashMap::new();
+    // FMI 2.0 value reference → FMI 3.0 value reference (`time` is itself in both).
+    let mut to_vr3: HashMap<u32, u32> = HashMap::from([(TIME_VR, TIME_VR)]);
     for (i, v) in table.iter().enumerate() {
         if !in_array[i] {
             to_vr3.insert(v.vr, v.vr);
@@ -238,13 +238,11 @@ fn variables3(table: &[Variable], with_dependencies: bool) -> Result<Vec<Variabl
             None => vec![i],
         };
         let mut dependencies = Vec::new();
-        for &j in members.iter().filter(|_| with_dependencies) {
-            for &d in &table[j].dependencies {
-                dependencies.push(if d == TIME_VR {
-                    TIME_VR
-                } else {
-                    map_vr(d, &table[j].name)?
-                });
+        if with_dependencies {
+            for &j in &members {
+                for &d in &table[j].dependencies {
+                    dependencies.push(map_vr(d, &table[j].name)?);
+                }
             }
         }
         dependencies.sort_unstable();

@@ -14,6 +14,7 @@
 //! counts as reached), kept while the importer integrates, and the next boundary is the next
 //! time event. The continuous states do not jump at events.
 
+use crate::fmi2::model::TIME;
 use crate::physics::train::ode::TrainOde;
 use crate::physics::train::{ModalOutputs, Train, TrainOutputs, TrainSimulation};
 use crate::physics::Params;
@@ -95,31 +96,47 @@ impl Layout {
         (0..n).map(|i| self.index(kind(i))).collect()
     }
 
-    /// The states the derivative of state `i` may depend on, for any parameters: der(q) and
-    /// der(y) their rate; der(q̇) every state (every axle couples every mode and its vehicle);
-    /// der(ẏ_k) every modal state and the vehicle DOFs that can share a vehicle with DOF k
-    /// (those within `block − 1` slots: a vehicle has at most `block` DOFs).
-    pub fn derivative_dependencies(self, i: usize, block: usize) -> Vec<usize> {
-        match self.slot(i) {
-            Slot::Q(n) => vec![self.index(Slot::QRate(n))],
-            Slot::Y(k) => vec![self.index(Slot::YRate(k))],
-            Slot::QRate(_) => (0..self.states()).collect(),
+    /// What the derivative of state `i` may depend on, for any parameters, as a dependency
+    /// list ([`dependency_list`]): der(q) and der(y) their rate; der(q̇) every state (every
+    /// axle couples every mode and its vehicle); der(ẏ_k) every modal state and the vehicle
+    /// DOFs that can share a vehicle with DOF k (those within `block − 1` slots: a vehicle has
+    /// at most `block` DOFs). The rates' derivatives also depend on the time itself (the axles
+    /// move along the mode shapes).
+    pub fn derivative_dependencies(
+        self,
+        i: usize,
+        block: usize,
+        state_vr: impl Fn(usize) -> u32,
+    ) -> Vec<u32> {
+        let (states, time) = match self.slot(i) {
+            Slot::Q(n) => (vec![self.index(Slot::QRate(n))], false),
+            Slot::Y(k) => (vec![self.index(Slot::YRate(k))], false),
+            Slot::QRate(_) => ((0..self.states()).collect(), true),
             Slot::YRate(k) => {
                 let mut d = self.all(Slot::Q);
                 d.extend(self.all(Slot::QRate));
                 let near = k.saturating_sub(block - 1)..(k + block).min(self.dofs);
                 d.extend(near.clone().map(|j| self.index(Slot::Y(j))));
                 d.extend(near.map(|j| self.index(Slot::YRate(j))));
-                d
+                (d, true)
             }
-        }
+        };
+        dependency_list(states, time, state_vr)
     }
+}
 
-    /// Whether the derivative of state `i` depends on the time itself: the rates' derivatives
-    /// do (the axles move along the mode shapes), der(q) and der(y) do not.
-    pub fn derivative_depends_on_time(self, i: usize) -> bool {
-        matches!(self.slot(i), Slot::QRate(_) | Slot::YRate(_))
-    }
+/// A `ModelStructure` dependency list: the value references of the states at `indices` (by
+/// `state_vr`), then [`TIME`] if the unknown depends on the time itself.
+pub fn dependency_list(
+    indices: Vec<usize>,
+    time: bool,
+    state_vr: impl Fn(usize) -> u32,
+) -> Vec<u32> {
+    indices
+        .into_iter()
+        .map(state_vr)
+        .chain(time.then_some(TIME))
+        .collect()
 }
 
 /// The continuous states, the time and the discrete state of one Model Exchange run.

@@ -45,7 +45,7 @@ use crate::analysis::en1991::acceleration_band;
 use crate::analysis::train_sweep::quasi_static_max_w_mid;
 use crate::fmi2::model::{
     Budget, Causality, DefaultExperiment, Model, PhysicsExpected, StepError, Value, VarType,
-    Variability, Variable, TIME,
+    Variability, Variable,
 };
 use crate::physics::train::{
     default_end_time, ModalOutputs, Train, TrainOutputs, TrainSimulation, TrainState, VehicleModel,
@@ -384,8 +384,8 @@ impl Var {
         }
     }
 
-    /// The states an output or a state derivative depends on in Model Exchange and [`TIME`]
-    /// if it depends on the time itself (value references).
+    /// The states an output or a state derivative depends on in Model Exchange and the time
+    /// if it depends on the time itself ([`me::dependency_list`]).
     fn dependencies(self) -> Vec<u32> {
         let l = LAYOUT;
         let (indices, time): (Vec<usize>, bool) = match self {
@@ -398,17 +398,10 @@ impl Var {
             | Var::SectionABand(_)
             | Var::SectionM(_)
             | Var::SectionV(_) => ((0..STATES).collect(), true),
-            Var::Derivative(k) => (
-                l.derivative_dependencies(k, 6),
-                l.derivative_depends_on_time(k),
-            ),
+            Var::Derivative(k) => return l.derivative_dependencies(k, 6, |i| Var::State(i).vr()),
             _ => (Vec::new(), false),
         };
-        indices
-            .into_iter()
-            .map(|i| Var::State(i).vr())
-            .chain(time.then_some(TIME))
-            .collect()
+        me::dependency_list(indices, time, |i| Var::State(i).vr())
     }
 }
 

@@ -21,7 +21,7 @@ use super::common::{
 };
 use super::me::{self, Layout, MeRun, MeVar, Role, Slot, ME_MAX_MODES};
 use crate::fmi2::model::{
-    Budget, Causality, DefaultExperiment, Model, PhysicsExpected, StepError, Value, Variable, TIME,
+    Budget, Causality, DefaultExperiment, Model, PhysicsExpected, StepError, Value, Variable,
 };
 use crate::physics::train::{Train, TrainOutputs};
 use crate::physics::{Outputs, ParamId, ParamValue, Params, Simulation, State};
@@ -215,25 +215,21 @@ fn state_doc(i: usize) -> (&'static str, &'static str, String) {
     }
 }
 
-/// The states an output depends on in Model Exchange and [`TIME`] if it depends on the time
-/// itself (value references).
+/// The states an output depends on in Model Exchange and the time, if it depends on the time
+/// itself ([`me::dependency_list`]).
 fn output_dependencies(o: OutputId) -> Vec<u32> {
     let l = LAYOUT;
-    let indices: Vec<usize> = match o {
-        OutputId::WMid | OutputId::MMid | OutputId::VMid => l.all(Slot::Q),
-        OutputId::WMidRate => l.all(Slot::QRate),
-        OutputId::U => vec![l.index(Slot::Y(0))],
-        OutputId::Theta => vec![l.index(Slot::Y(1))],
-        OutputId::URate => vec![l.index(Slot::YRate(0))],
-        OutputId::ThetaRate => vec![l.index(Slot::YRate(1))],
-        OutputId::XFront | OutputId::XRear => return vec![TIME],
-        OutputId::Q1 | OutputId::Q2 | OutputId::AMid => {
-            let mut d: Vec<u32> = (0..STATES).map(|i| VarId::State(i).vr()).collect();
-            d.push(TIME);
-            return d;
-        }
+    let (indices, time): (Vec<usize>, bool) = match o {
+        OutputId::WMid | OutputId::MMid | OutputId::VMid => (l.all(Slot::Q), false),
+        OutputId::WMidRate => (l.all(Slot::QRate), false),
+        OutputId::U => (vec![l.index(Slot::Y(0))], false),
+        OutputId::Theta => (vec![l.index(Slot::Y(1))], false),
+        OutputId::URate => (vec![l.index(Slot::YRate(0))], false),
+        OutputId::ThetaRate => (vec![l.index(Slot::YRate(1))], false),
+        OutputId::XFront | OutputId::XRear => (Vec::new(), true),
+        OutputId::Q1 | OutputId::Q2 | OutputId::AMid => ((0..STATES).collect(), true),
     };
-    indices.into_iter().map(|i| VarId::State(i).vr()).collect()
+    me::dependency_list(indices, time, |i| VarId::State(i).vr())
 }
 
 /// `VehicleBridge`'s outputs from the train outputs of a Model Exchange run and its states.
@@ -403,11 +399,7 @@ impl Model for VehicleBridge {
                         causality: Causality::Local,
                         initial: Some("calculated"),
                         dependencies: LAYOUT
-                            .derivative_dependencies(i, 2)
-                            .into_iter()
-                            .map(|j| VarId::State(j).vr())
-                            .chain(LAYOUT.derivative_depends_on_time(i).then_some(TIME))
-                            .collect(),
+                            .derivative_dependencies(i, 2, |j| VarId::State(j).vr()),
                         derivative: Some(VarId::State(i).vr()),
                         ..output_variable(
                             id.name(),
