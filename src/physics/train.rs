@@ -1509,17 +1509,28 @@ fn vehicles_known(
             w,
         );
     }
-    // Known contact forces off the beam, on rigid rails.
     for &ai in &m.sprung_off[seg] {
         let a = &m.axles[ai];
         let v = &m.vehicles[a.vehicle];
         let r = v.start..v.start + v.ndof;
-        let z = g_dot(0.0, &a.g, &w.y_known[r.clone()]);
-        let zr = g_dot(0.0, &a.g, &w.v_known[r.clone()]);
-        // The wheelset's weight q0 loads the rail, not the vehicle's DOFs.
-        let f = a.k * z + a.c * zr;
-        g_sub(&a.g, f, &mut w.vrhs[r]);
+        off_beam_into(
+            a,
+            &w.y_known[r.clone()],
+            &w.v_known[r.clone()],
+            &mut w.vrhs[r],
+        );
     }
+}
+
+/// A sprung axle off the beam, on rigid rails: its known contact force k·s + c·ṡ (the
+/// vehicle side alone) subtracted from its vehicle's residual (`y_known`, `v_known`, `rhs`:
+/// that vehicle's parts). The wheelset's weight q0 loads the rail, not the vehicle's DOFs.
+#[inline(always)]
+fn off_beam_into(a: &AxleDyn, y_known: &[f64], v_known: &[f64], rhs: &mut [f64]) {
+    let z = g_dot(0.0, &a.g, y_known);
+    let zr = g_dot(0.0, &a.g, v_known);
+    let f = a.k * z + a.c * zr;
+    g_sub(&a.g, f, rhs);
 }
 
 /// `init + Σ_r g[r]·x[r]` over one vehicle's DOFs (`x` its part of a vehicle vector), summed
@@ -1569,10 +1580,45 @@ fn g_sub(g: &[f64; MAX_DOF], f: f64, x: &mut [f64]) {
     }
 }
 
-/// One vehicle's predictors, known parts (`w.y_pred`, `w.v_pred`, `w.y_known`, `w.v_known`)
-/// and residual of gravity, inertia (αm) and its suspension at the known state,
-/// f − M·αm·a − C·v_known − K·y_known (`w.vrhs`), from its part of the old state; unrolled
-/// as [`g_dot`].
+/// One vehicle's `(y_pred, v_pred, y_known, v_known, rhs)`, each of its DOF count.
+type KnownParts<'a> = (
+    &'a mut [f64],
+    &'a mut [f64],
+    &'a mut [f64],
+    &'a mut [f64],
+    &'a mut [f64],
+);
+
+/// One vehicle's predictors, known parts and residual of gravity, inertia (αm) and its
+/// suspension at the known state, f − M·αm·a − C·v_known − K·y_known, from its part of the
+/// old state into `(y_pred, v_pred, y_known, v_known, rhs)`, each of its DOF count (where the
+/// callers pass arrays the lengths are constants and the loops unroll).
+#[inline(always)]
+fn vehicle_known_into(
+    v: &VehicleDyn,
+    k: &StepConstants,
+    (y, y_rate, y_acc): (&[f64], &[f64], &[f64]),
+    (y_pred, v_pred, y_known, v_known, rhs): KnownParts,
+) {
+    let (am, af, h, pred_acc, pred_rate) = (k.am, k.af, k.h, k.pred_acc, k.pred_rate);
+    let n = rhs.len();
+    for d in 0..n {
+        y_pred[d] = y[d] + h * y_rate[d] + pred_acc * y_acc[d];
+        v_pred[d] = y_rate[d] + pred_rate * y_acc[d];
+        y_known[d] = (1.0 - af) * y_pred[d] + af * y[d];
+        v_known[d] = (1.0 - af) * v_pred[d] + af * y_rate[d];
+    }
+    for r in 0..n {
+        let mut x = v.f[r] - v.mass[r] * am * y_acc[r];
+        for s in 0..n {
+            x -= v.c[r][s] * v_known[s] + v.k[r][s] * y_known[s];
+        }
+        rhs[r] = x;
+    }
+}
+
+/// [`vehicle_known_into`] into the workspace (`w.y_pred`, `w.v_pred`, `w.y_known`,
+/// `w.v_known`, `w.vrhs`); unrolled as [`g_dot`].
 #[inline(always)]
 fn vehicle_known(
     v: &VehicleDyn,
@@ -1587,7 +1633,6 @@ fn vehicle_known(
         (y, y_rate, y_acc): (&[f64], &[f64], &[f64]),
         w: &mut Workspace,
     ) {
-        let (am, af, h, pred_acc, pred_rate) = (k.am, k.af, k.h, k.pred_acc, k.pred_rate);
         let r = v.start..v.start + D;
         let y: &[f64; D] = y.try_into().unwrap();
         let y_rate: &[f64; D] = y_rate.try_into().unwrap();
@@ -1596,41 +1641,32 @@ fn vehicle_known(
         let v_pred: &mut [f64; D] = (&mut w.v_pred[r.clone()]).try_into().unwrap();
         let y_known: &mut [f64; D] = (&mut w.y_known[r.clone()]).try_into().unwrap();
         let v_known: &mut [f64; D] = (&mut w.v_known[r.clone()]).try_into().unwrap();
-        let out: &mut [f64; D] = (&mut w.vrhs[r]).try_into().unwrap();
-        for d in 0..D {
-            y_pred[d] = y[d] + h * y_rate[d] + pred_acc * y_acc[d];
-            v_pred[d] = y_rate[d] + pred_rate * y_acc[d];
-            y_known[d] = (1.0 - af) * y_pred[d] + af * y[d];
-            v_known[d] = (1.0 - af) * v_pred[d] + af * y_rate[d];
-        }
-        for r in 0..D {
-            let mut x = v.f[r] - v.mass[r] * am * y_acc[r];
-            for s in 0..D {
-                x -= v.c[r][s] * v_known[s] + v.k[r][s] * y_known[s];
-            }
-            out[r] = x;
-        }
+        let rhs: &mut [f64; D] = (&mut w.vrhs[r]).try_into().unwrap();
+        vehicle_known_into(
+            v,
+            k,
+            (y, y_rate, y_acc),
+            (y_pred, v_pred, y_known, v_known, rhs),
+        );
     }
     match v.ndof {
         0 => {}
         2 => fixed::<2>(v, k, (y, y_rate, y_acc), w),
         6 => fixed::<6>(v, k, (y, y_rate, y_acc), w),
         n => {
-            let (am, af, h, pred_acc, pred_rate) = (k.am, k.af, k.h, k.pred_acc, k.pred_rate);
-            let s0 = v.start;
-            for d in 0..n {
-                w.y_pred[s0 + d] = y[d] + h * y_rate[d] + pred_acc * y_acc[d];
-                w.v_pred[s0 + d] = y_rate[d] + pred_rate * y_acc[d];
-                w.y_known[s0 + d] = (1.0 - af) * w.y_pred[s0 + d] + af * y[d];
-                w.v_known[s0 + d] = (1.0 - af) * w.v_pred[s0 + d] + af * y_rate[d];
-            }
-            for r in 0..n {
-                let mut x = v.f[r] - v.mass[r] * am * y_acc[r];
-                for s in 0..n {
-                    x -= v.c[r][s] * w.v_known[s0 + s] + v.k[r][s] * w.y_known[s0 + s];
-                }
-                w.vrhs[s0 + r] = x;
-            }
+            let r = v.start..v.start + n;
+            vehicle_known_into(
+                v,
+                k,
+                (y, y_rate, y_acc),
+                (
+                    &mut w.y_pred[r.clone()],
+                    &mut w.v_pred[r.clone()],
+                    &mut w.y_known[r.clone()],
+                    &mut w.v_known[r.clone()],
+                    &mut w.vrhs[r],
+                ),
+            );
         }
     }
 }
@@ -1671,10 +1707,26 @@ fn contact_spring(
 ) -> f64 {
     let v = &m.vehicles[a.vehicle];
     let r = v.start..v.start + v.ndof;
-    let z = g_dot(0.0, &a.g, &w.y_known[r.clone()]);
-    let zr = g_dot(0.0, &a.g, &w.v_known[r.clone()]);
+    spring_into(
+        a,
+        (&w.y_known[r.clone()], &w.v_known[r.clone()], &mut w.vrhs[r]),
+        (pq, pr, dq),
+        vchi,
+    )
+}
+
+/// [`contact_spring`] on the vehicle's parts `(y_known, v_known, rhs)`.
+#[inline(always)]
+fn spring_into(
+    a: &AxleDyn,
+    (y_known, v_known, rhs): (&[f64], &[f64], &mut [f64]),
+    (pq, pr, dq): (f64, f64, f64),
+    vchi: f64,
+) -> f64 {
+    let z = g_dot(0.0, &a.g, y_known);
+    let zr = g_dot(0.0, &a.g, v_known);
     let spring = a.k * (z - pq) + a.c * (zr - pr - vchi * dq);
-    g_sub(&a.g, spring, &mut w.vrhs[r]);
+    g_sub(&a.g, spring, rhs);
     spring
 }
 
@@ -1695,11 +1747,31 @@ fn vehicles_update(
     w: &Workspace,
     to: &mut TrainGridPoint,
     t_new: f64,
-    mut sum: f64,
+    sum: f64,
     k: &StepConstants,
 ) -> Result<(), SimError> {
     let nv = m.ndof;
-    let (acc, y_pred, v_pred) = (&w.vx0[..nv], &w.y_pred[..nv], &w.v_pred[..nv]);
+    vehicle_update_into(
+        (&w.vx0[..nv], &w.y_pred[..nv], &w.v_pred[..nv]),
+        to,
+        t_new,
+        sum,
+        k,
+    )
+}
+
+/// The Newmark updates of the vehicle DOFs `0..acc.len()` of `to` from their accelerations
+/// and predictors, the time, and the finiteness check of the new state (`sum` carries the
+/// beam's part).
+#[inline(always)]
+fn vehicle_update_into(
+    (acc, y_pred, v_pred): (&[f64], &[f64], &[f64]),
+    to: &mut TrainGridPoint,
+    t_new: f64,
+    mut sum: f64,
+    k: &StepConstants,
+) -> Result<(), SimError> {
+    let nv = acc.len();
     let (ty, tr, ta) = (&mut to.y[..nv], &mut to.y_rate[..nv], &mut to.y_acc[..nv]);
     for i in 0..nv {
         ta[i] = acc[i];
@@ -1842,11 +1914,7 @@ impl<const D: usize> VehicleSide for OneVehicle<D> {
         seg: usize,
         k: &StepConstants,
     ) -> Self {
-        let (am, af, h, pred_acc, pred_rate) = (k.am, k.af, k.h, k.pred_acc, k.pred_rate);
         let v = &m.vehicles[0];
-        let y: &[f64; D] = from.y[..D].try_into().unwrap();
-        let y_rate: &[f64; D] = from.y_rate[..D].try_into().unwrap();
-        let y_acc: &[f64; D] = from.y_acc[..D].try_into().unwrap();
         let mut o = OneVehicle {
             y_pred: [0.0; D],
             v_pred: [0.0; D],
@@ -1855,26 +1923,20 @@ impl<const D: usize> VehicleSide for OneVehicle<D> {
             rhs: [0.0; D],
             x0: [0.0; D],
         };
-        for d in 0..D {
-            o.y_pred[d] = y[d] + h * y_rate[d] + pred_acc * y_acc[d];
-            o.v_pred[d] = y_rate[d] + pred_rate * y_acc[d];
-            o.y_known[d] = (1.0 - af) * o.y_pred[d] + af * y[d];
-            o.v_known[d] = (1.0 - af) * o.v_pred[d] + af * y_rate[d];
-        }
-        for r in 0..D {
-            let mut x = v.f[r] - v.mass[r] * am * y_acc[r];
-            for s in 0..D {
-                x -= v.c[r][s] * o.v_known[s] + v.k[r][s] * o.y_known[s];
-            }
-            o.rhs[r] = x;
-        }
+        vehicle_known_into(
+            v,
+            k,
+            (&from.y[..D], &from.y_rate[..D], &from.y_acc[..D]),
+            (
+                &mut o.y_pred,
+                &mut o.v_pred,
+                &mut o.y_known,
+                &mut o.v_known,
+                &mut o.rhs,
+            ),
+        );
         for &ai in &m.sprung_off[seg] {
-            let a = &m.axles[ai];
-            let z = g_dot(0.0, &a.g, &o.y_known);
-            let zr = g_dot(0.0, &a.g, &o.v_known);
-            // The wheelset's weight q0 loads the rail, not the vehicle's DOFs.
-            let f = a.k * z + a.c * zr;
-            g_sub(&a.g, f, &mut o.rhs);
+            off_beam_into(&m.axles[ai], &o.y_known, &o.v_known, &mut o.rhs);
         }
         o
     }
@@ -1884,21 +1946,14 @@ impl<const D: usize> VehicleSide for OneVehicle<D> {
         _m: &Model,
         _w: &mut Workspace,
         a: &AxleDyn,
-        (pq, pr, dq): (f64, f64, f64),
+        sums: (f64, f64, f64),
         vchi: f64,
     ) -> f64 {
-        let z = g_dot(0.0, &a.g, &self.y_known);
-        let zr = g_dot(0.0, &a.g, &self.v_known);
-        let spring = a.k * (z - pq) + a.c * (zr - pr - vchi * dq);
-        g_sub(&a.g, spring, &mut self.rhs);
-        spring
+        spring_into(a, (&self.y_known, &self.v_known, &mut self.rhs), sums, vchi)
     }
     #[inline(always)]
     fn x0(&mut self, _m: &Model, w: &mut Workspace) {
-        let inv = &w.block_inv[0];
-        for r in 0..D {
-            self.x0[r] = (0..D).map(|s| inv[r][s] * self.rhs[s]).sum();
-        }
+        block_mul(&w.block_inv[0], &self.rhs, &mut self.x0);
     }
     #[inline(always)]
     fn dofs(_v: &VehicleDyn) -> usize {
@@ -1919,24 +1974,10 @@ impl<const D: usize> VehicleSide for OneVehicle<D> {
         _w: &Workspace,
         to: &mut TrainGridPoint,
         t_new: f64,
-        mut sum: f64,
+        sum: f64,
         k: &StepConstants,
     ) -> Result<(), SimError> {
-        let ty: &mut [f64; D] = (&mut to.y[..D]).try_into().unwrap();
-        let tr: &mut [f64; D] = (&mut to.y_rate[..D]).try_into().unwrap();
-        let ta: &mut [f64; D] = (&mut to.y_acc[..D]).try_into().unwrap();
-        for i in 0..D {
-            let acc = self.x0[i];
-            ta[i] = acc;
-            ty[i] = self.y_pred[i] + k.hh_beta * acc;
-            tr[i] = self.v_pred[i] + k.h_gamma * acc;
-            sum += ty[i] + tr[i];
-        }
-        to.t = t_new;
-        if !sum.is_finite() {
-            return Err(SimError::NonFinite { time: t_new });
-        }
-        Ok(())
+        vehicle_update_into((&self.x0, &self.y_pred, &self.v_pred), to, t_new, sum, k)
     }
 }
 
