@@ -635,6 +635,34 @@ fn state_saved_before_initialization_restores_instantiated_mode() {
     }
 }
 
+/// The state variables read in Co-Simulation come from a view of the stepper's states; a
+/// restored FMU state of other parameters (here 5 modes, restored into a run of 7) must give
+/// its own states, not the view's old sizes.
+#[test]
+fn restoring_a_state_of_other_parameters_reads_its_own_states() {
+    let mut raw = Raw::new("restore-modes");
+    let a = raw.api;
+    let c = raw.c;
+    let mut st = null_mut();
+    let q1 = [vr("state.q[1]")];
+    unsafe {
+        raw.init(None);
+        assert_eq!(raw.do_step(0.0, 0.5), OK);
+        let saved = raw.get_real(&q1).unwrap();
+        assert_eq!((a.fmi2GetFMUstate)(c, &mut st), OK);
+        assert_eq!((a.fmi2Reset)(c), OK);
+        let modes = [vr("beam.modes")];
+        let seven = [7 as c_int];
+        assert_eq!((a.fmi2SetInteger)(c, modes.as_ptr(), 1, seven.as_ptr()), OK);
+        raw.init(None);
+        assert_eq!(raw.do_step(0.0, 0.25), OK);
+        assert!(raw.get_real(&q1).is_ok());
+        assert_eq!((a.fmi2SetFMUstate)(c, st), OK);
+        assert_eq!(raw.get_real(&q1), Ok(saved));
+        assert_eq!((a.fmi2FreeFMUstate)(c, &mut st), OK);
+    }
+}
+
 #[test]
 fn unsupported_and_status_functions() {
     let mut raw = Raw::new("unsupported");

@@ -664,6 +664,10 @@ impl Model for VehicleBridge {
         };
         self.params = state.params.clone();
         self.sim = sim;
+        // What was derived from the replaced run (its sizes among it) goes with it.
+        self.init_outputs = None;
+        self.me = None;
+        self.view = None;
         Ok(())
     }
 }
