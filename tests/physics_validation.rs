@@ -441,9 +441,13 @@ fn stiff_vehicle_is_accurate_at_five_milliseconds() {
         w / w_ref - 1.0,
         q / q_ref - 1.0
     );
-    // Measured 1.0e-3 and 7.8e-5: a 5 ms step is ten steps per period of mode 4.
-    assert!((w / w_ref - 1.0).abs() < 2e-3);
-    assert!((q / q_ref - 1.0).abs() < 2e-4);
+    // Measured (2026-12-21) w_mid −1.6e-4 and Q −2.7e-4: a 5 ms step is ten steps per period
+    // of mode 4 and two of the stiff suspension (88 Hz). The peak Q of that unresolved,
+    // ringing contact is not monotone in h: at 2.5, 1.25 and 0.625 ms it is off by −4.6e-3,
+    // −2.4e-4 and −1.2e-3 (with the modes untuned +7.8e-5, −4.7e-3, −2.0e-4, −1.3e-3), so the
+    // bound on Q is the 5 ms figure with room, not a convergence claim.
+    assert!((w / w_ref - 1.0).abs() < 1e-3);
+    assert!((q / q_ref - 1.0).abs() < 5e-4);
 }
 
 #[test]

@@ -39,7 +39,8 @@ fn rel(a: f64, b: f64) -> f64 {
 
 /// The thesis' car on the beam assembled as dense matrices straight from the equations of
 /// `vbi::physics::simulation` (y = (q₁…q_N, u, θ), M ÿ + C(t) ẏ + K(t) y = F) and stepped by
-/// generalized-α with one dense LU per step: an independent check of the stepper's Woodbury
+/// generalized-α with one dense LU per step (the modes' mass and damping tuned as the stepper
+/// tunes them, `GenAlpha::tuned_mass_damping`): an independent check of the stepper's Woodbury
 /// reduction, its vehicle blocks, its phase rotation and its grid.
 struct DenseCar {
     p: Params,
@@ -132,6 +133,30 @@ impl DenseCar {
         bounds.push(f64::INFINITY);
         let ga = GenAlpha::new(self.p.solver.rho_infinity);
         let (am, af, gamma, beta) = (ga.alpha_m, ga.alpha_f, ga.gamma, ga.beta);
+        // The steps of size h (and the consistent accelerations) take each mode's tuned mass
+        // and damping; the shorter steps that end a segment the physical ones.
+        let zeta = self.p.beam.damping_ratio;
+        let tuned: Vec<(f64, f64, f64)> = self
+            .omega
+            .iter()
+            .map(|w| {
+                let (m, c, k) = (
+                    self.modal_mass,
+                    2.0 * zeta * w * self.modal_mass,
+                    w * w * self.modal_mass,
+                );
+                let (mt, ct) = ga.tuned_mass_damping(h, (m, c, k));
+                (mt, ct, c)
+            })
+            .collect();
+        // The diagonal of C also holds the contact dashpots: only the modal part changes.
+        let tune = |[mut m, mut c, k]: [DMatrix<f64>; 3]| {
+            for (i, &(mt, ct, physical)) in tuned.iter().enumerate() {
+                m[(i, i)] = mt;
+                c[(i, i)] += ct - physical;
+            }
+            [m, c, k]
+        };
         let mut y = DVector::zeros(self.n + 2);
         y[self.n] = self.p.vehicle.mass * self.p.gravity / (2.0 * self.p.vehicle.stiffness);
         let mut yd = DVector::zeros(self.n + 2);
@@ -145,7 +170,7 @@ impl DenseCar {
                 start + 1.0
             };
             let on = [v * mid - wb, v * mid].map(|x| 0.0 < x && x < l);
-            let [m, c, k] = self.matrices(t, on);
+            let [m, c, k] = tune(self.matrices(t, on));
             let mut ydd = m
                 .lu()
                 .solve(&(self.gravity() - &c * &yd - &k * &y))
@@ -154,7 +179,10 @@ impl DenseCar {
                 let grid = start + j as f64 * h;
                 let t_new = if grid >= end - 1e-6 * h { end } else { grid };
                 let hs = t_new - t;
-                let [m, c, k] = self.matrices(t + (1.0 - af) * hs, on);
+                let physical = self.matrices(t + (1.0 - af) * hs, on);
+                // As the stepper: a grid step has size h (here hs up to rounding).
+                let regular = t_new != end || hs == h;
+                let [m, c, k] = if regular { tune(physical) } else { physical };
                 let y_pred = &y + &yd * hs + &ydd * (hs * hs * (0.5 - beta));
                 let v_pred = &yd + &ydd * (hs * (1.0 - gamma));
                 let lhs = &m * (1.0 - am)
@@ -676,4 +704,78 @@ fn undamped_mixed_train_keeps_the_energy_balance() {
     let (coarse, fine) = (balance(1e-4), balance(5e-5));
     eprintln!("mixed train energy balance: {coarse:.2e} (h = 1e-4 s), {fine:.2e} (5e-5 s)");
     assert!(coarse < 1e-6 && fine < 1e-6, "{coarse:e} {fine:e}");
+}
+
+/// Peaks of one run sampled every `interval` [s] to `t_end`: (max |w_mid|, max and min of every
+/// contact force, max |a_mid|).
+fn peaks(p: &Params, train: &Train, t_end: f64, interval: f64) -> (f64, Vec<(f64, f64)>, f64) {
+    let (mut w, mut a) = (0.0f64, 0.0f64);
+    let mut q = vec![(f64::NEG_INFINITY, f64::INFINITY); train.axle_count()];
+    vbi::physics::train::simulate_train_each(p, train, t_end, interval, |out| {
+        w = w.max(out.w_mid.abs());
+        a = a.max(out.a_mid.abs());
+        for (e, &f) in q.iter_mut().zip(&out.forces) {
+            *e = (e.0.max(f), e.1.min(f));
+        }
+        Ok(())
+    })
+    .unwrap();
+    (w, q, a)
+}
+
+/// Item 1's limits at the default (automatic) step, against a fixed step eight times smaller
+/// (its own error is 1/64 of the default's, the scheme being second order), both sampled at
+/// the automatic step over the default run: peak w_mid within 1e-5, the extremes of every
+/// sprung contact force within 1e-3 of max |Q − static Q|, max |a_mid| within 1e-3. The three
+/// presets' cars and HSLM-A1 at 80 m/s over a 15 m span (EI 2e10 N·m², A = 8 m², N = 5,
+/// ζ = 1 %). With the modes untuned (plain generalized-α) thesis-appendix's a_mid misses by
+/// 4.4e-3 and hyperloop-tube's w_mid and a_mid by 1.2e-5 and 1.6e-2.
+#[test]
+fn the_automatic_step_meets_the_accuracy_targets() {
+    use vbi::physics::train::{automatic_step, default_end_time};
+    use vbi::physics::train_file::hslm;
+    let mut cases: Vec<(String, Params, Train)> =
+        ["train-bridge", "thesis-appendix", "hyperloop-tube"]
+            .iter()
+            .map(|name| {
+                let p = Params::preset(name).unwrap();
+                let t = Train::two_dof(&p);
+                (name.to_string(), p, t)
+            })
+            .collect();
+    let mut p = Params::preset("train-bridge").unwrap();
+    p.beam.length = 15.0;
+    p.beam.ei = 2e10;
+    p.beam.area = 8.0;
+    p.beam.modes = 5;
+    p.beam.damping_ratio = 0.01;
+    p.vehicle.speed = 80.0;
+    p.validate().unwrap();
+    cases.push(("HSLM-A1, 15 m".into(), p, hslm(1).unwrap()));
+    for (name, p, train) in cases {
+        let h0 = automatic_step(&p, &train);
+        let t_end = default_end_time(&p, &train);
+        let (w, q, a) = peaks(&p, &train, t_end, h0);
+        let mut fine = p.clone();
+        fine.solver.step = h0 / 8.0;
+        let (w_ref, q_ref, a_ref) = peaks(&fine, &train, t_end, h0);
+        let static_loads = train.static_loads(p.gravity);
+        let mut q_err = 0.0f64;
+        for ((e, r), s) in q.iter().zip(&q_ref).zip(&static_loads) {
+            let scale = (r.0 - s).abs().max((r.1 - s).abs());
+            if scale > 1e-9 * s.abs() {
+                q_err = q_err
+                    .max((e.0 - r.0).abs() / scale)
+                    .max((e.1 - r.1).abs() / scale);
+            }
+        }
+        let (w_err, a_err) = (rel(w, w_ref), rel(a, a_ref));
+        println!("{name}: h = {h0:.3e} s, w_mid {w_err:.1e}, Q {q_err:.1e}, a_mid {a_err:.1e}");
+        assert!(w_err < 1e-5, "{name}: peak w_mid off by {w_err:e}");
+        assert!(
+            q_err < 1e-3,
+            "{name}: contact-force extremes off by {q_err:e}"
+        );
+        assert!(a_err < 1e-3, "{name}: max |a_mid| off by {a_err:e}");
+    }
 }

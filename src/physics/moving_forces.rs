@@ -837,22 +837,25 @@ mod tests {
 
     /// The check against the stepper: HSLM-A1 (50 axles of 170 kN) over the 15 m span at
     /// 55.6 m/s, the whole crossing plus 0.5 s of free vibration (7.92 s), against
-    /// `TrainSimulation` (generalized-α, ρ∞ = 0.5) at halving steps. The closed form has no
-    /// step error, so the difference is the stepper's error, and e(h) = max over modes and
-    /// samples / peak must fall as h²: observed orders log₂(e(h)/e(h/2)) within 1.8 … 2.2.
+    /// `TrainSimulation` (generalized-α, ρ∞ = 0.5, tuned modes) at halving steps. The closed
+    /// form has no step error, so the difference is the stepper's error, and e(h) = max over
+    /// modes and samples / peak must fall as h²: observed orders log₂(e(h)/e(h/2)) within
+    /// 1.8 … 2.2.
     ///
-    /// ζ = 0.01: h = 2e-4, 1e-4, 5e-5 s. ζ = 0: nothing damps the free vibration each axle
-    /// leaves in modes 4 and 5 (ω₄h = 0.14, ω₅h = 0.22 at 2e-4 s), so over 7.9 s their phase
-    /// error ωT(ωh)²/12 is O(1) rad, and until h ≤ 5e-5 s they are pre-asymptotic (the max
-    /// falls as h^1.1 there, while modes 1–3 already fall as h²); the ladder goes on to
-    /// 1.25e-5 s and the order is asserted on the last two halvings, and for modes 1 and 2 on
-    /// every halving.
+    /// ζ = 0.01: h = 2e-4 … 1.25e-5 s, every halving. ζ = 0: the tuned modes keep their phase
+    /// but ρ∞ = 0.5's own dissipation, O(h³) per unit time, is left (compensating it would
+    /// need negative damping), and nothing else damps the free vibration each axle leaves in
+    /// modes 4 and 5 over 7.9 s; until h ≤ 2.5e-5 s that decay outweighs the O(h²) forced
+    /// error (the max falls as h^2.4…2.7 there), so the ladder goes on to 6.25e-6 s and the
+    /// order is asserted on the last two halvings. Modes 1 and 2 alone: their two error parts
+    /// partly cancel on some halvings (orders up to 2.3 seen), so every halving must fall at
+    /// least as h^1.8 and the whole ladder on average as h^1.8 … h^2.2.
     #[test]
     fn hslm_a1_matches_the_stepper_at_second_order() {
         let train = hslm();
         for (zeta, steps, asserted) in [
-            (0.01, vec![2e-4, 1e-4, 5e-5], 0),
-            (0.0, vec![2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5], 2),
+            (0.01, vec![2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5], 0),
+            (0.0, vec![2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5, 6.25e-6], 3),
         ] {
             let p = short_span(zeta);
             let t_end = (p.beam.length + train.length()) / p.vehicle.speed + 0.5;
@@ -885,8 +888,15 @@ mod tests {
                 let e: Vec<f64> = per_mode.iter().map(|m| m[j]).collect();
                 for k in 0..steps.len() - 1 {
                     let o = order(&e, k);
-                    assert!((1.8..2.2).contains(&o), "ζ = {zeta}, mode {}: {o}", j + 1);
+                    assert!(o > 1.8, "ζ = {zeta}, mode {}, halving {k}: {o}", j + 1);
                 }
+                let last = steps.len() - 1;
+                let mean = (e[0] / e[last]).log2() / last as f64;
+                assert!(
+                    (1.8..2.2).contains(&mean),
+                    "ζ = {zeta}, mode {}: mean order {mean}",
+                    j + 1
+                );
             }
             assert!(global[steps.len() - 1] < 1e-4, "ζ = {zeta}: {global:?}");
         }

@@ -53,6 +53,11 @@
 //! solved, O(N²·A + N³) (see `schur_solve`; [`DenseSolver`] forces either). No allocation
 //! per step. Steps end exactly at every axle's entry (offsetₖ/v) and
 //! exit ((offsetₖ + L)/v); there the acceleration is made consistent again.
+//!
+//! In D each mode takes the mass m̃ₙ and damping c̃ₙ tuned to the regular step h
+//! ([`GenAlpha::tuned_mass_damping`]: the step then advances the mode's free vibration
+//! exactly, with no phase drift); the stiffness, the contact and every output keep the
+//! physical values.
 
 // The small dense loops index several arrays with the same (mode, DOF) indices, as the
 // equations do; iterator chains would hide that.
@@ -576,6 +581,14 @@ struct Model {
     beam_damping: Vec<f64>,
     beam_stiffness: Vec<f64>,
     step: f64,
+    /// Each mode's mass and damping as the stepper uses them: [`GenAlpha::tuned_mass_damping`]
+    /// for the regular step `step` (`tuned`: every step of that size and the consistent
+    /// accelerations), else the physical ones (`plain`: the one shorter step that ends a
+    /// segment, whose error does not accumulate like a phase error; with the error control
+    /// `tuned` holds the physical ones too).
+    tuned_mass: Vec<f64>,
+    tuned_damping: Vec<f64>,
+    plain_mass: Vec<f64>,
     /// sin, cos of the phase πv·h/L every axle advances in one regular step.
     step_phase: (f64, f64),
     vehicles: Vec<VehicleDyn>,
@@ -860,8 +873,8 @@ impl Model {
         let modal_mass = 0.5 * rho_a * length;
         let omega = natural_frequencies(n, length, p.beam.ei, rho_a);
         let zeta = p.beam.damping_ratio;
-        let beam_damping = omega.iter().map(|w| 2.0 * zeta * w * modal_mass).collect();
-        let beam_stiffness = omega.iter().map(|w| w * w * modal_mass).collect();
+        let beam_damping: Vec<f64> = omega.iter().map(|w| 2.0 * zeta * w * modal_mass).collect();
+        let beam_stiffness: Vec<f64> = omega.iter().map(|w| w * w * modal_mass).collect();
         let v = p.vehicle.speed;
         let (vehicles, axles, initial_y) = build_vehicles(train, p.gravity);
         let static_loads = train.static_loads(p.gravity);
@@ -933,6 +946,18 @@ impl Model {
                 force_scale: if force_scale > 0.0 { force_scale } else { 1.0 },
             }
         });
+        // The error control's steps change all the time; it keeps the physical values.
+        let ga = GenAlpha::new(p.solver.rho_infinity);
+        let (tuned_mass, tuned_damping): (Vec<f64>, Vec<f64>) = (0..n)
+            .map(|i| {
+                let physical = (modal_mass, beam_damping[i]);
+                if control.is_some() {
+                    physical
+                } else {
+                    ga.tuned_mass_damping(step, (modal_mass, beam_damping[i], beam_stiffness[i]))
+                }
+            })
+            .unzip();
         let free_vehicles = vehicles
             .iter()
             .map(|v| {
@@ -961,6 +986,9 @@ impl Model {
             beam_damping,
             beam_stiffness,
             step,
+            tuned_mass,
+            tuned_damping,
+            plain_mass: vec![modal_mass; n],
             step_phase: (PI / length * v * step).sin_cos(),
             ndof: initial_y.len(),
             vehicles,
@@ -981,6 +1009,15 @@ impl Model {
             closed_form_free: true,
             free_modes: BeamModes::new(omega[0], zeta, n),
             mid_phase: (PI / length * (0.5 * length)).sin_cos(),
+        }
+    }
+
+    /// The modes' mass and damping for a step (see [`Model::tuned_mass`]).
+    fn step_mass_damping(&self, tuned: bool) -> (&[f64], &[f64]) {
+        if tuned {
+            (&self.tuned_mass, &self.tuned_damping)
+        } else {
+            (&self.plain_mass, &self.beam_damping)
         }
     }
 
@@ -1005,6 +1042,8 @@ struct Coefs {
     gamma: f64,
     beta: f64,
     h: f64,
+    /// Whether the modes take their tuned mass and damping ([`Model::tuned_mass`]).
+    tuned: bool,
 }
 
 /// Scratch space, sized at construction; nothing is allocated per step.
@@ -1017,7 +1056,7 @@ struct Workspace {
     r_known: Vec<f64>,
     rhs: Vec<f64>,
     dinv: Vec<f64>,
-    dinv_key: Option<(u64, u64, u64)>,
+    dinv_key: Option<(u64, u64, u64, bool)>,
     y_pred: Vec<f64>,
     v_pred: Vec<f64>,
     y_known: Vec<f64>,
@@ -1233,6 +1272,7 @@ fn step(
         gamma,
         beta,
         h,
+        tuned,
     } = co;
     let hh_beta = h * h * beta;
     let h_gamma = h * gamma;
@@ -1243,11 +1283,12 @@ fn step(
     let flags = &m.on_flag[seg];
     let vchi = m.chi * m.speed;
 
-    let key = (h.to_bits(), am.to_bits(), af.to_bits());
+    let (mass, damping) = m.step_mass_damping(tuned);
+    let key = (h.to_bits(), am.to_bits(), af.to_bits(), tuned);
     if w.dinv_key != Some(key) {
         for i in 0..n {
-            let d = (1.0 - am) * m.modal_mass
-                + (1.0 - af) * (h_gamma * m.beam_damping[i] + hh_beta * m.beam_stiffness[i]);
+            let d = (1.0 - am) * mass[i]
+                + (1.0 - af) * (h_gamma * damping[i] + hh_beta * m.beam_stiffness[i]);
             w.dinv[i] = 1.0 / d;
         }
         w.dinv_key = Some(key);
@@ -1305,6 +1346,7 @@ fn step(
         pred_acc,
         pred_rate,
         vchi,
+        tuned,
     };
     // One to four axles on the beam, all sprung (one car, one bogie vehicle): every pass
     // over the modes fused, the per-axle sums in registers.
@@ -1346,7 +1388,8 @@ fn step(
     // Beam: known parts and the residual without contact. (Every array is cut to length n
     // first, so the loops over the modes carry no bounds checks.)
     let (fq, fr, fa) = (&from.q[..n], &from.q_rate[..n], &from.q_acc[..n]);
-    let (beam_damping, beam_stiffness) = (&m.beam_damping[..n], &m.beam_stiffness[..n]);
+    let (beam_mass, beam_damping) = (&mass[..n], &damping[..n]);
+    let beam_stiffness = &m.beam_stiffness[..n];
     {
         let (q_known, r_known, rhs) = (&mut w.q_known[..n], &mut w.r_known[..n], &mut w.rhs[..n]);
         for i in 0..n {
@@ -1356,7 +1399,7 @@ fn step(
             let rk = (1.0 - af) * r_pred + af * fr[i];
             q_known[i] = qk;
             r_known[i] = rk;
-            rhs[i] = -m.modal_mass * am * fa[i] - beam_damping[i] * rk - beam_stiffness[i] * qk;
+            rhs[i] = -beam_mass[i] * am * fa[i] - beam_damping[i] * rk - beam_stiffness[i] * qk;
         }
     }
     vehicles_known(m, w, from, seg, &k);
@@ -1484,6 +1527,7 @@ struct StepConstants {
     pred_rate: f64,
     /// χ·v.
     vchi: f64,
+    tuned: bool,
 }
 
 /// Vehicles: predictors, known parts, the residual of the suspension and gravity, and the
@@ -1997,6 +2041,7 @@ fn step_few<const S: usize, V: VehicleSide>(
         pred_acc,
         pred_rate,
         vchi,
+        tuned,
     } = *k;
     let n = m.n;
     let on = &m.on_beam[seg][..S];
@@ -2009,7 +2054,9 @@ fn step_few<const S: usize, V: VehicleSide>(
     let mut s: [f64; S] = std::array::from_fn(|p| first[p].0);
     let mut c: [f64; S] = std::array::from_fn(|p| first[p].1);
     let (fq, fr, fa) = (&from.q[..n], &from.q_rate[..n], &from.q_acc[..n]);
-    let (beam_damping, beam_stiffness) = (&m.beam_damping[..n], &m.beam_stiffness[..n]);
+    let (mass, damping) = m.step_mass_damping(tuned);
+    let (beam_mass, beam_damping) = (&mass[..n], &damping[..n]);
+    let beam_stiffness = &m.beam_stiffness[..n];
     let (phi, _) = w.phi[..n * S].as_chunks_mut::<S>();
     let (dphi, _) = w.dphi[..n * S].as_chunks_mut::<S>();
     let (phi, dphi) = (&mut phi[..n], &mut dphi[..n]);
@@ -2022,7 +2069,7 @@ fn step_few<const S: usize, V: VehicleSide>(
         let rk = (1.0 - af) * rp + af * fr[i];
         q_pred[i] = qp;
         r_pred[i] = rp;
-        rhs[i] = -m.modal_mass * am * fa[i] - beam_damping[i] * rk - beam_stiffness[i] * qk;
+        rhs[i] = -beam_mass[i] * am * fa[i] - beam_damping[i] * rk - beam_stiffness[i] * qk;
         let kn = (i as f64 + 1.0) * k1;
         for p in 0..S {
             let (sp, cp) = (s[p], c[p]);
@@ -2641,6 +2688,7 @@ impl TrainSimulation {
             gamma: 0.5,
             beta: 0.25,
             h: 0.0,
+            tuned: true,
         };
         let r = step(
             &self.model,
@@ -2690,6 +2738,7 @@ impl TrainSimulation {
             gamma: ga.gamma,
             beta: ga.beta,
             h,
+            tuned: h == self.model.step,
         };
         std::mem::swap(&mut self.state.prev, &mut self.state.next);
         let TrainState {
@@ -2734,6 +2783,7 @@ impl TrainSimulation {
                 gamma: ga.gamma,
                 beta: ga.beta,
                 h,
+                tuned: h == self.model.step,
             };
             let TrainState {
                 prev,
