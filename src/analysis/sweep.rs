@@ -14,7 +14,9 @@
 //! static point load at mid-span.
 
 use crate::physics::params::{ParamId, ParamValue};
-use crate::physics::{simulate_each, Outputs, Params, Simulation};
+use crate::physics::simulation::{check_run_times, FRONT_AXLE, REAR_AXLE};
+use crate::physics::train::MidSpanSampler;
+use crate::physics::{Outputs, Params, Simulation};
 use crate::util::{open_user_file, MAX_CSV_BYTES};
 use rayon::prelude::*;
 use std::fmt;
@@ -203,15 +205,19 @@ impl Extremes {
     }
 
     fn add(&mut self, o: &Outputs) {
+        self.add_values(o.w_mid, o.q1, o.q2, o.a_mid, o.m_mid);
+    }
+
+    fn add_values(&mut self, w_mid: f64, q1: f64, q2: f64, a_mid: f64, m_mid: f64) {
         let r = &mut self.0;
-        r.max_w_mid = r.max_w_mid.max(o.w_mid);
-        r.min_w_mid = r.min_w_mid.min(o.w_mid);
-        r.max_q1 = r.max_q1.max(o.q1);
-        r.min_q1 = r.min_q1.min(o.q1);
-        r.max_q2 = r.max_q2.max(o.q2);
-        r.min_q2 = r.min_q2.min(o.q2);
-        r.max_abs_a_mid = r.max_abs_a_mid.max(o.a_mid.abs());
-        r.max_m_mid = r.max_m_mid.max(o.m_mid);
+        r.max_w_mid = r.max_w_mid.max(w_mid);
+        r.min_w_mid = r.min_w_mid.min(w_mid);
+        r.max_q1 = r.max_q1.max(q1);
+        r.min_q1 = r.min_q1.min(q1);
+        r.max_q2 = r.max_q2.max(q2);
+        r.min_q2 = r.min_q2.min(q2);
+        r.max_abs_a_mid = r.max_abs_a_mid.max(a_mid.abs());
+        r.max_m_mid = r.max_m_mid.max(m_mid);
     }
 
     fn finish(self, p: &Params) -> SweepRow {
@@ -237,15 +243,36 @@ pub fn evaluation_grid(p: &Params, free_vibration: f64) -> Result<(f64, f64), St
 
 /// One crossing of `p` at its own speed: simulate to (L + W)/v + `free_vibration`, sampling
 /// at every internal step, and take the extremes (as [`extremes`] of the
-/// [`simulate`](crate::physics::simulate) rows,
-/// without storing them).
+/// [`simulate`](crate::physics::simulate) rows, the same bits, without storing them and
+/// computing only the mid-span values and the contact forces).
 pub fn evaluate(p: &Params, free_vibration: f64) -> Result<SweepRow, String> {
-    let (step, t_end) = evaluation_grid(p, free_vibration)?;
+    if !(free_vibration.is_finite() && free_vibration >= 0.0) {
+        return Err(format!(
+            "free-vibration time must be finite and >= 0, got {free_vibration}"
+        ));
+    }
+    let sim = Simulation::new(p.clone()).map_err(|e| e.to_string())?;
+    let (step, t_end) = (sim.step_size(), evaluation_end_time(p, free_vibration));
+    check_run_times(t_end, step)?;
     let mut r = Extremes::new(p, step, t_end);
-    simulate_each(p, t_end, step, |o| {
-        r.add(o);
+    let mut s = MidSpanSampler::new(sim.into_train_simulation());
+    let mut add = |s: &mut MidSpanSampler, t: f64| -> Result<(), String> {
+        let o = s.sample(t).map_err(|e| e.to_string())?;
+        let f = s.forces();
+        r.add_values(o.w_mid, f[REAR_AXLE], f[FRONT_AXLE], o.a_mid, o.m_mid);
         Ok(())
-    })?;
+    };
+    // The times of `simulate_each`.
+    add(&mut s, 0.0)?;
+    let count = (t_end / step * (1.0 + 1e-12)).floor() as u64;
+    let mut time = 0.0;
+    for i in 1..=count {
+        time = (i as f64 * step).min(t_end);
+        add(&mut s, time)?;
+    }
+    if time < t_end {
+        add(&mut s, t_end)?;
+    }
     Ok(r.finish(p))
 }
 
@@ -402,13 +429,22 @@ mod tests {
 
     #[test]
     fn evaluate_streams_the_extremes_of_simulate() {
-        let p = params_at_speed(&Params::preset("hyperloop-tube").unwrap(), 300.0).unwrap();
-        let (step, t_end) = evaluation_grid(&p, 0.05).unwrap();
-        let rows = crate::physics::simulate(&p, t_end, step).unwrap();
-        assert_eq!(
-            evaluate(&p, 0.05).unwrap(),
-            extremes(&p, &rows, step, t_end)
-        );
+        let bits = |r: SweepRow| r.values().map(f64::to_bits);
+        for (preset, speed) in [
+            ("hyperloop-tube", 300.0),
+            ("train-bridge", 17.0),
+            ("train-bridge", 290.0),
+            ("thesis-appendix", 40.0),
+        ] {
+            let p = params_at_speed(&Params::preset(preset).unwrap(), speed).unwrap();
+            let (step, t_end) = evaluation_grid(&p, 0.05).unwrap();
+            let rows = crate::physics::simulate(&p, t_end, step).unwrap();
+            assert_eq!(
+                bits(evaluate(&p, 0.05).unwrap()),
+                bits(extremes(&p, &rows, step, t_end)),
+                "{preset} {speed}"
+            );
+        }
     }
 
     #[test]

@@ -30,41 +30,80 @@ use nalgebra::SMatrix;
 /// Largest state of one coupled vehicle: 6 DOFs and their rates.
 const MAX_STATE: usize = 12;
 
-/// (E_c, E_s) of the module documentation for m ẍ + c ẋ + k x = 0 at time τ ≥ 0 [s].
-fn propagator(m: f64, c: f64, k: f64, tau: f64) -> (f64, f64) {
-    let beta = 0.5 * c / m;
-    let w2 = k / m;
-    let d = beta * beta - w2;
-    if d < 0.0 {
-        let s = (-d).sqrt();
-        let decay = (-beta * tau).exp();
-        let (sn, cs) = (s * tau).sin_cos();
-        (decay * cs, decay * sn / s)
-    } else if d == 0.0 {
-        let decay = (-beta * tau).exp();
-        (decay, tau * decay)
-    } else {
-        let s = d.sqrt();
-        let r1 = -w2 / (beta + s);
-        let r2 = -beta - s;
-        let (e1, e2) = ((r1 * tau).exp(), (r2 * tau).exp());
-        let es = if 2.0 * s * tau <= 1.0 {
-            e2 * (2.0 * s * tau).exp_m1() / (2.0 * s)
+/// m ẍ + c ẋ + k x = 0 (m > 0, c ≥ 0, k ≥ 0) with its constants computed once, for many
+/// evaluations of the same oscillator ([`oscillator`] gives the same bits).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Oscillator {
+    /// β = c/(2m), ω₀² = k/m.
+    beta: f64,
+    w2: f64,
+    form: Form,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Form {
+    Under { s: f64 },
+    Critical,
+    Over { s: f64, r1: f64, r2: f64 },
+}
+
+impl Oscillator {
+    pub fn new(m: f64, c: f64, k: f64) -> Oscillator {
+        let beta = 0.5 * c / m;
+        let w2 = k / m;
+        let d = beta * beta - w2;
+        let form = if d < 0.0 {
+            Form::Under { s: (-d).sqrt() }
+        } else if d == 0.0 {
+            Form::Critical
         } else {
-            (e1 - e2) / (2.0 * s)
+            let s = d.sqrt();
+            Form::Over {
+                s,
+                r1: -w2 / (beta + s),
+                r2: -beta - s,
+            }
         };
-        (0.5 * (e1 + e2), es)
+        Oscillator { beta, w2, form }
+    }
+
+    /// (E_c, E_s) of the module documentation at time τ ≥ 0 [s].
+    fn propagator(&self, tau: f64) -> (f64, f64) {
+        match self.form {
+            Form::Under { s } => {
+                let decay = (-self.beta * tau).exp();
+                let (sn, cs) = (s * tau).sin_cos();
+                (decay * cs, decay * sn / s)
+            }
+            Form::Critical => {
+                let decay = (-self.beta * tau).exp();
+                (decay, tau * decay)
+            }
+            Form::Over { s, r1, r2 } => {
+                let (e1, e2) = ((r1 * tau).exp(), (r2 * tau).exp());
+                let es = if 2.0 * s * tau <= 1.0 {
+                    e2 * (2.0 * s * tau).exp_m1() / (2.0 * s)
+                } else {
+                    (e1 - e2) / (2.0 * s)
+                };
+                (0.5 * (e1 + e2), es)
+            }
+        }
+    }
+
+    /// The free motion from (x₀, v₀) after τ ≥ 0 [s]: (x, ẋ, ẍ).
+    pub fn at(&self, (x0, v0): (f64, f64), tau: f64) -> (f64, f64, f64) {
+        let (beta, w2) = (self.beta, self.w2);
+        let (ec, es) = self.propagator(tau);
+        let x = ec * x0 + es * (v0 + beta * x0);
+        let v = ec * v0 - es * (beta * v0 + w2 * x0);
+        (x, v, -2.0 * beta * v - w2 * x)
     }
 }
 
 /// The free motion of m ẍ + c ẋ + k x = 0 from (x₀, v₀) after τ ≥ 0 [s]: (x, ẋ, ẍ).
-pub fn oscillator(m: f64, c: f64, k: f64, (x0, v0): (f64, f64), tau: f64) -> (f64, f64, f64) {
-    let beta = 0.5 * c / m;
-    let w2 = k / m;
-    let (ec, es) = propagator(m, c, k, tau);
-    let x = ec * x0 + es * (v0 + beta * x0);
-    let v = ec * v0 - es * (beta * v0 + w2 * x0);
-    (x, v, -2.0 * beta * v - w2 * x)
+pub fn oscillator(m: f64, c: f64, k: f64, start: (f64, f64), tau: f64) -> (f64, f64, f64) {
+    Oscillator::new(m, c, k).at(start, tau)
 }
 
 /// The beam's modes n = 1 … N as free oscillators, each m ẍ + 2ζωₙm ẋ + ωₙ²m x = 0 with
@@ -104,7 +143,22 @@ impl BeamModes {
 
     /// The motion after τ ≥ 0 [s] from `x0`, `v0` (one entry per mode): writes displacements,
     /// rates and accelerations.
-    pub fn evaluate(&self, (x0, v0): (&[f64], &[f64]), tau: f64, (x, v, acc): FreeOut<'_>) {
+    pub fn evaluate(&self, start: (&[f64], &[f64]), tau: f64, (x, v, acc): FreeOut<'_>) {
+        self.evaluate_states(start, tau, (&mut *x, &mut *v));
+        let n = self.constants.len();
+        let (x, v, acc) = (&x[..n], &v[..n], &mut acc[..n]);
+        for (i, &[beta, w2, _]) in self.constants.iter().enumerate() {
+            acc[i] = -2.0 * beta * v[i] - w2 * x[i];
+        }
+    }
+
+    /// [`Self::evaluate`] without the accelerations.
+    pub fn evaluate_states(
+        &self,
+        (x0, v0): (&[f64], &[f64]),
+        tau: f64,
+        (x, v): (&mut [f64], &mut [f64]),
+    ) {
         let (s1, c1) = (self.omega1 * self.root * tau).sin_cos();
         let (s2, c2) = (2.0 * s1 * c1, c1 * c1 - s1 * s1);
         // n²θ for n = 1 and the increment (2n + 1)θ to the next, as (sin, cos).
@@ -114,12 +168,11 @@ impl BeamModes {
         let r2 = r * r;
         let (mut decay, mut step) = (r, r * r2);
         let n = self.constants.len();
-        let (x0, v0, x, v, acc) = (&x0[..n], &v0[..n], &mut x[..n], &mut v[..n], &mut acc[..n]);
+        let (x0, v0, x, v) = (&x0[..n], &v0[..n], &mut x[..n], &mut v[..n]);
         for (i, &[beta, w2, inv_s]) in self.constants.iter().enumerate() {
             let (ec, es) = (decay * cn, decay * sn * inv_s);
-            let xi = ec * x0[i] + es * (v0[i] + beta * x0[i]);
-            let vi = ec * v0[i] - es * (beta * v0[i] + w2 * x0[i]);
-            (x[i], v[i], acc[i]) = (xi, vi, -2.0 * beta * vi - w2 * xi);
+            x[i] = ec * x0[i] + es * (v0[i] + beta * x0[i]);
+            v[i] = ec * v0[i] - es * (beta * v0[i] + w2 * x0[i]);
             (sn, cn) = (sn * cd + cn * sd, cn * cd - sn * sd);
             (sd, cd) = (sd * c2 + cd * s2, cd * c2 - sd * s2);
             decay *= step;
@@ -133,8 +186,8 @@ impl BeamModes {
 pub enum FreeVehicle {
     /// No degrees of freedom (moving forces).
     None,
-    /// K and C diagonal: one oscillator (mass, damping, stiffness) per DOF.
-    Diagonal(Vec<(f64, f64, f64)>),
+    /// K and C diagonal: one oscillator per DOF.
+    Diagonal(Vec<Oscillator>),
     /// Coupled: the state matrix A (leading 2n × 2n block used) and the DOF count n.
     Coupled {
         a: Box<StateMatrix>,
@@ -155,7 +208,11 @@ impl FreeVehicle {
         let diagonal =
             (0..ndof).all(|r| (0..ndof).all(|s| r == s || (k[r][s] == 0.0 && c[r][s] == 0.0)));
         if diagonal {
-            return FreeVehicle::Diagonal((0..ndof).map(|r| (mass[r], c[r][r], k[r][r])).collect());
+            return FreeVehicle::Diagonal(
+                (0..ndof)
+                    .map(|r| Oscillator::new(mass[r], c[r][r], k[r][r]))
+                    .collect(),
+            );
         }
         let mut a = SMatrix::<f64, MAX_STATE, MAX_STATE>::zeros();
         let (mut mk, mut mc) = (vec![[0.0; 6]; ndof], vec![[0.0; 6]; ndof]);
@@ -205,8 +262,8 @@ impl FreeVehicle {
         match self {
             FreeVehicle::None => {}
             FreeVehicle::Diagonal(dofs) => {
-                for (r, &(m, c, k)) in dofs.iter().enumerate() {
-                    (x[r], v[r], acc[r]) = oscillator(m, c, k, (x0[r], v0[r]), tau);
+                for (r, o) in dofs.iter().enumerate() {
+                    (x[r], v[r], acc[r]) = o.at((x0[r], v0[r]), tau);
                 }
             }
             FreeVehicle::Coupled { ndof, mk, mc, .. } => {

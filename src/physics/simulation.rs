@@ -159,9 +159,9 @@ pub struct Simulation {
 }
 
 /// Index of the rear axle (Q1, at vt − W) in the train's axle order (front first).
-const REAR_AXLE: usize = 1;
+pub(crate) const REAR_AXLE: usize = 1;
 /// Index of the front axle (Q2, at vt).
-const FRONT_AXLE: usize = 0;
+pub(crate) const FRONT_AXLE: usize = 0;
 
 impl Simulation {
     /// Validates the parameters and sets up t = 0: the front axle at x = 0, the vehicle in
@@ -189,6 +189,11 @@ impl Simulation {
     /// The train stepper underneath (the one-vehicle train of [`Train::two_dof`]).
     pub fn train_simulation(&self) -> &TrainSimulation {
         &self.inner
+    }
+
+    /// The train stepper underneath, taken out.
+    pub fn into_train_simulation(self) -> TrainSimulation {
+        self.inner
     }
 
     /// Current output time [s].
@@ -338,7 +343,7 @@ impl Simulation {
     }
 }
 
-fn check_run_times(t_end: f64, interval: f64) -> Result<(), String> {
+pub(crate) fn check_run_times(t_end: f64, interval: f64) -> Result<(), String> {
     if !(t_end.is_finite() && t_end > 0.0) {
         return Err(format!("end time must be positive and finite, got {t_end}"));
     }

@@ -70,7 +70,10 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::fmt;
 
+mod mid_span;
 pub mod ode;
+
+pub use mid_span::{MidSpanSample, MidSpanSampler};
 
 /// Largest number of DOFs of one vehicle (bogie: body + two bogies, bounce and pitch each).
 const MAX_DOF: usize = 6;

@@ -1,0 +1,318 @@
+//! The mid-span values a speed sweep keeps (w, ∂²w/∂t², the bending moment and the contact
+//! forces), sampled without the other outputs: the same bits as
+//! [`TrainSimulation::outputs_into`] at the same times.
+
+// The loops index several per-mode arrays with the same index, as `evaluate_with` does.
+#![allow(clippy::needless_range_loop)]
+
+use super::*;
+
+/// The mid-span values at one time.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MidSpanSample {
+    /// w(L/2) [m], ∂²w/∂t² at L/2 [m/s²] and the bending moment there [N·m], as in
+    /// [`TrainOutputs`].
+    pub w_mid: f64,
+    pub a_mid: f64,
+    pub m_mid: f64,
+}
+
+/// A simulation sampled at increasing times for its mid-span values and contact forces.
+/// Once the free vibration has begun the samples are evaluated from its first grid point
+/// directly, without writing the state.
+#[derive(Clone, Debug)]
+pub struct MidSpanSampler {
+    sim: TrainSimulation,
+    /// Per mode: sin(nπ/2) by the section's recurrence, nπ/L and (nπ/L)²·sin(nπ/2).
+    shape: Vec<f64>,
+    kn: Vec<f64>,
+    curvature: Vec<f64>,
+    /// The state at the sample: modal coordinates, rates, vehicle DOFs, rates.
+    q: Vec<f64>,
+    q_rate: Vec<f64>,
+    y: Vec<f64>,
+    y_rate: Vec<f64>,
+    /// Free vibration: each vehicle's start from its static position, and exp(Aτ) per vehicle.
+    free_x0: Vec<f64>,
+    free_started: bool,
+    free_exp: Vec<StateMatrix>,
+    forces: Vec<f64>,
+    /// Time of the last sample [s].
+    time: f64,
+}
+
+impl MidSpanSampler {
+    pub fn new(sim: TrainSimulation) -> MidSpanSampler {
+        let m = &sim.model;
+        let kx = PI / m.length;
+        let (s1, c1) = m.mid_phase;
+        let (mut s, mut c) = (s1, c1);
+        let (mut shape, mut kn, mut curvature) = (vec![], vec![], vec![]);
+        for i in 0..m.n {
+            let k = (i as f64 + 1.0) * kx;
+            shape.push(s);
+            kn.push(k);
+            curvature.push(k * k * s);
+            (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
+        }
+        let (n, nv) = (m.n, m.ndof);
+        MidSpanSampler {
+            shape,
+            kn,
+            curvature,
+            q: vec![0.0; n],
+            q_rate: vec![0.0; n],
+            y: vec![0.0; nv],
+            y_rate: vec![0.0; nv],
+            free_x0: vec![0.0; nv],
+            free_started: false,
+            free_exp: vec![StateMatrix::zeros(); sim.work.free_exp.len()],
+            forces: vec![0.0; m.axles.len()],
+            time: sim.state.time,
+            sim,
+        }
+    }
+
+    /// The simulation's internal step [s].
+    pub fn step_size(&self) -> f64 {
+        self.sim.step_size()
+    }
+
+    /// Contact force of every axle at the last sample, train order [N].
+    pub fn forces(&self) -> &[f64] {
+        &self.forces
+    }
+
+    /// The values at `target` [s], not before the last sample's time.
+    pub fn sample(&mut self, target: f64) -> Result<MidSpanSample, SimError> {
+        let last = self.sim.model.boundaries.len() - 2;
+        let free = self.sim.model.closed_form_free
+            && self.sim.state.segment == last
+            && target > self.sim.state.next.t;
+        if free {
+            if !target.is_finite() {
+                return Err(SimError::BadTime { target });
+            }
+            if target < self.time {
+                return Err(SimError::Backwards {
+                    time: self.time,
+                    target,
+                });
+            }
+            self.free_state(target);
+        } else {
+            self.sim.advance_to(target)?;
+            self.interpolated_state();
+        }
+        self.time = target;
+        Ok(self.evaluate(target))
+    }
+
+    /// The state at the simulation's time, interpolated as `evaluate_with` does.
+    fn interpolated_state(&mut self) {
+        let (g0, g1) = (&self.sim.state.prev, &self.sim.state.next);
+        let span = g1.t - g0.t;
+        let tau = if span > 0.0 {
+            (self.sim.state.time - g0.t) / span
+        } else {
+            1.0
+        };
+        if tau == 1.0 {
+            self.q.copy_from_slice(&g1.q);
+            self.q_rate.copy_from_slice(&g1.q_rate);
+            self.y.copy_from_slice(&g1.y);
+            self.y_rate.copy_from_slice(&g1.y_rate);
+            return;
+        }
+        let he = Hermite::new(tau, span);
+        let interpolate =
+            |y0: &[f64], v0: &[f64], y1: &[f64], v1: &[f64], y: &mut [f64], v: &mut [f64]| {
+                for i in 0..y.len() {
+                    y[i] = he.value(y0[i], v0[i], y1[i], v1[i]);
+                    v[i] = he.rate(y0[i], v0[i], y1[i], v1[i]);
+                }
+            };
+        interpolate(
+            &g0.q,
+            &g0.q_rate,
+            &g1.q,
+            &g1.q_rate,
+            &mut self.q,
+            &mut self.q_rate,
+        );
+        interpolate(
+            &g0.y,
+            &g0.y_rate,
+            &g1.y,
+            &g1.y_rate,
+            &mut self.y,
+            &mut self.y_rate,
+        );
+    }
+
+    /// The free vibration at `target` from the last exit, as `free_to` computes it.
+    fn free_state(&mut self, target: f64) {
+        let m = &self.sim.model;
+        let anchor = &self.sim.state.prev;
+        if !self.free_started {
+            for k in 0..m.ndof {
+                self.free_x0[k] = anchor.y[k] - m.initial_y[k];
+            }
+            self.free_started = true;
+        }
+        let tau = target - anchor.t;
+        if let Some(modes) = &m.free_modes {
+            modes.evaluate_states(
+                (&anchor.q, &anchor.q_rate),
+                tau,
+                (&mut self.q, &mut self.q_rate),
+            );
+        } else {
+            for i in 0..m.n {
+                (self.q[i], self.q_rate[i], _) = oscillator(
+                    m.modal_mass,
+                    m.beam_damping[i],
+                    m.beam_stiffness[i],
+                    (anchor.q[i], anchor.q_rate[i]),
+                    tau,
+                );
+            }
+        }
+        let mut acc = [0.0; MAX_DOF];
+        for (vi, v) in m.vehicles.iter().enumerate() {
+            if v.ndof == 0 {
+                continue;
+            }
+            let r = v.start..v.start + v.ndof;
+            let free = &m.free_vehicles[vi];
+            let e = if self.free_exp.is_empty() {
+                None
+            } else {
+                let source = m.free_same_as[vi].unwrap_or(vi);
+                if source == vi {
+                    if let Some(e) = free.exponential(tau) {
+                        self.free_exp[vi] = e;
+                    }
+                }
+                Some(&self.free_exp[source])
+            };
+            free.evaluate_with(
+                e,
+                (&self.free_x0[r.clone()], &anchor.y_rate[r.clone()]),
+                tau,
+                (
+                    &mut self.y[r.clone()],
+                    &mut self.y_rate[r.clone()],
+                    &mut acc[..v.ndof],
+                ),
+            );
+            for k in r {
+                self.y[k] += m.initial_y[k];
+            }
+        }
+    }
+
+    /// `evaluate_with`'s arithmetic for w, a and M at mid-span and the contact forces, on the
+    /// state in the buffers at time `t`.
+    fn evaluate(&mut self, t: f64) -> MidSpanSample {
+        let m = &self.sim.model;
+        let n = m.n;
+        let (q, qd) = (&self.q[..n], &self.q_rate[..n]);
+        let (shape, kn, curv) = (&self.shape[..n], &self.kn[..n], &self.curvature[..n]);
+        let (bd, bk) = (&m.beam_damping[..n], &m.beam_stiffness[..n]);
+        let (mut w, mut internal, mut curvature) = (0.0, 0.0, 0.0);
+        for i in 0..n {
+            w += shape[i] * q[i];
+            internal += shape[i] * (bd[i] * qd[i] + bk[i] * q[i]);
+            curvature -= curv[i] * q[i];
+        }
+        let kx = PI / m.length;
+        let flags = &m.on_flag[self.sim.state.segment];
+        let mut load = 0.0;
+        for (ai, a) in m.axles.iter().enumerate() {
+            let x = m.speed * t - a.offset;
+            let (mut wa, mut wr, mut ws, mut kern) = (0.0, 0.0, 0.0, 0.0);
+            if flags[ai] {
+                let (sa1, ca1) = (kx * x).sin_cos();
+                let (mut sa, mut ca) = (sa1, ca1);
+                for i in 0..n {
+                    wa += sa * q[i];
+                    wr += sa * qd[i];
+                    ws += kn[i] * ca * q[i];
+                    kern += shape[i] * sa;
+                    (sa, ca) = (sa * ca1 + ca * sa1, ca * ca1 - sa * sa1);
+                }
+            }
+            let f = if a.sprung {
+                let v = &m.vehicles[a.vehicle];
+                let (mut z, mut zr) = (0.0, 0.0);
+                for r in 0..v.ndof {
+                    z += a.g[r] * self.y[v.start + r];
+                    zr += a.g[r] * self.y_rate[v.start + r];
+                }
+                a.q0 + a.k * (z - wa) + a.c * (zr - wr - m.chi * m.speed * ws)
+            } else {
+                a.q0
+            };
+            self.forces[ai] = f;
+            load += f * kern;
+        }
+        MidSpanSample {
+            w_mid: w,
+            a_mid: (load - internal) / m.modal_mass,
+            m_mid: -m.ei * curvature,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every sample of the sampler against `outputs_into` at the same times, bit for bit.
+    fn same_bits_as_the_outputs(p: &Params, train: &Train, t_end: f64) {
+        let sim = TrainSimulation::new(p.clone(), train.clone()).unwrap();
+        let h = sim.step_size();
+        let mut reference = sim.clone();
+        let mut sampler = MidSpanSampler::new(sim);
+        let mut out = TrainOutputs::default();
+        let mut free = 0;
+        for t in std::iter::once(0.0).chain(output_times(t_end, h)) {
+            reference.advance_to(t).unwrap();
+            reference.outputs_into(&mut out);
+            let s = sampler.sample(t).unwrap();
+            let bits = |x: f64| x.to_bits();
+            assert_eq!(bits(s.w_mid), bits(out.w_mid), "{t}");
+            assert_eq!(bits(s.a_mid), bits(out.a_mid), "{t}");
+            assert_eq!(bits(s.m_mid), bits(out.m_mid), "{t}");
+            let f: Vec<u64> = sampler.forces().iter().map(|&x| bits(x)).collect();
+            let g: Vec<u64> = out.forces.iter().map(|&x| bits(x)).collect();
+            assert_eq!(f, g, "{t}");
+            free += usize::from(reference.state.segment == reference.model.boundaries.len() - 2);
+        }
+        assert!(free > 10, "the run must reach the free vibration");
+    }
+
+    #[test]
+    fn samples_are_the_outputs_bits() {
+        for preset in ["train-bridge", "thesis-appendix", "hyperloop-tube"] {
+            let mut p = Params::preset(preset).unwrap();
+            let car = Train::two_dof(&p);
+            let t = p.crossing_time() + 0.2;
+            same_bits_as_the_outputs(&p, &car, t);
+            p.beam.damping_ratio = 0.02;
+            p.contact.total_derivative = !p.contact.total_derivative;
+            same_bits_as_the_outputs(&p, &car, t);
+        }
+        // Bogie cars (coupled free vibration, shared exponentials) and moving forces.
+        let mut p = Params::preset("train-bridge").unwrap();
+        p.beam.length = 20.0;
+        p.vehicle.speed = 60.0;
+        let ice = Train::builtin("ICE3-Velaro-E").unwrap();
+        let t = (p.beam.length + ice.length()) / p.vehicle.speed + 0.1;
+        same_bits_as_the_outputs(&p, &ice, t);
+        let hslm = crate::physics::train_file::hslm(1).unwrap();
+        let t = (p.beam.length + hslm.length()) / p.vehicle.speed + 0.1;
+        same_bits_as_the_outputs(&p, &hslm, t);
+    }
+}
