@@ -164,7 +164,12 @@ impl BeamModes {
         // n²θ for n = 1 and the increment (2n + 1)θ to the next, as (sin, cos).
         let (mut sn, mut cn) = (s1, c1);
         let (mut sd, mut cd) = (s1 * c2 + c1 * s2, c1 * c2 - s1 * s2);
-        let r = (-self.zeta * self.omega1 * tau).exp();
+        // exp(−0) is exactly 1: the undamped beam needs no exp.
+        let r = if self.zeta == 0.0 {
+            1.0
+        } else {
+            (-self.zeta * self.omega1 * tau).exp()
+        };
         let r2 = r * r;
         let (mut decay, mut step) = (r, r * r2);
         let n = self.constants.len();

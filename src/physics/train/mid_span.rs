@@ -125,28 +125,17 @@ impl MidSpanSampler {
             return;
         }
         let he = Hermite::new(tau, span);
-        let interpolate =
-            |y0: &[f64], v0: &[f64], y1: &[f64], v1: &[f64], y: &mut [f64], v: &mut [f64]| {
-                for i in 0..y.len() {
-                    y[i] = he.value(y0[i], v0[i], y1[i], v1[i]);
-                    v[i] = he.rate(y0[i], v0[i], y1[i], v1[i]);
-                }
-            };
         interpolate(
-            &g0.q,
-            &g0.q_rate,
-            &g1.q,
-            &g1.q_rate,
-            &mut self.q,
-            &mut self.q_rate,
+            &he,
+            (&g0.q, &g0.q_rate),
+            (&g1.q, &g1.q_rate),
+            (&mut self.q, &mut self.q_rate),
         );
         interpolate(
-            &g0.y,
-            &g0.y_rate,
-            &g1.y,
-            &g1.y_rate,
-            &mut self.y,
-            &mut self.y_rate,
+            &he,
+            (&g0.y, &g0.y_rate),
+            (&g1.y, &g1.y_rate),
+            (&mut self.y, &mut self.y_rate),
         );
     }
 
@@ -262,6 +251,21 @@ impl MidSpanSampler {
             a_mid: (load - internal) / m.modal_mass,
             m_mid: -m.ei * curvature,
         }
+    }
+}
+
+/// Values and rates of the Hermite interpolant between (y0, v0) and (y1, v1).
+fn interpolate(
+    he: &Hermite,
+    (y0, v0): (&[f64], &[f64]),
+    (y1, v1): (&[f64], &[f64]),
+    (y, v): (&mut [f64], &mut [f64]),
+) {
+    let n = y.len();
+    let (y0, v0, y1, v1, v) = (&y0[..n], &v0[..n], &y1[..n], &v1[..n], &mut v[..n]);
+    for i in 0..n {
+        y[i] = he.value(y0[i], v0[i], y1[i], v1[i]);
+        v[i] = he.rate(y0[i], v0[i], y1[i], v1[i]);
     }
 }
 
