@@ -985,7 +985,10 @@ def within_printed_digits(old: str, new: str) -> bool:
         mant, _, exp = a.partition("e")
         decimals = len(mant.split(".")[1]) if "." in mant else 0
         unit = 10.0 ** (-decimals + (int(exp) if exp else 0))
-        if abs(float(a) - float(b)) > unit * (1 + 1e-9):
+        # One unit, plus the rounding of the subtraction itself (for 2.5680656 − 2.5680655 it
+        # is 6e-9 of the unit, more than a fixed relative slack of 1e-9 allows).
+        x, y = float(a), float(b)
+        if abs(x - y) > unit + 8 * sys.float_info.epsilon * max(abs(x), abs(y), unit):
             return False
     return True
 

@@ -56,6 +56,9 @@ def test_numbers_may_differ_within_their_last_printed_digit():
     same = docs_figures.within_printed_digits
     assert same("| 2.5680675 | 8.9e-7 | N = 5 |", "| 2.5680676 | 9.0e-7 | N = 5 |")
     assert not same("| 2.5680675 |", "| 2.5680695 |")
+    # One unit whose subtraction rounds above 1e-7 (by 6e-16) is still one unit.
+    assert same("| 2.5680656 |", "| 2.5680655 |")
+    assert not same("| 2.5680657 |", "| 2.5680655 |")
     assert not same("| 8.9e-7 |", "| 9.1e-7 |")
     assert not same("N = 5", "N = 6")  # integers are exact
     assert not same("| 1.0 | a |", "| 1.0 | b |")
