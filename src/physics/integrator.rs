@@ -126,11 +126,13 @@ impl GenAlpha {
                 let (mt, ct) = unpack(x);
                 poly_at(self.characteristic(h, (mt, ct, k)), root)
             };
-            if let Some(x) = newton2(residual, [m_trap.ln(), c_trap / (m_trap * omega)]) {
-                let (mt, ct) = unpack(x);
-                if ct >= 0.0 {
-                    return (mt, ct);
-                }
+            // Not converged: leave the mode as it is rather than drop its damping below.
+            let Some(x) = newton2(residual, [m_trap.ln(), c_trap / (m_trap * omega)]) else {
+                return (m, c);
+            };
+            let (mt, ct) = unpack(x);
+            if ct >= 0.0 {
+                return (mt, ct);
             }
         }
         // The decay cannot be matched with c ≥ 0 (the scheme dissipates more than the mode):

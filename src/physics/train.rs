@@ -622,8 +622,8 @@ struct Model {
     closed_form_free: bool,
     /// The beam's modes as free oscillators (`None` for ζ = 1: one [`oscillator`] per mode).
     free_modes: Option<BeamModes>,
-    /// sin, cos of π·(L/2)/L, as the section evaluation computes them.
-    mid_phase: (f64, f64),
+    /// The mode shapes' factors at L/2 ([`section_shape`], as for any other section).
+    mid_shape: Vec<[f64; 5]>,
 }
 
 /// The error-controlled step: h = h₀·2^(level/4) on a ladder of quarter octaves from the
@@ -1011,7 +1011,7 @@ impl Model {
             free_same_as,
             closed_form_free: true,
             free_modes: BeamModes::new(omega[0], zeta, n),
-            mid_phase: (PI / length * (0.5 * length)).sin_cos(),
+            mid_shape: section_shape(PI / length, 0.5 * length, n),
         }
     }
 
@@ -2507,64 +2507,17 @@ impl TrainSimulation {
     /// system over rigid rails about its static position ([`super::free_vibration`]). A
     /// function of that grid point and `target` only.
     fn free_to(&mut self, target: f64) {
-        let m = &self.model;
         let TrainState {
             prev: anchor, next, ..
         } = &mut self.state;
-        let tau = target - anchor.t;
         next.t = target;
-        if let Some(modes) = &m.free_modes {
-            modes.evaluate(
-                (&anchor.q, &anchor.q_rate),
-                tau,
-                (&mut next.q, &mut next.q_rate, &mut next.q_acc),
-            );
-        } else {
-            for i in 0..m.n {
-                (next.q[i], next.q_rate[i], next.q_acc[i]) = oscillator(
-                    m.modal_mass,
-                    m.beam_damping[i],
-                    m.beam_stiffness[i],
-                    (anchor.q[i], anchor.q_rate[i]),
-                    tau,
-                );
-            }
-        }
-        for (vi, v) in m.vehicles.iter().enumerate() {
-            if v.ndof == 0 {
-                continue;
-            }
-            let r = v.start..v.start + v.ndof;
-            let mut x0 = [0.0; MAX_DOF];
-            for (k, x) in x0[..v.ndof].iter_mut().enumerate() {
-                *x = anchor.y[v.start + k] - m.initial_y[v.start + k];
-            }
-            let free = &m.free_vehicles[vi];
-            let e = if self.work.free_exp.is_empty() {
-                None
-            } else {
-                let source = m.free_same_as[vi].unwrap_or(vi);
-                if source == vi {
-                    if let Some(e) = free.exponential(tau) {
-                        self.work.free_exp[vi] = e;
-                    }
-                }
-                Some(&self.work.free_exp[source])
-            };
-            free.evaluate_with(
-                e,
-                (&x0[..v.ndof], &anchor.y_rate[r.clone()]),
-                tau,
-                (
-                    &mut next.y[r.clone()],
-                    &mut next.y_rate[r.clone()],
-                    &mut next.y_acc[r.clone()],
-                ),
-            );
-            for k in r {
-                next.y[k] += m.initial_y[k];
-            }
-        }
+        self.model.free_vibration_into(
+            anchor,
+            target - anchor.t,
+            &mut self.work.free_exp,
+            (&mut next.q, &mut next.q_rate, Some(&mut next.q_acc)),
+            (&mut next.y, &mut next.y_rate, &mut next.y_acc),
+        );
     }
 
     /// Back to t = 0.
@@ -3017,7 +2970,6 @@ impl TrainSimulation {
         positions: &mut [f64],
         body_acc: &mut [f64],
     ) -> Evaluation {
-        let m = &self.model;
         let (g0, g1) = (&self.state.prev, &self.state.next);
         let t = self.state.time;
         let span = g1.t - g0.t;
@@ -3026,132 +2978,23 @@ impl TrainSimulation {
         // On a grid point the interpolant is the grid point itself (the Hermite basis is
         // exactly 0, 0, 1, 0 there), so it is read directly.
         let at_grid = tau == 1.0;
-        let modal = |i: usize| {
+        let interpolated = |(y0, v0, y1, v1): (&[f64], &[f64], &[f64], &[f64]), i: usize| {
             if at_grid {
-                (g1.q[i], g1.q_rate[i])
+                (y1[i], v1[i])
             } else {
                 (
-                    he.value(g0.q[i], g0.q_rate[i], g1.q[i], g1.q_rate[i]),
-                    he.rate(g0.q[i], g0.q_rate[i], g1.q[i], g1.q_rate[i]),
+                    he.value(y0[i], v0[i], y1[i], v1[i]),
+                    he.rate(y0[i], v0[i], y1[i], v1[i]),
                 )
             }
         };
-        let x_mid = x_sec;
-        let kx = PI / m.length;
-        let flags = &m.on_flag[self.state.segment];
-        let mut energy = 0.0;
-        let mut power = 0.0;
-
-        // The section.
-        let (mut w, mut w_rate, mut internal, mut curvature, mut third) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        let (s1, c1) = if x_mid == 0.5 * m.length {
-            m.mid_phase
-        } else {
-            (kx * x_mid).sin_cos()
-        };
-        let (mut s, mut c) = (s1, c1);
-        for i in 0..m.n {
-            let kn = (i as f64 + 1.0) * kx;
-            let (q, qd) = modal(i);
-            w += s * q;
-            w_rate += s * qd;
-            internal += s * (m.beam_damping[i] * qd + m.beam_stiffness[i] * q);
-            curvature -= kn * kn * s * q;
-            third -= kn * kn * kn * c * q;
-            if ENERGY {
-                energy += 0.5 * (m.modal_mass * qd * qd + m.beam_stiffness[i] * q * q);
-            }
-            (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
-        }
-        let mut load = 0.0;
-        let vy = |k: usize| {
-            if at_grid {
-                g1.y[k]
-            } else {
-                he.value(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k])
-            }
-        };
-        let vyr = |k: usize| {
-            if at_grid {
-                g1.y_rate[k]
-            } else {
-                he.rate(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k])
-            }
-        };
-        for (ai, a) in m.axles.iter().enumerate() {
-            let x = m.speed * t - a.offset;
-            positions[ai] = x;
-            let (mut wa, mut wr, mut ws, mut kern) = (0.0, 0.0, 0.0, 0.0);
-            if flags[ai] {
-                let (sa1, ca1) = (kx * x).sin_cos();
-                let (mut sa, mut ca) = (sa1, ca1);
-                let (mut sx, mut cx) = (s1, c1);
-                for i in 0..m.n {
-                    let kn = (i as f64 + 1.0) * kx;
-                    let (q, qd) = modal(i);
-                    wa += sa * q;
-                    wr += sa * qd;
-                    ws += kn * ca * q;
-                    kern += sx * sa;
-                    (sa, ca) = (sa * ca1 + ca * sa1, ca * ca1 - sa * sa1);
-                    (sx, cx) = (sx * c1 + cx * s1, cx * c1 - sx * s1);
-                }
-            }
-            let f = if a.sprung {
-                let v = &m.vehicles[a.vehicle];
-                let (mut z, mut zr) = (0.0, 0.0);
-                for r in 0..v.ndof {
-                    z += a.g[r] * vy(v.start + r);
-                    zr += a.g[r] * vyr(v.start + r);
-                }
-                if ENERGY {
-                    energy += 0.5 * a.k * (z - wa) * (z - wa);
-                }
-                a.q0 + a.k * (z - wa) + a.c * (zr - wr - m.chi * m.speed * ws)
-            } else {
-                a.q0
-            };
-            forces[ai] = f;
-            load += f * kern;
-            if ENERGY {
-                energy -= a.q0 * wa;
-                power -= m.speed * f * ws;
-            }
-        }
-        for (vi, v) in m.vehicles.iter().enumerate() {
-            body_acc[vi] = if v.ndof == 0 {
-                0.0
-            } else {
-                let mut f = v.f[0];
-                for s in 0..v.ndof {
-                    f -= v.c[0][s] * vyr(v.start + s) + v.k[0][s] * vy(v.start + s);
-                }
-                for ai in v.axles.clone() {
-                    f -= m.axles[ai].g[0] * (forces[ai] - m.axles[ai].q0);
-                }
-                f / v.mass[0]
-            };
-            if ENERGY {
-                for r in 0..v.ndof {
-                    let (y, yr) = (vy(v.start + r), vyr(v.start + r));
-                    energy += 0.5 * v.mass[r] * yr * yr - v.f[r] * y;
-                    for c in 0..v.ndof {
-                        energy += 0.5 * y * v.k[r][c] * vy(v.start + c);
-                    }
-                }
-            }
-        }
-        Evaluation {
-            section: Section {
-                w,
-                w_rate,
-                w_acc: (load - internal) / m.modal_mass,
-                moment: -m.ei * curvature,
-                shear: -m.ei * third,
-            },
-            energy,
-            power_input: power,
-        }
+        let modal = |i| interpolated((&g0.q, &g0.q_rate, &g1.q, &g1.q_rate), i);
+        let vehicle = |k| interpolated((&g0.y, &g0.y_rate, &g1.y, &g1.y_rate), k);
+        self.model.evaluate_state::<ENERGY, true>(
+            (self.state.segment, t, x_sec),
+            (modal, vehicle),
+            (forces, positions, body_acc),
+        )
     }
 
     /// Vehicle DOF `k` (train order, see [`Self::vehicle_dofs`]) and its rate, interpolated at
@@ -3179,6 +3022,205 @@ impl TrainSimulation {
 }
 
 impl Model {
+    /// The outputs' arithmetic, the one body behind every output: at time `t` [s] of
+    /// `segment`, on the state given by `modal(i)` = (q_i, q̇_i) and `vehicle(k)` = (y_k, ẏ_k),
+    /// the section at `x_sec` [m] (w, ẇ, ∂²w/∂t² from the modal balance, M, V), the contact
+    /// force of every axle into `forces` [N], and with `ALL` the axle positions [m] and body
+    /// accelerations [m/s²] into their slices (left untouched, and ẇ and V left 0, without
+    /// it: a sweep's samples); with `ENERGY` the energy and the power input.
+    #[inline(always)]
+    pub(super) fn evaluate_state<const ENERGY: bool, const ALL: bool>(
+        &self,
+        (segment, t, x_sec): (usize, f64, f64),
+        (modal, vehicle): (impl Fn(usize) -> (f64, f64), impl Fn(usize) -> (f64, f64)),
+        (forces, positions, body_acc): (&mut [f64], &mut [f64], &mut [f64]),
+    ) -> Evaluation {
+        let m = self;
+        let kx = PI / m.length;
+        let flags = &m.on_flag[segment];
+        let mut energy = 0.0;
+        let mut power = 0.0;
+
+        // The section.
+        let (mut w, mut w_rate, mut internal, mut curvature, mut third) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let n = m.n;
+        let other;
+        let shape = if x_sec == 0.5 * m.length {
+            &m.mid_shape[..n]
+        } else {
+            other = section_shape(kx, x_sec, n);
+            &other[..n]
+        };
+        let (bd, bk) = (&m.beam_damping[..n], &m.beam_stiffness[..n]);
+        for i in 0..n {
+            let [s, _, _, kn2s, kn3c] = shape[i];
+            let (q, qd) = modal(i);
+            w += s * q;
+            internal += s * (bd[i] * qd + bk[i] * q);
+            curvature -= kn2s * q;
+            if ALL {
+                w_rate += s * qd;
+                third -= kn3c * q;
+            }
+            if ENERGY {
+                energy += 0.5 * (m.modal_mass * qd * qd + bk[i] * q * q);
+            }
+        }
+        let mut load = 0.0;
+        for (ai, a) in m.axles.iter().enumerate() {
+            let x = m.speed * t - a.offset;
+            if ALL {
+                positions[ai] = x;
+            }
+            let (mut wa, mut wr, mut ws, mut kern) = (0.0, 0.0, 0.0, 0.0);
+            if flags[ai] {
+                let (sa1, ca1) = (kx * x).sin_cos();
+                let (mut sa, mut ca) = (sa1, ca1);
+                for i in 0..n {
+                    let [sx, _, kn, _, _] = shape[i];
+                    let (q, qd) = modal(i);
+                    wa += sa * q;
+                    wr += sa * qd;
+                    ws += kn * ca * q;
+                    kern += sx * sa;
+                    (sa, ca) = (sa * ca1 + ca * sa1, ca * ca1 - sa * sa1);
+                }
+            }
+            let f = if a.sprung {
+                let v = &m.vehicles[a.vehicle];
+                let (mut z, mut zr) = (0.0, 0.0);
+                for r in 0..v.ndof {
+                    let (y, yr) = vehicle(v.start + r);
+                    z += a.g[r] * y;
+                    zr += a.g[r] * yr;
+                }
+                if ENERGY {
+                    energy += 0.5 * a.k * (z - wa) * (z - wa);
+                }
+                a.q0 + a.k * (z - wa) + a.c * (zr - wr - m.chi * m.speed * ws)
+            } else {
+                a.q0
+            };
+            forces[ai] = f;
+            load += f * kern;
+            if ENERGY {
+                energy -= a.q0 * wa;
+                power -= m.speed * f * ws;
+            }
+        }
+        for (vi, v) in m.vehicles.iter().enumerate() {
+            if ALL {
+                body_acc[vi] = if v.ndof == 0 {
+                    0.0
+                } else {
+                    let mut f = v.f[0];
+                    for s in 0..v.ndof {
+                        let (y, yr) = vehicle(v.start + s);
+                        f -= v.c[0][s] * yr + v.k[0][s] * y;
+                    }
+                    for ai in v.axles.clone() {
+                        f -= m.axles[ai].g[0] * (forces[ai] - m.axles[ai].q0);
+                    }
+                    f / v.mass[0]
+                };
+            }
+            if ENERGY {
+                for r in 0..v.ndof {
+                    let (y, yr) = vehicle(v.start + r);
+                    energy += 0.5 * v.mass[r] * yr * yr - v.f[r] * y;
+                    for c in 0..v.ndof {
+                        energy += 0.5 * y * v.k[r][c] * vehicle(v.start + c).0;
+                    }
+                }
+            }
+        }
+        Evaluation {
+            section: Section {
+                w,
+                w_rate,
+                w_acc: (load - internal) / m.modal_mass,
+                moment: -m.ei * curvature,
+                shear: -m.ei * third,
+            },
+            energy,
+            power_input: power,
+        }
+    }
+
+    /// The exact free vibration τ [s] after the grid point `anchor` of the last exit: the
+    /// modes (and, given a slice, their accelerations) and every vehicle's DOFs, rates and
+    /// accelerations. `free_exp` holds exp(Aτ) of the coupled vehicles (one per vehicle,
+    /// written for those that compute it; empty when none is coupled).
+    #[inline]
+    pub(super) fn free_vibration_into(
+        &self,
+        anchor: &TrainGridPoint,
+        tau: f64,
+        free_exp: &mut [StateMatrix],
+        (q, q_rate, q_acc): (&mut [f64], &mut [f64], Option<&mut [f64]>),
+        (y, y_rate, y_acc): (&mut [f64], &mut [f64], &mut [f64]),
+    ) {
+        let m = self;
+        match (&m.free_modes, q_acc) {
+            (Some(modes), Some(acc)) => {
+                modes.evaluate((&anchor.q, &anchor.q_rate), tau, (q, q_rate, acc))
+            }
+            (Some(modes), None) => {
+                modes.evaluate_states((&anchor.q, &anchor.q_rate), tau, (q, q_rate))
+            }
+            (None, mut acc) => {
+                for i in 0..m.n {
+                    let a;
+                    (q[i], q_rate[i], a) = oscillator(
+                        m.modal_mass,
+                        m.beam_damping[i],
+                        m.beam_stiffness[i],
+                        (anchor.q[i], anchor.q_rate[i]),
+                        tau,
+                    );
+                    if let Some(acc) = acc.as_deref_mut() {
+                        acc[i] = a;
+                    }
+                }
+            }
+        }
+        for (vi, v) in m.vehicles.iter().enumerate() {
+            if v.ndof == 0 {
+                continue;
+            }
+            let r = v.start..v.start + v.ndof;
+            let mut x0 = [0.0; MAX_DOF];
+            for (k, x) in x0[..v.ndof].iter_mut().enumerate() {
+                *x = anchor.y[v.start + k] - m.initial_y[v.start + k];
+            }
+            let free = &m.free_vehicles[vi];
+            let e = if free_exp.is_empty() {
+                None
+            } else {
+                let source = m.free_same_as[vi].unwrap_or(vi);
+                if source == vi {
+                    if let Some(e) = free.exponential(tau) {
+                        free_exp[vi] = e;
+                    }
+                }
+                Some(&free_exp[source])
+            };
+            free.evaluate_with(
+                e,
+                (&x0[..v.ndof], &anchor.y_rate[r.clone()]),
+                tau,
+                (
+                    &mut y[r.clone()],
+                    &mut y_rate[r.clone()],
+                    &mut y_acc[r.clone()],
+                ),
+            );
+            for k in r {
+                y[k] += m.initial_y[k];
+            }
+        }
+    }
+
     /// A grid point with empty vectors (a placeholder while the scratch one is borrowed).
     fn initial_point_empty(&self) -> TrainGridPoint {
         TrainGridPoint {
@@ -3191,6 +3233,22 @@ impl Model {
             y_acc: Vec::new(),
         }
     }
+}
+
+/// Per mode n = 1 … `n` at the section of phase πx/L (`kx` = π/L [1/m]): sin(nπx/L) and
+/// cos(nπx/L) by the angle-addition recurrence, kₙ = nπ/L, kₙ²·sin and kₙ³·cos (the
+/// products in this order, so that every output has the same bits wherever it is computed).
+fn section_shape(kx: f64, x: f64, n: usize) -> Vec<[f64; 5]> {
+    let (s1, c1) = (kx * x).sin_cos();
+    let (mut s, mut c) = (s1, c1);
+    (0..n)
+        .map(|i| {
+            let kn = (i as f64 + 1.0) * kx;
+            let shape = [s, c, kn, kn * kn * s, kn * kn * kn * c];
+            (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
+            shape
+        })
+        .collect()
 }
 
 /// Default end time of a train run [s]: the last axle's exit, (L + length)/v, plus two periods

@@ -2,9 +2,6 @@
 //! forces), sampled without the other outputs: the same bits as
 //! [`TrainSimulation::outputs_into`] at the same times.
 
-// The loops index several per-mode arrays with the same index, as `evaluate_with` does.
-#![allow(clippy::needless_range_loop)]
-
 use super::*;
 
 /// The mid-span values at one time.
@@ -23,18 +20,14 @@ pub struct MidSpanSample {
 #[derive(Clone, Debug)]
 pub struct MidSpanSampler {
     sim: TrainSimulation,
-    /// Per mode: sin(nπ/2) by the section's recurrence, nπ/L and (nπ/L)²·sin(nπ/2).
-    shape: Vec<f64>,
-    kn: Vec<f64>,
-    curvature: Vec<f64>,
-    /// The state at the sample: modal coordinates, rates, vehicle DOFs, rates.
+    /// The state at the sample: modal coordinates, rates, vehicle DOFs, rates (and, in the
+    /// free vibration, the vehicles' accelerations, unused).
     q: Vec<f64>,
     q_rate: Vec<f64>,
     y: Vec<f64>,
     y_rate: Vec<f64>,
-    /// Free vibration: each vehicle's start from its static position, and exp(Aτ) per vehicle.
-    free_x0: Vec<f64>,
-    free_started: bool,
+    y_acc: Vec<f64>,
+    /// Free vibration: exp(Aτ) per coupled vehicle.
     free_exp: Vec<StateMatrix>,
     forces: Vec<f64>,
     /// Time of the last sample [s].
@@ -43,31 +36,15 @@ pub struct MidSpanSampler {
 
 impl MidSpanSampler {
     pub fn new(sim: TrainSimulation) -> MidSpanSampler {
-        let m = &sim.model;
-        let kx = PI / m.length;
-        let (s1, c1) = m.mid_phase;
-        let (mut s, mut c) = (s1, c1);
-        let (mut shape, mut kn, mut curvature) = (vec![], vec![], vec![]);
-        for i in 0..m.n {
-            let k = (i as f64 + 1.0) * kx;
-            shape.push(s);
-            kn.push(k);
-            curvature.push(k * k * s);
-            (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
-        }
-        let (n, nv) = (m.n, m.ndof);
+        let (n, nv) = (sim.model.n, sim.model.ndof);
         MidSpanSampler {
-            shape,
-            kn,
-            curvature,
             q: vec![0.0; n],
             q_rate: vec![0.0; n],
             y: vec![0.0; nv],
             y_rate: vec![0.0; nv],
-            free_x0: vec![0.0; nv],
-            free_started: false,
+            y_acc: vec![0.0; nv],
             free_exp: vec![StateMatrix::zeros(); sim.work.free_exp.len()],
-            forces: vec![0.0; m.axles.len()],
+            forces: vec![0.0; sim.model.axles.len()],
             time: sim.state.time,
             sim,
         }
@@ -139,117 +116,33 @@ impl MidSpanSampler {
         );
     }
 
-    /// The free vibration at `target` from the last exit, as `free_to` computes it.
+    /// The free vibration at `target` from the last exit (`free_to`'s function), into the
+    /// buffers (the simulation's state is left as it is).
     fn free_state(&mut self, target: f64) {
-        let m = &self.sim.model;
         let anchor = &self.sim.state.prev;
-        if !self.free_started {
-            for k in 0..m.ndof {
-                self.free_x0[k] = anchor.y[k] - m.initial_y[k];
-            }
-            self.free_started = true;
-        }
-        let tau = target - anchor.t;
-        if let Some(modes) = &m.free_modes {
-            modes.evaluate_states(
-                (&anchor.q, &anchor.q_rate),
-                tau,
-                (&mut self.q, &mut self.q_rate),
-            );
-        } else {
-            for i in 0..m.n {
-                (self.q[i], self.q_rate[i], _) = oscillator(
-                    m.modal_mass,
-                    m.beam_damping[i],
-                    m.beam_stiffness[i],
-                    (anchor.q[i], anchor.q_rate[i]),
-                    tau,
-                );
-            }
-        }
-        let mut acc = [0.0; MAX_DOF];
-        for (vi, v) in m.vehicles.iter().enumerate() {
-            if v.ndof == 0 {
-                continue;
-            }
-            let r = v.start..v.start + v.ndof;
-            let free = &m.free_vehicles[vi];
-            let e = if self.free_exp.is_empty() {
-                None
-            } else {
-                let source = m.free_same_as[vi].unwrap_or(vi);
-                if source == vi {
-                    if let Some(e) = free.exponential(tau) {
-                        self.free_exp[vi] = e;
-                    }
-                }
-                Some(&self.free_exp[source])
-            };
-            free.evaluate_with(
-                e,
-                (&self.free_x0[r.clone()], &anchor.y_rate[r.clone()]),
-                tau,
-                (
-                    &mut self.y[r.clone()],
-                    &mut self.y_rate[r.clone()],
-                    &mut acc[..v.ndof],
-                ),
-            );
-            for k in r {
-                self.y[k] += m.initial_y[k];
-            }
-        }
+        self.sim.model.free_vibration_into(
+            anchor,
+            target - anchor.t,
+            &mut self.free_exp,
+            (&mut self.q, &mut self.q_rate, None),
+            (&mut self.y, &mut self.y_rate, &mut self.y_acc),
+        );
     }
 
-    /// `evaluate_with`'s arithmetic for w, a and M at mid-span and the contact forces, on the
-    /// state in the buffers at time `t`.
+    /// The outputs' arithmetic (`Model::evaluate_state`) for w, a and M at mid-span and the
+    /// contact forces, on the state in the buffers at time `t`.
     fn evaluate(&mut self, t: f64) -> MidSpanSample {
         let m = &self.sim.model;
-        let n = m.n;
-        let (q, qd) = (&self.q[..n], &self.q_rate[..n]);
-        let (shape, kn, curv) = (&self.shape[..n], &self.kn[..n], &self.curvature[..n]);
-        let (bd, bk) = (&m.beam_damping[..n], &m.beam_stiffness[..n]);
-        let (mut w, mut internal, mut curvature) = (0.0, 0.0, 0.0);
-        for i in 0..n {
-            w += shape[i] * q[i];
-            internal += shape[i] * (bd[i] * qd[i] + bk[i] * q[i]);
-            curvature -= curv[i] * q[i];
-        }
-        let kx = PI / m.length;
-        let flags = &m.on_flag[self.sim.state.segment];
-        let mut load = 0.0;
-        for (ai, a) in m.axles.iter().enumerate() {
-            let x = m.speed * t - a.offset;
-            let (mut wa, mut wr, mut ws, mut kern) = (0.0, 0.0, 0.0, 0.0);
-            if flags[ai] {
-                let (sa1, ca1) = (kx * x).sin_cos();
-                let (mut sa, mut ca) = (sa1, ca1);
-                for i in 0..n {
-                    wa += sa * q[i];
-                    wr += sa * qd[i];
-                    ws += kn[i] * ca * q[i];
-                    kern += shape[i] * sa;
-                    (sa, ca) = (sa * ca1 + ca * sa1, ca * ca1 - sa * sa1);
-                }
-            }
-            let f = if a.sprung {
-                let v = &m.vehicles[a.vehicle];
-                let (mut z, mut zr) = (0.0, 0.0);
-                for r in 0..v.ndof {
-                    z += a.g[r] * self.y[v.start + r];
-                    zr += a.g[r] * self.y_rate[v.start + r];
-                }
-                a.q0 + a.k * (z - wa) + a.c * (zr - wr - m.chi * m.speed * ws)
-            } else {
-                a.q0
-            };
-            self.forces[ai] = f;
-            load += f * kern;
-        }
+        let (q, qd, y, yr) = (&self.q, &self.q_rate, &self.y, &self.y_rate);
+        let e = m.evaluate_state::<false, false>(
+            (self.sim.state.segment, t, 0.5 * m.length),
+            (|i| (q[i], qd[i]), |k| (y[k], yr[k])),
+            (&mut self.forces, &mut [], &mut []),
+        );
         MidSpanSample {
-            w_mid: w,
-            a_mid: (load - internal) / m.modal_mass,
-            m_mid: -m.ei * curvature,
+            w_mid: e.section.w,
+            a_mid: e.section.w_acc,
+            m_mid: e.section.moment,
         }
     }
 }
