@@ -3,7 +3,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="Bridge"
-  guid="{15a4ce2f-8cf0-564a-4859-f875e2122149}"
+  guid="{3e072e6b-7230-f7de-d553-e823da38585e}"
   description="A simply supported Euler-Bernoulli beam (modal superposition, generalized-alpha time stepping) loaded by up to 64 moving point forces whose positions and magnitudes are inputs; outputs the deflection and its rate under each load and the mid-span response. The bridge half of VehicleBridge"
   version="0.1.0"
   generationTool="vbi fmu-build"
@@ -71,7 +71,7 @@
     </ScalarVariable>
     <!-- 8 -->
     <ScalarVariable name="solver.rhoInfinity" valueReference="15" description="Generalized-alpha spectral radius at infinite frequency (1 = Newmark average acceleration)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" min="0.0" max="1.0" start="0.5"/>
+      <Real unit="1" min="0.0" max="1.0" start="0.8"/>
     </ScalarVariable>
     <!-- 9 -->
     <ScalarVariable name="loads.count" valueReference="100" description="Number of moving loads that act (1 to 64); loads above it are ignored" causality="parameter" variability="fixed" initial="exact">

@@ -3,7 +3,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="TrainBridge"
-  guid="{67a503f9-dedd-4973-2048-471bfce13b13}"
+  guid="{45425a0b-48de-c5e4-68b9-639330dd5274}"
   description="A train (moving forces, two-dof cars, bogie cars; built-in HSLM-A1 to A10 and shipped trains, or a train file) crossing a simply supported Euler-Bernoulli beam at constant speed, coupled in one solver; modal beam, generalized-alpha time stepping"
   version="0.1.0"
   generationTool="vbi fmu-build"
@@ -89,7 +89,7 @@
     </ScalarVariable>
     <!-- 10 -->
     <ScalarVariable name="solver.rhoInfinity" valueReference="15" description="Generalized-alpha spectral radius at infinite frequency (1 = Newmark average acceleration)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" min="0.0" max="1.0" start="0.5"/>
+      <Real unit="1" min="0.0" max="1.0" start="0.8"/>
     </ScalarVariable>
     <!-- 11 -->
     <ScalarVariable name="solver.tolerance" valueReference="16" description="Relative local error per step of the error-controlled automatic step (solver.step = 0); 0 selects the fixed rule-based automatic step" causality="parameter" variability="fixed" initial="exact">

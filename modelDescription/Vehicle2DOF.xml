@@ -3,7 +3,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="Vehicle2DOF"
-  guid="{031a589a-4866-3f42-772d-0887266dc9a6}"
+  guid="{1240d537-c48e-0708-bdeb-bed64885f163}"
   description="A two-degree-of-freedom vehicle (mass, pitch inertia, two spring-dashpot axles) moving at constant speed on two rails whose deflections and velocities are inputs; outputs the contact forces and the axle positions. The vehicle half of VehicleBridge"
   version="0.1.0"
   generationTool="vbi fmu-build"
@@ -77,7 +77,7 @@
     </ScalarVariable>
     <!-- 9 -->
     <ScalarVariable name="solver.rhoInfinity" valueReference="15" description="Generalized-alpha spectral radius at infinite frequency (1 = Newmark average acceleration)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" min="0.0" max="1.0" start="0.5"/>
+      <Real unit="1" min="0.0" max="1.0" start="0.8"/>
     </ScalarVariable>
     <!-- 10 -->
     <ScalarVariable name="rail[1].deflection" valueReference="2000" description="Rail (beam) deflection under the rear (1) axle, positive downward" causality="input" variability="continuous">

@@ -3,7 +3,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="VehicleBridge"
-  guid="{b5843042-33e3-1f97-f203-01be1e87c761}"
+  guid="{f5cb36b0-05e7-bf0a-aade-a1b194bb5298}"
   description="A two-degree-of-freedom vehicle (mass, pitch inertia, two spring-dashpot axles) crossing a simply supported Euler-Bernoulli beam at constant speed; modal beam, generalized-alpha time stepping"
   version="0.1.0"
   generationTool="vbi fmu-build"
@@ -119,7 +119,7 @@
     </ScalarVariable>
     <!-- 16 -->
     <ScalarVariable name="solver.rhoInfinity" valueReference="15" description="Generalized-alpha spectral radius at infinite frequency (1 = Newmark average acceleration)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" min="0.0" max="1.0" start="0.5"/>
+      <Real unit="1" min="0.0" max="1.0" start="0.8"/>
     </ScalarVariable>
     <!-- 17 -->
     <ScalarVariable name="solver.tolerance" valueReference="16" description="Relative local error per step of the error-controlled automatic step (solver.step = 0); 0 selects the fixed rule-based automatic step" causality="parameter" variability="fixed" initial="exact">

@@ -215,9 +215,9 @@ def crossing_stop_time(values: Mapping[str, Any], step: float) -> float:
 
 def internal_step(values: Mapping[str, Any]) -> float:
     """VehicleBridge's internal step h [s]: ``solver.step`` if > 0, else the automatic rule
-    (``sweep_fmu.automatic_step``, the Python mirror of src/physics/simulation.rs). Bridge.fmu's
-    and Vehicle2DOF.fmu's own automatic steps are never shorter (their rules drop the travel
-    and quarter-wave limits), so below h all three FMUs step at H or finer."""
+    (``sweep_fmu.automatic_step``, the Python mirror of src/physics/train.rs). Bridge.fmu and
+    Vehicle2DOF.fmu take their own automatic steps (200 per period, without the travel and
+    quarter-wave limits) or H, whichever is shorter."""
     full = full_values(values)
     if float(full.get("solver.step", 0.0)) > 0.0:
         return float(full["solver.step"])

@@ -101,8 +101,11 @@ MID = SECTIONS // 2
 #: The HSLM-A trains `--trains HSLM-A` stands for (``check::parse_trains``).
 HSLM_COUNT = 10
 
-# Mirrors of src/physics/simulation.rs (automatic step).
+# Mirrors of src/physics/simulation.rs and src/physics/train.rs (automatic step): 100 steps per
+# period at rho_inf >= 0.8 (the tuned coupled stepper), 200 below.
 STEPS_PER_PERIOD = 200.0
+TUNED_STEPS_PER_PERIOD = 100.0
+TUNED_RHO_INFINITY = 0.8
 RESOLVED_MODES = 3
 RESOLVED_FREQUENCY = 30.0
 
@@ -145,7 +148,7 @@ def model_values(preset: str | None, sets: Sequence[str], md) -> dict[str, Any]:
 
 
 def automatic_step(values: Mapping[str, Any]) -> float:
-    """Mirror of ``automatic_step`` in src/physics/simulation.rs [s]."""
+    """Mirror of ``automatic_step`` in src/physics/train.rs for the two-dof car [s]."""
     length = float(values["beam.length"])
     ei = float(values["beam.EI"])
     rho_a = float(values["beam.density"]) * float(values["beam.area"])
@@ -168,7 +171,9 @@ def automatic_step(values: Mapping[str, Any]) -> float:
     travel = resolved * math.pi * float(values["vehicle.speed"]) / length
     fastest = max(bounce, pitch, beam, travel)
     quarter_wave = length / (2.0 * len(omega) * float(values["vehicle.speed"]))
-    return min(2.0 * math.pi / (STEPS_PER_PERIOD * fastest), quarter_wave)
+    tuned = float(values["solver.rhoInfinity"]) >= TUNED_RHO_INFINITY
+    per_period = TUNED_STEPS_PER_PERIOD if tuned else STEPS_PER_PERIOD
+    return min(2.0 * math.pi / (per_period * fastest), quarter_wave)
 
 
 def case_grid(values: Mapping[str, Any], free_vibration: float,

@@ -435,19 +435,27 @@ fn stiff_vehicle_is_accurate_at_five_milliseconds() {
     p.solver.step = 1e-6;
     let (w_ref, q_ref) = crossing_peaks(&p);
     p.solver.step = 5e-3;
-    let (w, q) = crossing_peaks(&p);
-    eprintln!(
-        "k x 1e4 at 5 ms: w_mid peak {:.2e}, Q peak {:.2e} relative error",
-        w / w_ref - 1.0,
-        q / q_ref - 1.0
-    );
-    // Measured (2026-12-21) w_mid −1.6e-4 and Q −2.7e-4: a 5 ms step is ten steps per period
-    // of mode 4 and two of the stiff suspension (88 Hz). The peak Q of that unresolved,
-    // ringing contact is not monotone in h: at 2.5, 1.25 and 0.625 ms it is off by −4.6e-3,
-    // −2.4e-4 and −1.2e-3 (with the modes untuned +7.8e-5, −4.7e-3, −2.0e-4, −1.3e-3), so the
-    // bound on Q is the 5 ms figure with room, not a convergence claim.
-    assert!((w / w_ref - 1.0).abs() < 1e-3);
-    assert!((q / q_ref - 1.0).abs() < 5e-4);
+    let mut errors = vec![];
+    for rho in [0.5, p.solver.rho_infinity] {
+        p.solver.rho_infinity = rho;
+        let (w, q) = crossing_peaks(&p);
+        eprintln!(
+            "k x 1e4 at 5 ms, rho_inf = {rho}: w_mid peak {:.2e}, Q peak {:.2e} relative error",
+            w / w_ref - 1.0,
+            q / q_ref - 1.0
+        );
+        errors.push(((w / w_ref - 1.0).abs(), (q / q_ref - 1.0).abs()));
+    }
+    // Measured (2026-12-22) at ρ∞ = 0.5 w_mid −1.6e-4 and Q −2.7e-4: a 5 ms step is ten steps
+    // per period of mode 4 and two of the stiff suspension (88 Hz). The peak Q of that
+    // unresolved, ringing contact is not monotone in h: at 2.5, 1.25 and 0.625 ms it is off by
+    // −4.6e-3, −2.4e-4 and −1.2e-3 (with the modes untuned +7.8e-5, −4.7e-3, −2.0e-4, −1.3e-3),
+    // so the bound on Q is the 5 ms figure with room, not a convergence claim. The ringing is
+    // filtered by ρ∞: at the default 0.8 Q is off by 7.9e-3 (w −4.4e-5), which docs/integrator.md
+    // reports; the bound there is that figure with room.
+    let ((w_half, q_half), (w_default, q_default)) = (errors[0], errors[1]);
+    assert!(w_half < 1e-3 && q_half < 5e-4, "{errors:?}");
+    assert!(w_default < 1e-3 && q_default < 1.5e-2, "{errors:?}");
 }
 
 #[test]
@@ -457,10 +465,11 @@ fn the_automatic_step_resolves_a_stiff_suspension_but_not_high_modes() {
     let soft = automatic_step_for(&p);
     p.vehicle.stiffness = 1e13;
     let stiff = automatic_step_for(&p);
-    // 200 steps per period of the pitch over rigid rails, √(2k(W/2)²/J).
+    // 100 steps per period (the default ρ∞ = 0.8) of the pitch over rigid rails, √(2k(W/2)²/J).
     let half = 0.5 * p.vehicle.wheelbase;
     let pitch = (2.0 * p.vehicle.stiffness * half * half / p.vehicle.inertia).sqrt();
-    let expected = 2.0 * std::f64::consts::PI / (200.0 * pitch);
+    assert_eq!(p.solver.rho_infinity, 0.8);
+    let expected = 2.0 * std::f64::consts::PI / (100.0 * pitch);
     assert!(
         (stiff / expected - 1.0).abs() < 1e-12,
         "stiff {stiff} vs {expected} (soft {soft})"
@@ -470,6 +479,13 @@ fn the_automatic_step_resolves_a_stiff_suspension_but_not_high_modes() {
         automatic_step_for(&p),
         stiff,
         "N beyond the resolved band must not change the step"
+    );
+    // Below ρ∞ = 0.8 the rule takes 200 steps per period (docs/integrator.md).
+    p.solver.rho_infinity = 0.5;
+    let at_half = automatic_step_for(&p);
+    assert!(
+        (at_half / (0.5 * stiff) - 1.0).abs() < 1e-12,
+        "{at_half} vs {stiff}"
     );
 }
 

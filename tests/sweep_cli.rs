@@ -552,7 +552,7 @@ fn text_output_rounds_numbers_and_csv_keeps_them() {
     assert!(run.status.success());
     let err = String::from_utf8_lossy(&run.stderr);
     assert!(
-        err.contains("(t_end 0.3 s, internal step 0.000219265542782 s)"),
+        err.contains("(t_end 0.3 s, internal step 0.000438531085564 s)"),
         "{err}"
     );
 

@@ -3,7 +3,7 @@
 <fmiModelDescription
   fmiVersion="3.0"
   modelName="Bridge"
-  instantiationToken="{f8b4bf85-5e5f-fece-644a-aa103e1a2940}"
+  instantiationToken="{e00b3687-237e-d7cd-f8d1-e875d86c3525}"
   description="A simply supported Euler-Bernoulli beam (modal superposition, generalized-alpha time stepping) loaded by up to 64 moving point forces whose positions and magnitudes are inputs; outputs the deflection and its rate under each load and the mid-span response. The bridge half of VehicleBridge"
   version="0.1.0"
   generationTool="vbi fmu-build"
@@ -61,7 +61,7 @@
     <Int32 name="beam.modes" valueReference="10" description="Number of modes sin(n*pi*x/L) in the modal sum" causality="parameter" variability="fixed" initial="exact" min="1" max="1000" start="5"/>
     <Float64 name="beam.dampingRatio" valueReference="11" description="Modal damping ratio zeta, the same for every mode" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in 1" min="0.0" max="1.0" start="0.0"/>
     <Float64 name="solver.step" valueReference="14" description="Internal integration step; 0 selects the automatic step" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in s" min="0.0" max="1.0" start="0.0"/>
-    <Float64 name="solver.rhoInfinity" valueReference="15" description="Generalized-alpha spectral radius at infinite frequency (1 = Newmark average acceleration)" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in 1" min="0.0" max="1.0" start="0.5"/>
+    <Float64 name="solver.rhoInfinity" valueReference="15" description="Generalized-alpha spectral radius at infinite frequency (1 = Newmark average acceleration)" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in 1" min="0.0" max="1.0" start="0.8"/>
     <Int32 name="loads.count" valueReference="100" description="Number of moving loads that act (1 to 64); loads above it are ignored" causality="parameter" variability="fixed" initial="exact" min="1" max="64" start="2"/>
     <Float64 name="load.position" valueReference="2000" description="Element k = 1..64 (load[k].position in FMI 2.0): Position x of load k along the beam; outside [0, L] it is off the beam (no force on the beam, deflection 0)" causality="input" variability="continuous" declaredType="Float64 in m" start="-1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0 -1.0">
       <Dimension start="64"/>

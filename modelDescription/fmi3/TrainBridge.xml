@@ -3,7 +3,7 @@
 <fmiModelDescription
   fmiVersion="3.0"
   modelName="TrainBridge"
-  instantiationToken="{c383968d-b6e0-9630-8e9d-1317082406c5}"
+  instantiationToken="{41edf656-18b5-e1f9-48c8-23b9aeee104a}"
   description="A train (moving forces, two-dof cars, bogie cars; built-in HSLM-A1 to A10 and shipped trains, or a train file) crossing a simply supported Euler-Bernoulli beam at constant speed, coupled in one solver; modal beam, generalized-alpha time stepping"
   version="0.1.0"
   generationTool="vbi fmu-build"
@@ -73,7 +73,7 @@
     <Float64 name="gravity" valueReference="12" description="Gravitational acceleration g" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in m/s2" min="0.0" max="1000.0" start="9.81"/>
     <Boolean name="contact.totalDerivative" valueReference="13" description="true: dashpot rate is the total derivative dw/dt + v*dw/dx under the axle; false: the thesis&apos; partial derivative" causality="parameter" variability="fixed" initial="exact" start="true"/>
     <Float64 name="solver.step" valueReference="14" description="Internal integration step; 0 selects the automatic step" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in s" min="0.0" max="1.0" start="0.0"/>
-    <Float64 name="solver.rhoInfinity" valueReference="15" description="Generalized-alpha spectral radius at infinite frequency (1 = Newmark average acceleration)" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in 1" min="0.0" max="1.0" start="0.5"/>
+    <Float64 name="solver.rhoInfinity" valueReference="15" description="Generalized-alpha spectral radius at infinite frequency (1 = Newmark average acceleration)" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in 1" min="0.0" max="1.0" start="0.8"/>
     <Float64 name="solver.tolerance" valueReference="16" description="Relative local error per step of the error-controlled automatic step (solver.step = 0); 0 selects the fixed rule-based automatic step" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in 1" min="0.0" max="0.1" start="0.0"/>
     <String name="train.name" valueReference="100" description="The train: a built-in name (HSLM-A1 ... HSLM-A10, ICE3-Velaro-E), a train file in the FMU&apos;s resources directory, or the path of a train file (TOML or CSV position,load)" causality="parameter" variability="fixed" initial="exact">
       <Start value="HSLM-A1"/>

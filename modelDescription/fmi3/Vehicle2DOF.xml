@@ -3,7 +3,7 @@
 <fmiModelDescription
   fmiVersion="3.0"
   modelName="Vehicle2DOF"
-  instantiationToken="{bb1cb32e-b5b0-26ec-b591-3c7d33bdcdb0}"
+  instantiationToken="{2b1f50b6-824b-4d39-d803-79febb894ebd}"
   description="A two-degree-of-freedom vehicle (mass, pitch inertia, two spring-dashpot axles) moving at constant speed on two rails whose deflections and velocities are inputs; outputs the contact forces and the axle positions. The vehicle half of VehicleBridge"
   version="0.1.0"
   generationTool="vbi fmu-build"
@@ -66,7 +66,7 @@
     <Float64 name="vehicle.speed" valueReference="5" description="Constant vehicle speed v" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in m/s" min="0.01" max="10000.0" start="55.6"/>
     <Float64 name="gravity" valueReference="12" description="Gravitational acceleration g" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in m/s2" min="0.0" max="1000.0" start="9.81"/>
     <Float64 name="solver.step" valueReference="14" description="Internal integration step; 0 selects the automatic step" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in s" min="0.0" max="1.0" start="0.0"/>
-    <Float64 name="solver.rhoInfinity" valueReference="15" description="Generalized-alpha spectral radius at infinite frequency (1 = Newmark average acceleration)" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in 1" min="0.0" max="1.0" start="0.5"/>
+    <Float64 name="solver.rhoInfinity" valueReference="15" description="Generalized-alpha spectral radius at infinite frequency (1 = Newmark average acceleration)" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in 1" min="0.0" max="1.0" start="0.8"/>
     <Float64 name="rail.deflection" valueReference="2000" description="Element k = 1..2 (rail[k].deflection in FMI 2.0): [1] Rail (beam) deflection under the rear (1) axle, positive downward; [2] Rail (beam) deflection under the front (2) axle, positive downward" causality="input" variability="continuous" declaredType="Float64 in m" start="0.0 0.0">
       <Dimension start="2"/>
     </Float64>

@@ -3,7 +3,7 @@
 <fmiModelDescription
   fmiVersion="3.0"
   modelName="VehicleBridge"
-  instantiationToken="{e107c94e-f632-968d-9837-afd2f73cc5e7}"
+  instantiationToken="{dab318a6-96c4-b136-470e-14f3a166bfb6}"
   description="A two-degree-of-freedom vehicle (mass, pitch inertia, two spring-dashpot axles) crossing a simply supported Euler-Bernoulli beam at constant speed; modal beam, generalized-alpha time stepping"
   version="0.1.0"
   generationTool="vbi fmu-build"
@@ -91,7 +91,7 @@
     <Float64 name="gravity" valueReference="12" description="Gravitational acceleration g" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in m/s2" min="0.0" max="1000.0" start="9.81"/>
     <Boolean name="contact.totalDerivative" valueReference="13" description="true: dashpot rate is the total derivative dw/dt + v*dw/dx under the axle; false: the thesis&apos; partial derivative" causality="parameter" variability="fixed" initial="exact" start="true"/>
     <Float64 name="solver.step" valueReference="14" description="Internal integration step; 0 selects the automatic step" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in s" min="0.0" max="1.0" start="0.0"/>
-    <Float64 name="solver.rhoInfinity" valueReference="15" description="Generalized-alpha spectral radius at infinite frequency (1 = Newmark average acceleration)" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in 1" min="0.0" max="1.0" start="0.5"/>
+    <Float64 name="solver.rhoInfinity" valueReference="15" description="Generalized-alpha spectral radius at infinite frequency (1 = Newmark average acceleration)" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in 1" min="0.0" max="1.0" start="0.8"/>
     <Float64 name="solver.tolerance" valueReference="16" description="Relative local error per step of the error-controlled automatic step (solver.step = 0); 0 selects the fixed rule-based automatic step" causality="parameter" variability="fixed" initial="exact" declaredType="Float64 in 1" min="0.0" max="0.1" start="0.0"/>
     <Float64 name="Q1" valueReference="1000" description="Contact force Q1 of the rear axle (at x_rear)" causality="output" variability="continuous" declaredType="Float64 in N"/>
     <Float64 name="Q2" valueReference="1001" description="Contact force Q2 of the front axle (at x_front)" causality="output" variability="continuous" declaredType="Float64 in N"/>

@@ -101,7 +101,7 @@ def test_fine_reference_error_does_not_grow_as_the_step_shrinks(split_fmus, vbi_
     steps = [1e-3, 1e-4]
     stop = round(cs.default_stop_time(values) / steps[0]) * steps[0]
     fine = cs.reference_step(values, steps)
-    assert fine == pytest.approx(1e-4 / 12) and fine <= cs.internal_step(values) / 10
+    assert fine == pytest.approx(1e-4 / 10) and fine <= cs.internal_step(values) / 10
     fmu, ref = [], []
     for h in steps:
         co = cs.cosimulate(values, h, stop, "gauss-seidel", True)
@@ -111,23 +111,27 @@ def test_fine_reference_error_does_not_grow_as_the_step_shrinks(split_fmus, vbi_
     assert w[1] < w[0], w
     assert ref[1]["peak_w_mid_rel_err"] < ref[0]["peak_w_mid_rel_err"], ref
     assert ref[1]["max_abs_err_Q_rel_dynamic"] <= ref[0]["max_abs_err_Q_rel_dynamic"], ref
-    # The two references agree to VehicleBridge's own discretization error at h = 8.6e-5 s
-    # (measured up to 7.8e-5 of peak w_mid over the run).
+    # The two references agree to VehicleBridge's own discretization error at its automatic
+    # step (1.72e-4 s: their errors differ by 5.7e-7 and 4.1e-7 of peak w_mid, measured
+    # 2026-12-22; at 8.6e-5 s, ρ∞ = 0.5, up to 7.8e-5).
     for a, b in zip(fmu, ref):
         assert abs(a["max_abs_err_w_mid_rel"] - b["max_abs_err_w_mid_rel"]) < 1e-4, (fmu, ref)
 
 
 def test_internal_step_and_reference_step():
     values = cs.parameter_values("hyperloop-tube", [])
-    assert cs.internal_step(values) == pytest.approx(8.609210937397667e-05, rel=1e-12)
+    # 100 steps per period of the load's travel at the default rho_inf = 0.8 (200 below).
+    assert cs.internal_step(values) == pytest.approx(1.7218421874795334e-04, rel=1e-12)
+    assert cs.internal_step(cs.parameter_values("hyperloop-tube", ["solver.rhoInfinity=0.5"])) \
+        == pytest.approx(8.609210937397667e-05, rel=1e-12)
     assert cs.internal_step(cs.parameter_values("hyperloop-tube", ["solver.step=2.5e-5"])) \
         == 2.5e-5
     # Below the internal step: H/10; above: the largest divisor of H below h/10.
     assert cs.reference_step(values, [1e-5]) == pytest.approx(1e-6)
-    assert cs.reference_step(values, [1e-3]) == pytest.approx(1e-3 / 117)
+    assert cs.reference_step(values, [1e-3]) == pytest.approx(1e-3 / 59)
     assert cs.reference_step(values, [1e-3], 2e-6) == 2e-6
-    assert cs.step_warning(values, 1e-4, "fmu") is None
-    assert "below the FMUs' internal step" in cs.step_warning(values, 5e-5, "fmu")
+    assert cs.step_warning(values, 2e-4, "fmu") is None
+    assert "below the FMUs' internal step" in cs.step_warning(values, 1e-4, "fmu")
 
 
 def test_cli_reference_fine_and_warning(split_fmus, vbi_bin, tmp_path):
@@ -139,17 +143,17 @@ def test_cli_reference_fine_and_warning(split_fmus, vbi_bin, tmp_path):
                            check=True, capture_output=True, text=True)
     assert "error against vbi simulate at the fixed step 5e-06 s" in below.stdout
     assert "peak_w_mid_rel_err" in below.stdout and "max_abs_err_w_mid" in below.stdout
-    assert "warning" in below.stderr and "internal step h = 8.60921e-05 s" in below.stderr
+    assert "warning" in below.stderr and "internal step h = 0.000172184 s" in below.stderr
     fmu = subprocess.run(base + ["--step", "5e-5"], check=True, capture_output=True, text=True)
     assert "difference from VehicleBridge.fmu" in fmu.stdout
     assert "warning" in fmu.stderr and "--reference fine" in fmu.stderr
-    above = subprocess.run(base + ["--step", "1e-4", "--reference", "fine"],
+    above = subprocess.run(base + ["--step", "2e-4", "--reference", "fine"],
                            check=True, capture_output=True, text=True)
     assert "warning" not in above.stderr
     prefix = tmp_path / "study"
     study = subprocess.run(
         [sys.executable, str(SCRIPTS / "cosimulate.py"), "--preset", "hyperloop-tube",
-         "--order-study", "2e-4,1e-4", "--stop-time", "0.02", "--reference", "fine",
+         "--order-study", "4e-4,2e-4", "--stop-time", "0.02", "--reference", "fine",
          "--reference-step", "1e-5", "--study-out", str(prefix)],
         check=True, capture_output=True, text=True)
     assert "warning" not in study.stderr

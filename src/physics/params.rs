@@ -142,8 +142,10 @@ fn default_true() -> bool {
 fn default_gravity() -> f64 {
     9.81
 }
+/// Default ρ∞: with the tuned modes, 0.8 meets the accuracy targets at 100 steps per period
+/// (docs/integrator.md#tuned-modes) and still damps unresolved modes (to a tenth in 10 steps).
 fn default_rho_infinity() -> f64 {
-    0.5
+    0.8
 }
 /// Default of `solver.tolerance`, chosen so that the presets and an HSLM-A1 crossing meet the
 /// accuracy targets of docs/integrator.md.

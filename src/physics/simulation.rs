@@ -42,7 +42,9 @@ use super::train::{automatic_step, Train, TrainSetupError, TrainSimulation, Trai
 use serde::Serialize;
 use std::fmt;
 
-/// Automatic step: this many steps per period of the fastest resolved motion.
+/// Automatic step of the halves (Bridge, Vehicle2DOF) and of the coupled stepper below ρ∞ = 0.8:
+/// this many steps per period of the fastest resolved motion (the coupled stepper's at ρ∞ ≥ 0.8:
+/// [`super::train::TUNED_STEPS_PER_PERIOD`]).
 pub const STEPS_PER_PERIOD: f64 = 200.0;
 
 /// Modes resolved in time by the automatic step (the rest respond quasi-statically).

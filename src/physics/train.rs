@@ -838,10 +838,9 @@ pub fn suspension_frequencies(model: &VehicleModel) -> Vec<f64> {
     }
 }
 
-/// The automatic step of [`super::simulation`] generalized to a train: 200 steps per period of
+/// The automatic step of the coupled stepper: [`tuned_steps_per_period`] steps per period of
 /// the fastest of every vehicle's suspension modes over rigid rails, the beam modes up to
 /// 30 Hz (at least 3) and the load's travel over their half-waves, and at most L/(2Nv).
-/// A one-vehicle two-dof train gets exactly `Simulation`'s step.
 pub fn automatic_step(p: &Params, train: &Train) -> f64 {
     let omega = natural_frequencies(
         p.beam.modes.max(1) as usize,
@@ -865,8 +864,23 @@ fn automatic_step_with(p: &Params, train: &Train, omega: &[f64]) -> f64 {
     let travel = resolved as f64 * PI * p.vehicle.speed / p.beam.length;
     let fastest = suspension.max(beam).max(travel);
     let quarter_wave = p.beam.length / (2.0 * omega.len() as f64 * p.vehicle.speed);
-    (2.0 * PI / (STEPS_PER_PERIOD * fastest)).min(quarter_wave)
+    (2.0 * PI / (tuned_steps_per_period(p.solver.rho_infinity) * fastest)).min(quarter_wave)
 }
+
+/// Steps per period of the automatic step: with the modes tuned (their free vibration exact)
+/// and ρ∞ ≥ 0.8, [`TUNED_STEPS_PER_PERIOD`] meet the accuracy targets of docs/integrator.md;
+/// below, the scheme's own dissipation of the undamped upper modes spoils a_mid at that step,
+/// and the halves' [`STEPS_PER_PERIOD`] are kept.
+pub fn tuned_steps_per_period(rho_infinity: f64) -> f64 {
+    if rho_infinity >= 0.8 {
+        TUNED_STEPS_PER_PERIOD
+    } else {
+        STEPS_PER_PERIOD
+    }
+}
+
+/// Steps per period of the fastest resolved motion for the coupled stepper at ρ∞ ≥ 0.8.
+pub const TUNED_STEPS_PER_PERIOD: f64 = 100.0;
 
 impl Model {
     fn new(p: &Params, train: &Train) -> Model {
