@@ -12,9 +12,11 @@
 # `CI` never changes a size: under CI a missing valgrind or xmllint fails instead of skipping.
 #   VBI_VALGRIND_CYCLES  instantiate/simulate/free cycles under valgrind memcheck, cycle i on
 #                        model i % 4, natively (tests/hardening_valgrind.rs)
-#                        and through FMPy (scripts/tests/test_valgrind_fmpy.py): 120 (30 per model) / 1000
+#                        and through FMPy (scripts/tests/test_valgrind_fmpy.py): 120 (30 per model) / 500
 #   VBI_VALGRIND_CYCLES3 FMI 3.0 cycles besides those, in both (the same instance code through the FMI 3.0
-#                        layer, each about 1.5 FMI 2.0 cycles' time under valgrind): 40 / 250
+#                        layer, each about 1.5 FMI 2.0 cycles' time under valgrind): 40 / 125
+#                        (sized so that .ci/run stays well inside 90 min on this 2-core machine
+#                        even when it runs 2-3x slower than usual: make test 10.5 to 29 min fresh)
 #   VBI_VALGRIND_LOADS   loads/unloads of the library under valgrind, each instantiating every
 #                        model (tests/hardening_valgrind.rs): 2 / 10
 #   VBI_LONG_STEPS       communication steps per long run (tests/hardening_long_run.rs):
@@ -38,8 +40,8 @@ TEST_VALGRIND_LOADS  ?= 2
 TEST_LONG_STEPS      ?= 100000
 TEST_FUZZ_SECONDS    ?= 5
 TEST_FUZZ_MIN_CASES  ?= 900
-SOAK_VALGRIND_CYCLES ?= 1000
-SOAK_VALGRIND_CYCLES3 ?= 250
+SOAK_VALGRIND_CYCLES ?= 500
+SOAK_VALGRIND_CYCLES3 ?= 125
 SOAK_VALGRIND_LOADS  ?= 10
 SOAK_LONG_STEPS      ?= 1000000
 SOAK_FUZZ_SECONDS    ?= 60

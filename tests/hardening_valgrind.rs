@@ -14,7 +14,7 @@
 //!
 //! Sizes, from the environment (the Makefile sets both; see its header):
 //! - `VBI_VALGRIND_CYCLES`: cycles in total, default 120 (30 per model); `make test` 120,
-//!   `make soak` 1000 (250 per model).
+//!   `make soak` 500 (125 per model).
 //! - `VBI_VALGRIND_LOADS`: loads of the library in `load_unload_child`, each instantiating
 //!   every model, default 2; `make test` 2, `make soak` 10.
 //!

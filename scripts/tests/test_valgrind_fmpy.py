@@ -13,8 +13,8 @@ code right below the allocator (the unloaded library) count. This found
 a 4 KiB leak per load of the library (the cached variable table), fixed in
 src/fmi2/variables.rs (``guid``). ``PYTHONMALLOC=malloc`` makes Python's allocations visible to valgrind.
 ``VBI_VALGRIND_CYCLES`` is the total number of cycles: default 120 (30 per model), ``make test``
-120, ``make soak`` 1000 (250 per model); ``VBI_VALGRIND_CYCLES3`` the FMI 3.0 cycles: default a
-quarter of those, ``make test`` 40, ``make soak`` 250 (they call the same instance code through
+120, ``make soak`` 500 (125 per model); ``VBI_VALGRIND_CYCLES3`` the FMI 3.0 cycles: default a
+quarter of those, ``make test`` 40, ``make soak`` 125 (they call the same instance code through
 the FMI 3.0 layer, and each costs about three FMI 2.0 cycles under valgrind); ``CI`` does not
 change them. Skipped without valgrind
 unless ``CI`` is set (CI must install valgrind).
