@@ -623,7 +623,7 @@ struct Model {
     /// The beam's modes as free oscillators (`None` for ζ = 1: one [`oscillator`] per mode).
     free_modes: Option<BeamModes>,
     /// The mode shapes' factors at L/2 ([`section_shape`], as for any other section).
-    mid_shape: Vec<[f64; 5]>,
+    mid_shape: Vec<[f64; 4]>,
 }
 
 /// The error-controlled step: h = h₀·2^(level/4) on a ladder of quarter octaves from the
@@ -872,15 +872,19 @@ fn automatic_step_with(p: &Params, train: &Train, omega: &[f64]) -> f64 {
 /// below, the scheme's own dissipation of the undamped upper modes spoils a_mid at that step,
 /// and the halves' [`STEPS_PER_PERIOD`] are kept.
 pub fn tuned_steps_per_period(rho_infinity: f64) -> f64 {
-    if rho_infinity >= 0.8 {
+    if rho_infinity >= TUNED_RHO_INFINITY {
         TUNED_STEPS_PER_PERIOD
     } else {
         STEPS_PER_PERIOD
     }
 }
 
-/// Steps per period of the fastest resolved motion for the coupled stepper at ρ∞ ≥ 0.8.
+/// Steps per period of the fastest resolved motion for the coupled stepper at ρ∞ ≥
+/// [`TUNED_RHO_INFINITY`].
 pub const TUNED_STEPS_PER_PERIOD: f64 = 100.0;
+
+/// The smallest ρ∞ at which [`TUNED_STEPS_PER_PERIOD`] meet the accuracy targets.
+pub const TUNED_RHO_INFINITY: f64 = 0.8;
 
 impl Model {
     fn new(p: &Params, train: &Train) -> Model {
@@ -2896,13 +2900,7 @@ impl TrainSimulation {
         );
         out.time = self.state.time;
         let (g0, g1) = (&self.state.prev, &self.state.next);
-        let span = g1.t - g0.t;
-        let tau = if span > 0.0 {
-            (self.state.time - g0.t) / span
-        } else {
-            1.0
-        };
-        let he = Hermite::new(tau, span);
+        let (he, _) = self.interpolant();
         let kx = PI / m.length;
         for (ai, &on) in m.on_flag[self.state.segment].iter().enumerate() {
             if !on {
@@ -2986,12 +2984,7 @@ impl TrainSimulation {
     ) -> Evaluation {
         let (g0, g1) = (&self.state.prev, &self.state.next);
         let t = self.state.time;
-        let span = g1.t - g0.t;
-        let tau = if span > 0.0 { (t - g0.t) / span } else { 1.0 };
-        let he = Hermite::new(tau, span);
-        // On a grid point the interpolant is the grid point itself (the Hermite basis is
-        // exactly 0, 0, 1, 0 there), so it is read directly.
-        let at_grid = tau == 1.0;
+        let (he, at_grid) = self.interpolant();
         let interpolated = |(y0, v0, y1, v1): (&[f64], &[f64], &[f64], &[f64]), i: usize| {
             if at_grid {
                 (y1[i], v1[i])
@@ -3011,9 +3004,10 @@ impl TrainSimulation {
         )
     }
 
-    /// Vehicle DOF `k` (train order, see [`Self::vehicle_dofs`]) and its rate, interpolated at
-    /// the current time [m or rad, m/s or rad/s].
-    pub fn vehicle_dof(&self, k: usize) -> (f64, f64) {
+    /// The cubic Hermite basis at the current time on the grid interval (prev, next), and
+    /// whether the time is the grid point `next` itself (the basis is then exactly 0, 0, 1, 0,
+    /// and the values are read directly).
+    pub(super) fn interpolant(&self) -> (Hermite, bool) {
         let (g0, g1) = (&self.state.prev, &self.state.next);
         let span = g1.t - g0.t;
         let tau = if span > 0.0 {
@@ -3021,7 +3015,14 @@ impl TrainSimulation {
         } else {
             1.0
         };
-        let he = Hermite::new(tau, span);
+        (Hermite::new(tau, span), tau == 1.0)
+    }
+
+    /// Vehicle DOF `k` (train order, see [`Self::vehicle_dofs`]) and its rate, interpolated at
+    /// the current time [m or rad, m/s or rad/s].
+    pub fn vehicle_dof(&self, k: usize) -> (f64, f64) {
+        let (g0, g1) = (&self.state.prev, &self.state.next);
+        let (he, _) = self.interpolant();
         (
             he.value(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k]),
             he.rate(g0.y[k], g0.y_rate[k], g1.y[k], g1.y_rate[k]),
@@ -3067,7 +3068,7 @@ impl Model {
         };
         let (bd, bk) = (&m.beam_damping[..n], &m.beam_stiffness[..n]);
         for i in 0..n {
-            let [s, _, _, kn2s, kn3c] = shape[i];
+            let [s, _, kn2s, kn3c] = shape[i];
             let (q, qd) = modal(i);
             w += s * q;
             internal += s * (bd[i] * qd + bk[i] * q);
@@ -3091,7 +3092,7 @@ impl Model {
                 let (sa1, ca1) = (kx * x).sin_cos();
                 let (mut sa, mut ca) = (sa1, ca1);
                 for i in 0..n {
-                    let [sx, _, kn, _, _] = shape[i];
+                    let [sx, kn, _, _] = shape[i];
                     let (q, qd) = modal(i);
                     wa += sa * q;
                     wr += sa * qd;
@@ -3249,16 +3250,16 @@ impl Model {
     }
 }
 
-/// Per mode n = 1 … `n` at the section of phase πx/L (`kx` = π/L [1/m]): sin(nπx/L) and
-/// cos(nπx/L) by the angle-addition recurrence, kₙ = nπ/L, kₙ²·sin and kₙ³·cos (the
-/// products in this order, so that every output has the same bits wherever it is computed).
-fn section_shape(kx: f64, x: f64, n: usize) -> Vec<[f64; 5]> {
+/// Per mode n = 1 … `n` at the section x [m] (`kx` = π/L [1/m]): sin(nπx/L) (cos alongside, by
+/// the angle-addition recurrence), kₙ = nπ/L, kₙ²·sin and kₙ³·cos (the products in this order,
+/// so that every output has the same bits wherever it is computed).
+fn section_shape(kx: f64, x: f64, n: usize) -> Vec<[f64; 4]> {
     let (s1, c1) = (kx * x).sin_cos();
     let (mut s, mut c) = (s1, c1);
     (0..n)
         .map(|i| {
             let kn = (i as f64 + 1.0) * kx;
-            let shape = [s, c, kn, kn * kn * s, kn * kn * kn * c];
+            let shape = [s, kn, kn * kn * s, kn * kn * kn * c];
             (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
             shape
         })

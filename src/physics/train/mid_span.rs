@@ -88,20 +88,14 @@ impl MidSpanSampler {
     /// The state at the simulation's time, interpolated as `evaluate_with` does.
     fn interpolated_state(&mut self) {
         let (g0, g1) = (&self.sim.state.prev, &self.sim.state.next);
-        let span = g1.t - g0.t;
-        let tau = if span > 0.0 {
-            (self.sim.state.time - g0.t) / span
-        } else {
-            1.0
-        };
-        if tau == 1.0 {
+        let (he, at_grid) = self.sim.interpolant();
+        if at_grid {
             self.q.copy_from_slice(&g1.q);
             self.q_rate.copy_from_slice(&g1.q_rate);
             self.y.copy_from_slice(&g1.y);
             self.y_rate.copy_from_slice(&g1.y_rate);
             return;
         }
-        let he = Hermite::new(tau, span);
         interpolate(
             &he,
             (&g0.q, &g0.q_rate),
